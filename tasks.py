@@ -1,0 +1,85 @@
+#!/usr/bin/env python3
+"""Developer entry point; needs nothing but python3.
+
+    python3 tasks.py demo     # Experiment 1 with its plot (until then: check the policies)
+    python3 tasks.py test     # the full test suite (what CI runs)
+    python3 tasks.py lint     # ruff check + ruff format --check
+    python3 tasks.py bench    # cbdsl bench (pass --quick, --json …)
+
+Each task creates ``.venv`` in the checkout when it is missing, and installs the
+project with its test extras into it whenever ``pyproject.toml`` changed since
+the last install. Extra arguments go to the underlying tool (``pytest`` for test).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+VENV = ROOT / ".venv"
+BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
+PY = BIN / ("python.exe" if os.name == "nt" else "python")
+STAMP = VENV / ".cbdsl-installed"
+
+
+def _say(msg: str) -> None:
+    print(f"tasks.py: {msg}", file=sys.stderr, flush=True)
+
+
+def ensure_env() -> None:
+    """Create the venv and (re)install the project when pyproject.toml changed."""
+    if not PY.exists():
+        _say(f"creating {VENV}")
+        venv.EnvBuilder(with_pip=True).create(VENV)
+    want = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
+    if STAMP.exists() and STAMP.read_text().strip() == want:
+        return
+    _say("installing cbdsl and its dependencies into .venv (first run takes a few minutes)")
+    pip = [str(PY), "-m", "pip", "--disable-pip-version-check", "-q"]
+    subprocess.run([*pip, "install", "--upgrade", "pip"], check=True)
+    subprocess.run([*pip, "install", "-e", f"{ROOT}[test]"], check=True)
+    STAMP.write_text(want)
+
+
+def run(*cmd: str) -> int:
+    return subprocess.run(cmd, cwd=ROOT).returncode
+
+
+def task_test(args: list[str]) -> int:
+    # pytest exits 5 when it collected nothing; that is a failure for us too.
+    return run(str(PY), "-m", "pytest", *args)
+
+
+def task_lint(args: list[str]) -> int:
+    rc = run(str(PY), "-m", "ruff", "check", *args, "cbdsl", "tests", "tasks.py")
+    return rc or run(str(PY), "-m", "ruff", "format", "--check", "cbdsl", "tests", "tasks.py")
+
+
+def task_bench(args: list[str]) -> int:
+    return run(str(BIN / "cbdsl"), "bench", *args)
+
+
+def task_demo(args: list[str]) -> int:
+    policies = sorted(str(p) for p in (ROOT / "policies").glob("*.cb"))
+    cbdsl = str(BIN / "cbdsl")
+    return run(cbdsl, "check", *policies) or run(cbdsl, "fmt", "--check", *policies)
+
+
+TASKS = {"demo": task_demo, "test": task_test, "lint": task_lint, "bench": task_bench}
+
+
+def main(argv: list[str]) -> int:
+    if not argv or argv[0] not in TASKS:
+        print(__doc__.strip(), file=sys.stderr)
+        return 2
+    ensure_env()
+    return TASKS[argv[0]](argv[1:])
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
