@@ -1,0 +1,110 @@
+"""The "subject to" restriction of a subordinate's step, in three modes.
+
+In ``a ◁ b`` the dominant ``b`` acts unchanged, and the subordinate's step ``u``
+may only move in directions that do not counteract any dominant (thesis 3.4,
+4.3.1.1, 5.1.2). Every function here takes the subordinate's proposed step
+``u`` (over the full control coordinates) and what is known of the dominants,
+and returns the step that is allowed.
+
+- **projection** (:func:`project_to_cone`): the first-order condition
+  ``∇Φ_d · u ≤ 0`` for every dominant ``d``. The allowed set is the polyhedral
+  cone ``{u : G u ≤ 0}`` whose rows are the dominants' gradients; we return the
+  Euclidean projection of ``u`` onto it. By Moreau's decomposition that is
+  ``u − Gᵀλ`` with ``λ = argmin_{λ ≥ 0} ‖Gᵀλ − u‖``, a non-negative least
+  squares problem on the dual, solved exactly by :func:`nnls`.
+- **search** (:func:`first_admissible`): the thesis's own method (5.1.2). The
+  subordinate ranks its candidate moves best first; each is mapped into every
+  dominant's space and accepted if its *exact* change in every dominant's
+  potential is ``≤ 0``; the best accepted move wins.
+- **null-space** (:func:`project_to_nullspace`): classic strict null-space
+  control, ``u ← (I − J⁺J) u`` with ``J`` the dominants' stacked task
+  Jacobians, so ``J u = 0``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+__all__ = ["first_admissible", "nnls", "project_to_cone", "project_to_nullspace"]
+
+#: Gradients shorter than this impose no constraint (a dominant at rest).
+GRADIENT_FLOOR = 1e-12
+
+
+def nnls(A: np.ndarray, b: np.ndarray, max_iter: int | None = None) -> np.ndarray:
+    """``argmin_{x ≥ 0} ‖A x − b‖₂`` by the Lawson–Hanson active-set method.
+
+    Meant for the small problems of composition (a column per dominant). Exact
+    up to floating point: it terminates when the KKT conditions hold.
+    """
+    A = np.asarray(A, dtype=float)
+    b = np.asarray(b, dtype=float)
+    m, n = A.shape
+    x = np.zeros(n)
+    passive = np.zeros(n, dtype=bool)
+    w = A.T @ (b - A @ x)
+    tol = 10.0 * np.finfo(float).eps * max(np.linalg.norm(A, 1), 1.0) * max(m, n)
+    limit = max_iter if max_iter is not None else 3 * n + 10
+    for _ in range(limit):
+        if passive.all() or np.max(np.where(passive, -np.inf, w)) <= tol:
+            break
+        passive[int(np.argmax(np.where(passive, -np.inf, w)))] = True
+        while True:
+            z = np.zeros(n)
+            z[passive] = np.linalg.lstsq(A[:, passive], b, rcond=None)[0]
+            if np.all(z[passive] > tol):
+                x = z
+                break
+            neg = passive & (z <= tol)
+            alpha = np.min(x[neg] / (x[neg] - z[neg]))
+            x = x + alpha * (z - x)
+            passive &= x > tol
+            x[~passive] = 0.0
+        w = A.T @ (b - A @ x)
+    return x
+
+
+def project_to_cone(u: np.ndarray, gradients: np.ndarray) -> np.ndarray:
+    """The step nearest ``u`` with ``g · step ≤ 0`` for every row ``g`` of ``gradients``.
+
+    Rows shorter than :data:`GRADIENT_FLOOR` are ignored. With no active row
+    the step is ``u`` itself. The result satisfies the constraints up to
+    rounding (``g · step ≤ ~1e-15 ‖g‖ ‖u‖``).
+    """
+    u = np.asarray(u, dtype=float)
+    G = np.atleast_2d(np.asarray(gradients, dtype=float))
+    if G.size == 0:
+        return u.copy()
+    G = G[np.linalg.norm(G, axis=1) > GRADIENT_FLOOR]
+    if len(G) == 0 or np.all(G @ u <= 0.0):
+        return u.copy()
+    return u - G.T @ nnls(G.T, u)
+
+
+def project_to_nullspace(u: np.ndarray, jacobians: Sequence[np.ndarray]) -> np.ndarray:
+    """``(I − J⁺J) u`` for ``J`` the stacked ``jacobians`` (each k×n); ``u`` when there are none."""
+    u = np.asarray(u, dtype=float)
+    rows = [np.atleast_2d(J) for J in jacobians if np.size(J)]
+    if not rows:
+        return u.copy()
+    J = np.vstack(rows)
+    return u - np.linalg.pinv(J) @ (J @ u)
+
+
+def first_admissible(
+    candidates: np.ndarray,
+    changes: Sequence[Callable[[np.ndarray], float]],
+    tolerance: float = 0.0,
+) -> int | None:
+    """The index of the first (best-ranked) candidate that no dominant objects to.
+
+    ``candidates`` holds one step a row, best first; ``changes[d](step)`` is
+    dominant ``d``'s exact potential change for that step. A candidate is
+    admissible when every change is ``≤ tolerance``. ``None`` when none is.
+    """
+    for i, step in enumerate(np.atleast_2d(candidates)):
+        if all(change(step) <= tolerance for change in changes):
+            return i
+    return None
