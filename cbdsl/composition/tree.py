@@ -1,0 +1,236 @@
+"""Concurrent composition: one tick of a ``◁`` / ``;`` tree gives one composite command.
+
+A step of a policy (one element of a ``→``/``⇌`` sequence) is a tree of
+:class:`Leaf` controllers joined by :class:`SubjectTo` (``a ◁ b``) and
+:class:`Concurrent` (``a ; b ; …``). One call of :func:`evaluate_tree`
+evaluates every controller once, restricts each subordinate's step against all
+of its dominants, and sums the allowed steps into one command:
+
+- ``a ◁ b``: ``b`` is restricted only by the dominants above the node, exactly
+  as if ``a`` were absent; ``a`` is restricted by those *and* by every
+  controller in ``b``, recursively. So in ``a ◁ b ◁ c = a ◁ (b ◁ c)``, ``c``
+  acts unchanged, ``b`` is subject to ``c``, and ``a`` to both.
+- ``a ; b``: both act, each restricted by the same dominants; their steps add.
+  Nested concurrency is flattened, and the sum is taken with ``math.fsum`` per
+  coordinate, so the command does not depend on the order or grouping of the
+  members: ``a ; b`` is exactly ``b ; a`` and ``(a ; b) ; c`` exactly
+  ``a ; (b ; c)``. Overlapping outputs add; the scheduler then scales the whole
+  command uniformly into the actuator limits, which keeps every first-order
+  guarantee (a positive scale does not change the sign of ``∇Φ·u``).
+
+How a subordinate's step is restricted depends on the :class:`Mode`; see
+:mod:`cbdsl.composition.constraints` and docs/semantics.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from cbdsl.composition.constraints import (
+    first_admissible,
+    project_to_cone,
+    project_to_nullspace,
+)
+from cbdsl.controllers.controller import Controller, Evaluation, Status
+
+__all__ = [
+    "CompositeResult",
+    "Concurrent",
+    "Leaf",
+    "MemberResult",
+    "Mode",
+    "Node",
+    "SubjectTo",
+    "evaluate_tree",
+    "leaves",
+]
+
+
+class Mode(StrEnum):
+    """How ``◁`` restricts a subordinate (docs/semantics.md)."""
+
+    PROJECTION = "projection"
+    SEARCH = "search"
+    NULLSPACE = "nullspace"
+
+
+@dataclass(frozen=True)
+class Leaf:
+    controller: Controller
+
+
+@dataclass(frozen=True)
+class SubjectTo:
+    """``subordinate ◁ dominant``."""
+
+    subordinate: Node
+    dominant: Node
+
+
+@dataclass(frozen=True)
+class Concurrent:
+    """``m0 ; m1 ; …``."""
+
+    members: tuple[Node, ...]
+
+
+Node = Leaf | SubjectTo | Concurrent
+
+
+@dataclass(frozen=True)
+class MemberResult:
+    """One controller's part of a tick: its evaluation and its allowed step.
+
+    ``dominants`` are the indices (into :attr:`CompositeResult.members`) of the
+    controllers it was subject to. ``improvement`` is ``−∇Φ · step``, the
+    first-order decrease of its own potential per second that its allowed step
+    buys; ``at_equilibrium`` says no allowed step improves it by more than the
+    tolerance (or it has converged on its own).
+    """
+
+    controller: Controller
+    evaluation: Evaluation
+    step: np.ndarray
+    dominants: tuple[int, ...]
+    improvement: float
+    at_equilibrium: bool
+
+
+@dataclass(frozen=True)
+class CompositeResult:
+    command: np.ndarray
+    members: tuple[MemberResult, ...]
+    status: Status
+    reason: str | None = None
+
+
+def leaves(node: Node) -> list[Controller]:
+    """The controllers of a tree, dominants before subordinates."""
+    if isinstance(node, Leaf):
+        return [node.controller]
+    if isinstance(node, SubjectTo):
+        return leaves(node.dominant) + leaves(node.subordinate)
+    return [c for m in node.members for c in leaves(m)]
+
+
+def _flatten(node: Node) -> Node:
+    if isinstance(node, Concurrent):
+        flat: list[Node] = []
+        for m in node.members:
+            m = _flatten(m)
+            flat.extend(m.members if isinstance(m, Concurrent) else (m,))
+        return Concurrent(tuple(flat))
+    if isinstance(node, SubjectTo):
+        return SubjectTo(_flatten(node.subordinate), _flatten(node.dominant))
+    return node
+
+
+@dataclass
+class _Tick:
+    q: np.ndarray
+    mode: Mode
+    dt: float
+    tolerance: float
+    evaluations: dict[int, Evaluation]
+    members: list[MemberResult]
+
+
+def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], tick: _Tick):
+    u = ev.step
+    if not doms:
+        return u.copy()
+    if tick.mode is Mode.NULLSPACE:
+        return project_to_nullspace(
+            u, [d.evaluation.task_jacobian for d in doms if d.evaluation.task_jacobian is not None]
+        )
+    if tick.mode is Mode.SEARCH:
+        changes = [
+            (
+                lambda s, d=d, base=d.evaluation.potential: (
+                    d.controller.potential_at(tick.q + s * tick.dt) - base
+                )
+            )
+            for d in doms
+        ]
+        ranked = ctrl.candidates(tick.q, ev)
+        pick = first_admissible(ranked, changes, tolerance=tick.tolerance * tick.dt)
+        return np.zeros_like(u) if pick is None else np.array(ranked[pick], dtype=float)
+    # projection: holding dominants pin their task (null space); the others are half-spaces
+    held = [
+        d.evaluation.task_jacobian
+        for d in doms
+        if d.evaluation.holding and d.evaluation.task_jacobian is not None
+    ]
+    gradients = np.array([d.evaluation.gradient for d in doms if not d.evaluation.holding])
+    if not held:
+        return project_to_cone(u, gradients)
+    J = np.vstack([np.atleast_2d(j) for j in held])
+    _, s, vt = np.linalg.svd(J)
+    rank = int(np.sum(s > 1e-10 * max(s.max(initial=0.0), 1.0)))
+    N = vt[rank:].T  # orthonormal basis of null(J)
+    if N.shape[1] == 0:
+        return np.zeros_like(u)
+    if len(gradients) == 0:
+        return N @ (N.T @ u)
+    return N @ project_to_cone(N.T @ u, gradients @ N)
+
+
+def _visit(node: Node, doms: tuple[int, ...], tick: _Tick) -> tuple[int, ...]:
+    """Restrict every controller under ``node``; return the indices of its members."""
+    if isinstance(node, Leaf):
+        ctrl = node.controller
+        ev = tick.evaluations[id(ctrl)]
+        step = _restrict(ctrl, ev, [tick.members[i] for i in doms], tick)
+        improvement = float(-(ev.gradient @ step))
+        settled = ev.status is Status.CONVERGED or improvement <= tick.tolerance
+        tick.members.append(MemberResult(ctrl, ev, step, doms, improvement, settled))
+        return (len(tick.members) - 1,)
+    if isinstance(node, SubjectTo):
+        dom = _visit(node.dominant, doms, tick)
+        sub = _visit(node.subordinate, doms + dom, tick)
+        return dom + sub
+    out: tuple[int, ...] = ()
+    for m in node.members:
+        out += _visit(m, doms, tick)
+    return out
+
+
+def evaluate_tree(
+    node: Node,
+    q: np.ndarray,
+    time: float,
+    mode: Mode = Mode.PROJECTION,
+    dt: float = 0.05,
+    tolerance: float = 1e-6,
+) -> CompositeResult:
+    """One tick of a concurrent composition at configuration ``q`` and ``time`` [s].
+
+    ``dt`` [s] is the control period (search mode tests candidates at
+    ``q + step·dt``); ``tolerance`` is the potential change per second below
+    which a member counts as settled. The composite converges when every member
+    is at its constrained equilibrium and every member that seeks a goal has
+    reached it; it fails when any member fails.
+    """
+    node = _flatten(node)
+    q = np.asarray(q, dtype=float)
+    evaluations = {id(c): c.evaluate(q, time) for c in leaves(node)}
+    tick = _Tick(q, Mode(mode), dt, tolerance, evaluations, [])
+    _visit(node, (), tick)
+    members = tuple(tick.members)
+    steps = np.array([m.step for m in members])
+    command = np.array([math.fsum(col) for col in steps.T])
+    failed = [m for m in members if m.evaluation.status is Status.FAILED]
+    if failed:
+        m = failed[0]
+        return CompositeResult(
+            command, members, Status.FAILED, f"{m.controller.label}: {m.evaluation.reason}"
+        )
+    done = all(m.at_equilibrium for m in members) and all(
+        m.evaluation.status is Status.CONVERGED or not m.controller.seeks_goal for m in members
+    )
+    return CompositeResult(command, members, Status.CONVERGED if done else Status.RUNNING)

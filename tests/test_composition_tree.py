@@ -1,0 +1,199 @@
+"""Composition of ◁ and ; as a theory, on random quadratic potentials (issue 5, properties 1–5)."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from cbdsl.composition.tree import Concurrent, Leaf, Mode, SubjectTo, evaluate_tree
+from cbdsl.controllers.controller import Controller, Evaluation, Status
+
+N = 6  # control coordinates
+
+
+class Quadratic(Controller):
+    """Φ(q) = ½ (q − c)ᵀ A (q − c), stepping down its gradient on its outputs only."""
+
+    def __init__(self, rng: np.random.Generator, label: str, zero: bool = False) -> None:
+        M = rng.normal(size=(N, N))
+        self.A = np.zeros((N, N)) if zero else M @ M.T / N + 0.05 * np.eye(N)
+        self.c = rng.normal(size=N)
+        self.outputs = np.flatnonzero(rng.random(N) < 0.6)
+        if len(self.outputs) == 0:
+            self.outputs = np.array([int(rng.integers(N))])
+        self.label = label
+        self.seeks_goal = bool(rng.random() < 0.5)
+
+    def potential_at(self, q: np.ndarray) -> float:
+        d = q - self.c
+        return float(0.5 * d @ self.A @ d)
+
+    def evaluate(self, q: np.ndarray, time: float) -> Evaluation:
+        g = self.A @ (q - self.c)
+        step = np.zeros(N)
+        step[self.outputs] = -g[self.outputs]
+        cand = np.array(
+            [step, 0.5 * step, *np.eye(N)[self.outputs] * -np.sign(g[self.outputs])[:, None]]
+        )
+        status = Status.CONVERGED if np.linalg.norm(step) < 1e-9 else Status.RUNNING
+        return Evaluation(
+            potential=self.potential_at(q),
+            gradient=g,
+            step=step,
+            status=status,
+            task_jacobian=self.A[self.outputs],
+            candidates=cand,
+        )
+
+
+def random_tree(rng: np.random.Generator, draw_ops: list[int], zero_p: float = 0.0):
+    """A random ◁/; tree over fresh quadratic controllers, shaped by ``draw_ops``."""
+    count = [0]
+
+    def leaf():
+        count[0] += 1
+        return Leaf(Quadratic(rng, f"c{count[0]}", zero=rng.random() < zero_p))
+
+    def build(depth: int):
+        op = draw_ops[depth % len(draw_ops)] if depth < 4 else 0
+        if op == 0:
+            return leaf()
+        if op == 1:
+            return SubjectTo(build(depth + 1), build(depth + 2))
+        return Concurrent((build(depth + 1), build(depth + 2)))
+
+    return build(0)
+
+
+seeds = st.integers(0, 2**32 - 1)
+shapes = st.lists(st.integers(0, 2), min_size=1, max_size=6)
+
+
+@given(seed=seeds, shape=shapes)
+def test_projection_subordinates_never_counteract_dominants(seed: int, shape: list[int]) -> None:
+    rng = np.random.default_rng(seed)
+    tree = random_tree(rng, shape)
+    res = evaluate_tree(tree, rng.normal(size=N), 0.0, Mode.PROJECTION)
+    for m in res.members:
+        for d in m.dominants:
+            g = res.members[d].evaluation.gradient
+            assert g @ m.step <= 1e-10 * (1 + np.linalg.norm(g) * np.linalg.norm(m.step))
+
+
+@given(seed=seeds, shape=shapes)
+def test_search_subordinates_never_increase_dominants_exactly(seed: int, shape: list[int]) -> None:
+    rng = np.random.default_rng(seed)
+    tree = random_tree(rng, shape)
+    q = rng.normal(size=N)
+    res = evaluate_tree(tree, q, 0.0, Mode.SEARCH, dt=0.05, tolerance=0.0)
+    for m in res.members:
+        for d in m.dominants:
+            dom = res.members[d]
+            change = dom.controller.potential_at(q + 0.05 * m.step) - dom.evaluation.potential
+            assert change <= 0.0
+
+
+@given(seed=seeds, shape=shapes)
+def test_nullspace_subordinates_stay_in_dominants_nullspace(seed: int, shape: list[int]) -> None:
+    rng = np.random.default_rng(seed)
+    tree = random_tree(rng, shape)
+    res = evaluate_tree(tree, rng.normal(size=N), 0.0, Mode.NULLSPACE)
+    for m in res.members:
+        for d in m.dominants:
+            J = res.members[d].evaluation.task_jacobian
+            assert np.allclose(J @ m.step, 0.0, atol=1e-9 * (1 + np.linalg.norm(m.evaluation.step)))
+
+
+@given(seed=seeds)
+def test_concurrency_is_commutative_and_associative_exactly(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    a, b, c = (Leaf(Quadratic(rng, x)) for x in "abc")
+    q = rng.normal(size=N)
+    for mode in Mode:
+        ab = evaluate_tree(Concurrent((a, b)), q, 0.0, mode).command
+        ba = evaluate_tree(Concurrent((b, a)), q, 0.0, mode).command
+        assert np.array_equal(ab, ba)
+        left = evaluate_tree(Concurrent((Concurrent((a, b)), c)), q, 0.0, mode).command
+        right = evaluate_tree(Concurrent((a, Concurrent((b, c)))), q, 0.0, mode).command
+        flat = evaluate_tree(Concurrent((c, a, b)), q, 0.0, mode).command
+        assert np.array_equal(left, right) and np.array_equal(left, flat)
+
+
+@given(seed=seeds)
+def test_zero_gradient_dominant_leaves_subordinate_alone(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    a = Leaf(Quadratic(rng, "a"))
+    b = Leaf(Quadratic(rng, "b", zero=True))
+    q = rng.normal(size=N)
+    for mode in (Mode.PROJECTION, Mode.NULLSPACE):
+        alone = evaluate_tree(a, q, 0.0, mode).command
+        assert np.allclose(evaluate_tree(SubjectTo(a, b), q, 0.0, mode).command, alone)
+
+
+@given(seed=seeds, shape=shapes)
+def test_subject_to_never_changes_the_dominant(seed: int, shape: list[int]) -> None:
+    rng = np.random.default_rng(seed)
+    a, b = random_tree(rng, shape), random_tree(rng, shape[::-1])
+    q = rng.normal(size=N)
+    for mode in Mode:
+        alone = evaluate_tree(b, q, 0.0, mode)
+        composed = evaluate_tree(SubjectTo(a, b), q, 0.0, mode)
+        for x, y in zip(alone.members, composed.members, strict=False):
+            assert x.controller is y.controller and np.array_equal(x.step, y.step)
+
+
+@given(seed=seeds, shape=shapes)
+def test_converged_only_when_every_member_is_settled(seed: int, shape: list[int]) -> None:
+    rng = np.random.default_rng(seed)
+    tree = random_tree(rng, shape, zero_p=0.3)
+    res = evaluate_tree(tree, rng.normal(size=N), 0.0, Mode.PROJECTION, tolerance=1e-6)
+    if res.status is Status.CONVERGED:
+        for m in res.members:
+            assert m.evaluation.status is Status.CONVERGED or m.improvement <= 1e-6
+            assert m.evaluation.status is Status.CONVERGED or not m.controller.seeks_goal
+
+
+def test_holding_dominant_pins_its_task() -> None:
+    """At a dominant's minimum its gradient is zero; holding keeps a subordinate off its task."""
+
+    class Holder(Controller):
+        label, outputs, seeks_goal = "hold", np.array([0]), True
+
+        def potential_at(self, q):
+            return float(0.5 * q[0] ** 2)
+
+        def evaluate(self, q, time):
+            J = np.zeros((1, N))
+            J[0, 0] = 1.0
+            return Evaluation(
+                0.0, np.zeros(N), np.zeros(N), Status.CONVERGED, task_jacobian=J, holding=True
+            )
+
+    class Pusher(Controller):
+        label, outputs, seeks_goal = "push", np.arange(N), False
+
+        def potential_at(self, q):
+            return 0.0
+
+        def evaluate(self, q, time):
+            return Evaluation(0.0, -np.ones(N), np.ones(N))
+
+    res = evaluate_tree(SubjectTo(Leaf(Pusher()), Leaf(Holder())), np.zeros(N), 0.0)
+    sub = res.members[1]
+    assert sub.step[0] == 0.0 and np.allclose(sub.step[1:], 1.0)
+
+
+def test_a_failed_member_fails_the_composite_with_its_reason() -> None:
+    class Broken(Controller):
+        label, outputs = "H^<Base>φ(B)", np.array([0])
+
+        def potential_at(self, q):
+            return 1.0
+
+        def evaluate(self, q, time):
+            return Evaluation(1.0, np.zeros(N), np.zeros(N), Status.FAILED, "goal unreachable")
+
+    rng = np.random.default_rng(1)
+    res = evaluate_tree(SubjectTo(Leaf(Quadratic(rng, "a")), Leaf(Broken())), np.zeros(N), 0.0)
+    assert res.status is Status.FAILED and res.reason == "H^<Base>φ(B): goal unreachable"
