@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from cbdsl.composition.tree import Concurrent, Leaf, Mode, SubjectTo, evaluate_tree
-from cbdsl.controllers.controller import Controller, Evaluation, Status
+from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 
 N = 6  # control coordinates
 
@@ -29,7 +29,8 @@ class Quadratic(Controller):
         d = q - self.c
         return float(0.5 * d @ self.A @ d)
 
-    def evaluate(self, q: np.ndarray, time: float) -> Evaluation:
+    def evaluate(self, obs: Observation) -> Evaluation:
+        q = obs.q
         g = self.A @ (q - self.c)
         step = np.zeros(N)
         step[self.outputs] = -g[self.outputs]
@@ -74,7 +75,7 @@ shapes = st.lists(st.integers(0, 2), min_size=1, max_size=6)
 def test_projection_subordinates_never_counteract_dominants(seed: int, shape: list[int]) -> None:
     rng = np.random.default_rng(seed)
     tree = random_tree(rng, shape)
-    res = evaluate_tree(tree, rng.normal(size=N), 0.0, Mode.PROJECTION)
+    res = evaluate_tree(tree, Observation(rng.normal(size=N)), Mode.PROJECTION)
     for m in res.members:
         for d in m.dominants:
             g = res.members[d].evaluation.gradient
@@ -86,7 +87,7 @@ def test_search_subordinates_never_increase_dominants_exactly(seed: int, shape: 
     rng = np.random.default_rng(seed)
     tree = random_tree(rng, shape)
     q = rng.normal(size=N)
-    res = evaluate_tree(tree, q, 0.0, Mode.SEARCH, dt=0.05, tolerance=0.0)
+    res = evaluate_tree(tree, Observation(q), Mode.SEARCH, dt=0.05, tolerance=0.0)
     for m in res.members:
         for d in m.dominants:
             dom = res.members[d]
@@ -98,7 +99,7 @@ def test_search_subordinates_never_increase_dominants_exactly(seed: int, shape: 
 def test_nullspace_subordinates_stay_in_dominants_nullspace(seed: int, shape: list[int]) -> None:
     rng = np.random.default_rng(seed)
     tree = random_tree(rng, shape)
-    res = evaluate_tree(tree, rng.normal(size=N), 0.0, Mode.NULLSPACE)
+    res = evaluate_tree(tree, Observation(rng.normal(size=N)), Mode.NULLSPACE)
     for m in res.members:
         for d in m.dominants:
             J = res.members[d].evaluation.task_jacobian
@@ -111,12 +112,12 @@ def test_concurrency_is_commutative_and_associative_exactly(seed: int) -> None:
     a, b, c = (Leaf(Quadratic(rng, x)) for x in "abc")
     q = rng.normal(size=N)
     for mode in Mode:
-        ab = evaluate_tree(Concurrent((a, b)), q, 0.0, mode).command
-        ba = evaluate_tree(Concurrent((b, a)), q, 0.0, mode).command
+        ab = evaluate_tree(Concurrent((a, b)), Observation(q), mode).command
+        ba = evaluate_tree(Concurrent((b, a)), Observation(q), mode).command
         assert np.array_equal(ab, ba)
-        left = evaluate_tree(Concurrent((Concurrent((a, b)), c)), q, 0.0, mode).command
-        right = evaluate_tree(Concurrent((a, Concurrent((b, c)))), q, 0.0, mode).command
-        flat = evaluate_tree(Concurrent((c, a, b)), q, 0.0, mode).command
+        left = evaluate_tree(Concurrent((Concurrent((a, b)), c)), Observation(q), mode).command
+        right = evaluate_tree(Concurrent((a, Concurrent((b, c)))), Observation(q), mode).command
+        flat = evaluate_tree(Concurrent((c, a, b)), Observation(q), mode).command
         assert np.array_equal(left, right) and np.array_equal(left, flat)
 
 
@@ -127,8 +128,8 @@ def test_zero_gradient_dominant_leaves_subordinate_alone(seed: int) -> None:
     b = Leaf(Quadratic(rng, "b", zero=True))
     q = rng.normal(size=N)
     for mode in (Mode.PROJECTION, Mode.NULLSPACE):
-        alone = evaluate_tree(a, q, 0.0, mode).command
-        assert np.allclose(evaluate_tree(SubjectTo(a, b), q, 0.0, mode).command, alone)
+        alone = evaluate_tree(a, Observation(q), mode).command
+        assert np.allclose(evaluate_tree(SubjectTo(a, b), Observation(q), mode).command, alone)
 
 
 @given(seed=seeds, shape=shapes)
@@ -137,8 +138,8 @@ def test_subject_to_never_changes_the_dominant(seed: int, shape: list[int]) -> N
     a, b = random_tree(rng, shape), random_tree(rng, shape[::-1])
     q = rng.normal(size=N)
     for mode in Mode:
-        alone = evaluate_tree(b, q, 0.0, mode)
-        composed = evaluate_tree(SubjectTo(a, b), q, 0.0, mode)
+        alone = evaluate_tree(b, Observation(q), mode)
+        composed = evaluate_tree(SubjectTo(a, b), Observation(q), mode)
         for x, y in zip(alone.members, composed.members, strict=False):
             assert x.controller is y.controller and np.array_equal(x.step, y.step)
 
@@ -147,7 +148,7 @@ def test_subject_to_never_changes_the_dominant(seed: int, shape: list[int]) -> N
 def test_converged_only_when_every_member_is_settled(seed: int, shape: list[int]) -> None:
     rng = np.random.default_rng(seed)
     tree = random_tree(rng, shape, zero_p=0.3)
-    res = evaluate_tree(tree, rng.normal(size=N), 0.0, Mode.PROJECTION, tolerance=1e-6)
+    res = evaluate_tree(tree, Observation(rng.normal(size=N)), Mode.PROJECTION, tolerance=1e-6)
     if res.status is Status.CONVERGED:
         for m in res.members:
             assert m.evaluation.status is Status.CONVERGED or m.improvement <= 1e-6
@@ -163,7 +164,7 @@ def test_holding_dominant_pins_its_task() -> None:
         def potential_at(self, q):
             return float(0.5 * q[0] ** 2)
 
-        def evaluate(self, q, time):
+        def evaluate(self, obs):
             J = np.zeros((1, N))
             J[0, 0] = 1.0
             return Evaluation(
@@ -176,10 +177,10 @@ def test_holding_dominant_pins_its_task() -> None:
         def potential_at(self, q):
             return 0.0
 
-        def evaluate(self, q, time):
+        def evaluate(self, obs):
             return Evaluation(0.0, -np.ones(N), np.ones(N))
 
-    res = evaluate_tree(SubjectTo(Leaf(Pusher()), Leaf(Holder())), np.zeros(N), 0.0)
+    res = evaluate_tree(SubjectTo(Leaf(Pusher()), Leaf(Holder())), Observation(np.zeros(N)))
     sub = res.members[1]
     assert sub.step[0] == 0.0 and np.allclose(sub.step[1:], 1.0)
 
@@ -191,9 +192,11 @@ def test_a_failed_member_fails_the_composite_with_its_reason() -> None:
         def potential_at(self, q):
             return 1.0
 
-        def evaluate(self, q, time):
+        def evaluate(self, obs):
             return Evaluation(1.0, np.zeros(N), np.zeros(N), Status.FAILED, "goal unreachable")
 
     rng = np.random.default_rng(1)
-    res = evaluate_tree(SubjectTo(Leaf(Quadratic(rng, "a")), Leaf(Broken())), np.zeros(N), 0.0)
+    res = evaluate_tree(
+        SubjectTo(Leaf(Quadratic(rng, "a")), Leaf(Broken())), Observation(np.zeros(N))
+    )
     assert res.status is Status.FAILED and res.reason == "H^<Base>φ(B): goal unreachable"

@@ -36,7 +36,7 @@ from cbdsl.composition.constraints import (
     project_to_cone,
     project_to_nullspace,
 )
-from cbdsl.controllers.controller import Controller, Evaluation, Status
+from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 
 __all__ = [
     "CompositeResult",
@@ -202,13 +202,12 @@ def _visit(node: Node, doms: tuple[int, ...], tick: _Tick) -> tuple[int, ...]:
 
 def evaluate_tree(
     node: Node,
-    q: np.ndarray,
-    time: float,
+    obs: Observation,
     mode: Mode = Mode.PROJECTION,
     dt: float = 0.05,
     tolerance: float = 1e-6,
 ) -> CompositeResult:
-    """One tick of a concurrent composition at configuration ``q`` and ``time`` [s].
+    """One tick of a concurrent composition for the observation ``obs``.
 
     ``dt`` [s] is the control period (search mode tests candidates at
     ``q + step·dt``); ``tolerance`` is the potential change per second below
@@ -217,9 +216,8 @@ def evaluate_tree(
     reached it; it fails when any member fails.
     """
     node = _flatten(node)
-    q = np.asarray(q, dtype=float)
-    evaluations = {id(c): c.evaluate(q, time) for c in leaves(node)}
-    tick = _Tick(q, Mode(mode), dt, tolerance, evaluations, [])
+    evaluations = {id(c): c.evaluate(obs) for c in leaves(node)}
+    tick = _Tick(np.asarray(obs.q, dtype=float), Mode(mode), dt, tolerance, evaluations, [])
     _visit(node, (), tick)
     members = tuple(tick.members)
     steps = np.array([m.step for m in members])

@@ -1,5 +1,5 @@
 """The control basis: the controller interface and the built-in controller types."""
 
-from cbdsl.controllers.controller import Controller, Evaluation, Status
+from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 
-__all__ = ["Controller", "Evaluation", "Status"]
+__all__ = ["Controller", "Evaluation", "Observation", "Status"]

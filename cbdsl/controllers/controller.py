@@ -21,13 +21,28 @@ from enum import StrEnum
 
 import numpy as np
 
-__all__ = ["Controller", "Evaluation", "Status"]
+__all__ = ["Controller", "Evaluation", "Observation", "Status"]
 
 
 class Status(StrEnum):
     RUNNING = "running"
     CONVERGED = "converged"
     FAILED = "failed"
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """What the controllers see in one tick: the measured configuration and the gripper's sensing.
+
+    ``q`` is in control coordinates; ``time`` [s]; ``holding`` names the object
+    between the fingers (contact sensing), ``closed_on_nothing`` says the gripper
+    closed fully on nothing.
+    """
+
+    q: np.ndarray
+    time: float = 0.0
+    holding: str | None = None
+    closed_on_nothing: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,8 +89,8 @@ class Controller(ABC):
     seeks_goal: bool = True
 
     @abstractmethod
-    def evaluate(self, q: np.ndarray, time: float) -> Evaluation:
-        """Potential, gradient, step and status at configuration ``q`` at ``time`` [s]."""
+    def evaluate(self, obs: Observation) -> Evaluation:
+        """Potential, gradient, step and status for what is observed now."""
 
     @abstractmethod
     def potential_at(self, q: np.ndarray) -> float:
@@ -87,7 +102,7 @@ class Controller(ABC):
             return evaluation.candidates
         return evaluation.step[None, :]
 
-    def activate(self, q: np.ndarray, time: float) -> None:  # noqa: B027 - optional hook
+    def activate(self, obs: Observation) -> None:  # noqa: B027 - optional hook
         """Called when the step holding this controller becomes active."""
 
     def halt(self) -> None:  # noqa: B027 - optional hook
