@@ -1,0 +1,182 @@
+"""Forward kinematics, Jacobians and Yoshikawa's manipulability, in control coordinates.
+
+:class:`Kinematics` wraps one Pinocchio model and one reused ``Data``: a frame's
+world pose, its world-aligned 6×n Jacobian (linear rows first, then angular, as
+Pinocchio's ``LOCAL_WORLD_ALIGNED``) over any subset of the control coordinates,
+and the manipulability with its gradient.
+
+**Manipulability** (thesis section 3.2.1) is w = √det(J Jᵀ) for the translational
+(3×n) Jacobian J of a frame over the bound coordinates; with fewer coordinates than
+rows it is √det(Jᵀ J), the product of J's singular values either way.
+
+**Its gradient is analytic.** In world-aligned coordinates every control
+coordinate is a revolute or prismatic joint of one serial chain to the frame (the
+base's x and y are prismatic along the world axes, θ revolute about the world z).
+With ``Jv`` and ``Jω`` the linear and angular columns, the derivative of the
+linear column ``i`` with respect to coordinate ``k`` is
+
+    ∂Jv_i/∂q_k = Jω_k × Jv_i   when k is i or one of its ancestors,
+    ∂Jv_i/∂q_k = Jω_i × Jv_k   otherwise,
+
+(for revolute axes z this is the familiar z_k × J_i and z_i × J_k; prismatic columns
+have Jω = 0). With the singular value decomposition J = U Σ Vᵀ, w = Π σ_j and
+∂w/∂q_k = Σ_i (Π_{j≠i} σ_j) u_iᵀ (∂J/∂q_k) v_i, which equals w·tr(J⁺ ∂J/∂q_k) where J
+has full rank and stays finite at singularities. Both kernels are numba-compiled; a
+warm evaluation takes a few microseconds (``cbdsl bench --only robot``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+__all__ = [
+    "FrameKinematics",
+    "Kinematics",
+    "manipulability",
+    "manipulability_gradient",
+]
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@njit(cache=True)
+def _manipulability(Jv):  # pragma: no cover - compiled
+    m, n = Jv.shape
+    A = Jv @ Jv.T if n >= m else Jv.T @ Jv
+    d = np.linalg.det(A)
+    return np.sqrt(d) if d > 0.0 else 0.0
+
+
+@njit(cache=True)
+def _manipulability_gradient(Jv, Jw, before):  # pragma: no cover - compiled
+    n = Jv.shape[1]
+    U, s, Vt = np.linalg.svd(Jv, full_matrices=False)
+    r = s.shape[0]
+    w = 1.0
+    for i in range(r):
+        w *= s[i]
+    coef = np.ones(r)
+    for i in range(r):
+        for j in range(r):
+            if j != i:
+                coef[i] *= s[j]
+    G = np.zeros((3, n))  # Σ_i coef_i u_i v_iᵀ
+    for i in range(r):
+        for a in range(3):
+            ua = U[a, i] * coef[i]
+            for c in range(n):
+                G[a, c] += ua * Vt[i, c]
+    grad = np.zeros(n)
+    for k in range(n):
+        acc = 0.0
+        for i in range(n):
+            if before[k, i]:
+                ax, ay, az = Jw[0, k], Jw[1, k], Jw[2, k]
+                bx, by, bz = Jv[0, i], Jv[1, i], Jv[2, i]
+            else:
+                ax, ay, az = Jw[0, i], Jw[1, i], Jw[2, i]
+                bx, by, bz = Jv[0, k], Jv[1, k], Jv[2, k]
+            acc += (ay * bz - az * by) * G[0, i]
+            acc += (az * bx - ax * bz) * G[1, i]
+            acc += (ax * by - ay * bx) * G[2, i]
+        grad[k] = acc
+    return w, grad
+
+
+def manipulability(Jv: np.ndarray) -> float:
+    """w = √det(J Jᵀ) of a translational Jacobian (√det(Jᵀ J) with fewer columns than rows)."""
+    return float(_manipulability(np.ascontiguousarray(Jv, dtype=np.float64)))
+
+
+def manipulability_gradient(J: np.ndarray, before: np.ndarray) -> tuple[float, np.ndarray]:
+    """(w, ∂w/∂q) from a 6×n world-aligned Jacobian of a serial chain.
+
+    ``before[k, i]`` says whether coordinate ``k`` is coordinate ``i`` or one of its
+    ancestors along the chain (see the module docstring).
+    """
+    J = np.asarray(J, dtype=np.float64)
+    Jv = np.ascontiguousarray(J[:3])
+    Jw = np.ascontiguousarray(J[3:])
+    w, grad = _manipulability_gradient(Jv, Jw, np.ascontiguousarray(before, dtype=np.bool_))
+    return float(w), grad
+
+
+@dataclass(frozen=True, eq=False)
+class FrameKinematics:
+    """One frame at one configuration: world position [m], rotation, 6×n Jacobian.
+
+    ``dofs`` are the control coordinates the Jacobian's columns belong to.
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+    jacobian: np.ndarray
+    dofs: np.ndarray
+
+
+class Kinematics:
+    """Kinematics of one Pinocchio model in control coordinates (one reused ``Data``).
+
+    Not thread-safe: use one instance per thread. ``coords`` is a
+    :class:`~cbdsl.robot.coordinates.CoordinateMap`; ``before`` is the n×n ancestry
+    relation over control coordinates used by the gradient.
+    """
+
+    def __init__(self, model: pin.Model, coords, before: np.ndarray) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.coords = coords
+        self.before = np.ascontiguousarray(before, dtype=np.bool_)
+        self._before_cache: dict[bytes, np.ndarray] = {}
+
+    def _jacobian_full(self, q: np.ndarray, frame_id: int) -> np.ndarray:
+        q_pin = self.coords.to_pinocchio(q)
+        J_pin = pin.computeFrameJacobian(self.model, self.data, q_pin, frame_id, _LWA)
+        theta = float(q[2]) if self.coords.has_base else 0.0
+        return self.coords.jacobian(J_pin, theta)
+
+    def pose(self, q: np.ndarray, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
+        """World position [m] and rotation matrix of a frame."""
+        q_pin = self.coords.to_pinocchio(q)
+        pin.forwardKinematics(self.model, self.data, q_pin)
+        M = pin.updateFramePlacement(self.model, self.data, frame_id)
+        return M.translation.copy(), M.rotation.copy()
+
+    def frame_kinematics(self, q: np.ndarray, frame_id: int, dofs: np.ndarray) -> FrameKinematics:
+        """Position, rotation and 6×len(dofs) Jacobian of a frame, in one pass."""
+        J = self._jacobian_full(q, frame_id)
+        M = self.data.oMf[frame_id]
+        return FrameKinematics(
+            position=M.translation.copy(),
+            rotation=M.rotation.copy(),
+            jacobian=J[:, dofs],
+            dofs=dofs,
+        )
+
+    def jacobian(self, q: np.ndarray, frame_id: int, dofs: np.ndarray) -> np.ndarray:
+        """The frame's 6×len(dofs) world-aligned Jacobian (linear rows, then angular)."""
+        return self._jacobian_full(q, frame_id)[:, dofs]
+
+    def manipulability(self, q: np.ndarray, frame_id: int, dofs: np.ndarray) -> float:
+        """w of the frame's translational Jacobian over ``dofs``."""
+        J = self._jacobian_full(q, frame_id)
+        return float(_manipulability(np.ascontiguousarray(J[:3, dofs])))
+
+    def manipulability_gradient(
+        self, q: np.ndarray, frame_id: int, dofs: np.ndarray
+    ) -> tuple[float, np.ndarray]:
+        """(w, ∂w/∂q[dofs]) for the frame's translational Jacobian over ``dofs``."""
+        J = self._jacobian_full(q, frame_id)[:, dofs]
+        key = dofs.tobytes()
+        before = self._before_cache.get(key)
+        if before is None:
+            before = np.ascontiguousarray(self.before[np.ix_(dofs, dofs)])
+            self._before_cache[key] = before
+        w, grad = _manipulability_gradient(
+            np.ascontiguousarray(J[:3]), np.ascontiguousarray(J[3:]), before
+        )
+        return float(w), grad
