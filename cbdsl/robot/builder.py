@@ -208,6 +208,8 @@ class _Builder:
                 jm = model.joints[model.getJointId(name)]
                 if jm.nq == 1:
                     locked[name] = float(q_ref[jm.idx_q])
+                elif jm.nq == 2 and jm.nv == 1:
+                    locked[name] = math.atan2(q_ref[jm.idx_q + 1], q_ref[jm.idx_q])
         if not to_lock:
             return model, locked
         return pin.buildReducedModel(model, to_lock, q_ref), locked
