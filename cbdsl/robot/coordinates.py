@@ -12,6 +12,13 @@ A joint-driven coordinate is affine in the joint position: ``q_pin = q·scale +
 offset`` (scale 1, offset 0 for arm joints; the gripper opening [m] may drive a
 revolute jaw). A coordinate without a joint (a gripper with no URDF joint) has no
 kinematic effect: its Jacobian column is zero.
+
+Jacobian columns for the base's world-frame ẋ and ẏ are constant, (1, 0, 0, 0, 0,
+0) and (0, 1, 0, 0, 0, 0), for every frame that moves with the base, and θ̇'s is
+Pinocchio's ω column; so a selection of columns is one gather and product plus at
+most two unit entries (:class:`ColumnSelection`). Both conversions are small numba
+kernels: they run once per controller evaluation, where numpy's per-operation
+overhead would dominate.
 """
 
 from __future__ import annotations
@@ -20,8 +27,52 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-__all__ = ["CoordinateMap"]
+__all__ = ["ColumnSelection", "CoordinateMap"]
+
+
+@njit(cache=True)
+def _to_pinocchio(q, template, joint_ctrl, joint_q, scale, offset, base_q):  # pragma: no cover
+    out = template.copy()
+    for i in range(joint_ctrl.shape[0]):
+        out[joint_q[i]] = q[joint_ctrl[i]] * scale[i] + offset[i]
+    if base_q >= 0:
+        out[base_q] = q[0]
+        out[base_q + 1] = q[1]
+        out[base_q + 2] = np.cos(q[2])
+        out[base_q + 3] = np.sin(q[2])
+    return out
+
+
+@njit(cache=True)
+def _columns(J_pin, src, scale, unit_x, unit_y):  # pragma: no cover
+    k = src.shape[0]
+    out = np.empty((6, k))
+    for r in range(6):
+        for c in range(k):
+            out[r, c] = J_pin[r, src[c]] * scale[c]
+    if unit_x >= 0:
+        out[0, unit_x] = 1.0
+    if unit_y >= 0:
+        out[1, unit_y] = 1.0
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class ColumnSelection:
+    """How to build the Jacobian columns of some control coordinates from Pinocchio's.
+
+    Column ``c`` is Pinocchio's column ``src[c]`` times ``scale[c]``; the base's x and y
+    (scale 0) get a unit entry at positions ``unit_x`` and ``unit_y`` (``-1``: not
+    selected) when the frame moves with the base.
+    """
+
+    dofs: np.ndarray
+    src: np.ndarray
+    scale: np.ndarray
+    unit_x: int
+    unit_y: int
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,19 +108,17 @@ class CoordinateMap:
         return self.base_q >= 0
 
     def to_pinocchio(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Pinocchio's configuration for control coordinates ``q``."""
-        q = np.asarray(q, dtype=float)
+        """Pinocchio's configuration for control coordinates ``q`` (shape checked)."""
+        q = np.asarray(q, dtype=np.float64)
         if q.shape != (self.n,):
             raise ValueError(f"expected {self.n} control coordinates, got shape {q.shape}")
-        out = self.template.copy()
-        out[self.joint_q] = q[self.joint_ctrl] * self.scale + self.offset
-        if self.base_q >= 0:
-            b = self.base_q
-            out[b] = q[0]
-            out[b + 1] = q[1]
-            out[b + 2] = np.cos(q[2])
-            out[b + 3] = np.sin(q[2])
-        return out
+        return self.to_pinocchio_unchecked(q)
+
+    def to_pinocchio_unchecked(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`to_pinocchio` for a float64 vector already known to have n entries."""
+        return _to_pinocchio(
+            q, self.template, self.joint_ctrl, self.joint_q, self.scale, self.offset, self.base_q
+        )
 
     def from_pinocchio(self, q_pin: np.ndarray, gripper_default: float = 0.0) -> np.ndarray:
         """Control coordinates of a Pinocchio configuration.
@@ -85,19 +134,29 @@ class CoordinateMap:
             out[2] = np.arctan2(q_pin[b + 3], q_pin[b + 2])
         return out
 
-    def jacobian(self, J_pin: np.ndarray, theta: float) -> np.ndarray:
-        """The 6×n control-coordinate Jacobian from Pinocchio's 6×nv one.
-
-        ``theta`` is the base heading [rad]: Pinocchio's planar columns are for the
-        base-frame velocity (vx, vy); world (ẋ, ẏ) is that rotated by θ.
-        """
-        out = np.zeros((6, self.n))
-        out[:, self.joint_ctrl] = J_pin[:, self.joint_v] * self.scale
+    def select(self, dofs: np.ndarray) -> ColumnSelection:
+        """The :class:`ColumnSelection` for control coordinates ``dofs`` (an index array)."""
+        dofs = np.asarray(dofs, dtype=np.int64).reshape(-1)
+        if dofs.size and (dofs.min() < 0 or dofs.max() >= self.n):
+            raise ValueError(f"control indices must lie in 0…{self.n - 1}, not {dofs.tolist()}")
+        src = np.zeros(self.n, dtype=np.int64)
+        scale = np.zeros(self.n)
+        src[self.joint_ctrl] = self.joint_v
+        scale[self.joint_ctrl] = self.scale
         if self.base_v >= 0:
-            c, s = np.cos(theta), np.sin(theta)
-            jx = J_pin[:, self.base_v]
-            jy = J_pin[:, self.base_v + 1]
-            out[:, 0] = c * jx - s * jy
-            out[:, 1] = s * jx + c * jy
-            out[:, 2] = J_pin[:, self.base_v + 2]
-        return out
+            src[2] = self.base_v + 2
+            scale[2] = 1.0
+        where = {int(d): c for c, d in enumerate(dofs)}
+        return ColumnSelection(
+            dofs=dofs,
+            src=src[dofs],
+            scale=scale[dofs],
+            unit_x=where.get(0, -1) if self.base_v >= 0 else -1,
+            unit_y=where.get(1, -1) if self.base_v >= 0 else -1,
+        )
+
+    @staticmethod
+    def columns(J_pin: np.ndarray, sel: ColumnSelection, moves_with_base: bool) -> np.ndarray:
+        """The 6×len(sel.dofs) control-coordinate Jacobian from Pinocchio's 6×nv one."""
+        ux, uy = (sel.unit_x, sel.unit_y) if moves_with_base else (-1, -1)
+        return _columns(J_pin, sel.src, sel.scale, ux, uy)

@@ -27,11 +27,13 @@ warm evaluation takes a few microseconds (``cbdsl bench --only robot``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numba import njit
+
+from cbdsl.robot.coordinates import ColumnSelection, CoordinateMap
 
 __all__ = [
     "FrameKinematics",
@@ -46,8 +48,23 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 @njit(cache=True)
 def _manipulability(Jv):  # pragma: no cover - compiled
     m, n = Jv.shape
-    A = Jv @ Jv.T if n >= m else Jv.T @ Jv
-    d = np.linalg.det(A)
+    if m == 3 and n >= 3:  # the usual case: det of the 3×3 J Jᵀ, written out
+        a = np.zeros((3, 3))
+        for r in range(3):
+            for c in range(r, 3):
+                acc = 0.0
+                for k in range(n):
+                    acc += Jv[r, k] * Jv[c, k]
+                a[r, c] = acc
+                a[c, r] = acc
+        d = (
+            a[0, 0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1])
+            - a[0, 1] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0])
+            + a[0, 2] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0])
+        )
+    else:
+        A = Jv @ Jv.T if n >= m else Jv.T @ Jv
+        d = np.linalg.det(A)
     return np.sqrt(d) if d > 0.0 else 0.0
 
 
@@ -105,8 +122,7 @@ def manipulability_gradient(J: np.ndarray, before: np.ndarray) -> tuple[float, n
     return float(w), grad
 
 
-@dataclass(frozen=True, eq=False)
-class FrameKinematics:
+class FrameKinematics(NamedTuple):
     """One frame at one configuration: world position [m], rotation, 6×n Jacobian.
 
     ``dofs`` are the control coordinates the Jacobian's columns belong to.
@@ -123,60 +139,61 @@ class Kinematics:
 
     Not thread-safe: use one instance per thread. ``coords`` is a
     :class:`~cbdsl.robot.coordinates.CoordinateMap`; ``before`` is the n×n ancestry
-    relation over control coordinates used by the gradient.
+    relation over control coordinates used by the gradient. ``q`` arguments must be
+    float64 vectors of the n control coordinates (:class:`~cbdsl.robot.model.RobotModel`
+    checks them); ``dofs`` arguments are integer index arrays into them.
     """
 
-    def __init__(self, model: pin.Model, coords, before: np.ndarray) -> None:
+    def __init__(self, model: pin.Model, coords: CoordinateMap, before: np.ndarray) -> None:
         self.model = model
         self.data = model.createData()
         self.coords = coords
         self.before = np.ascontiguousarray(before, dtype=np.bool_)
-        self._before_cache: dict[bytes, np.ndarray] = {}
+        self._moves_with_base = [coords.has_base and f.parentJoint != 0 for f in model.frames]
+        self._selections: dict[bytes, tuple[ColumnSelection, np.ndarray]] = {}
 
-    def _jacobian_full(self, q: np.ndarray, frame_id: int) -> np.ndarray:
-        q_pin = self.coords.to_pinocchio(q)
+    def _selection(self, dofs: np.ndarray) -> tuple[ColumnSelection, np.ndarray]:
+        key = dofs.tobytes()
+        hit = self._selections.get(key)
+        if hit is None:
+            before = np.ascontiguousarray(self.before[np.ix_(dofs, dofs)])
+            hit = (self.coords.select(dofs), before)
+            self._selections[key] = hit
+        return hit
+
+    def _jacobian(self, q: np.ndarray, frame_id: int, sel: ColumnSelection) -> np.ndarray:
+        q_pin = self.coords.to_pinocchio_unchecked(q)
         J_pin = pin.computeFrameJacobian(self.model, self.data, q_pin, frame_id, _LWA)
-        theta = float(q[2]) if self.coords.has_base else 0.0
-        return self.coords.jacobian(J_pin, theta)
+        return CoordinateMap.columns(J_pin, sel, self._moves_with_base[frame_id])
 
     def pose(self, q: np.ndarray, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
         """World position [m] and rotation matrix of a frame."""
-        q_pin = self.coords.to_pinocchio(q)
+        q_pin = self.coords.to_pinocchio_unchecked(q)
         pin.forwardKinematics(self.model, self.data, q_pin)
-        M = pin.updateFramePlacement(self.model, self.data, frame_id)
-        return M.translation.copy(), M.rotation.copy()
+        H = pin.updateFramePlacement(self.model, self.data, frame_id).homogeneous
+        return H[:3, 3], H[:3, :3]
 
     def frame_kinematics(self, q: np.ndarray, frame_id: int, dofs: np.ndarray) -> FrameKinematics:
         """Position, rotation and 6×len(dofs) Jacobian of a frame, in one pass."""
-        J = self._jacobian_full(q, frame_id)
-        M = self.data.oMf[frame_id]
-        return FrameKinematics(
-            position=M.translation.copy(),
-            rotation=M.rotation.copy(),
-            jacobian=J[:, dofs],
-            dofs=dofs,
-        )
+        sel, _ = self._selection(dofs)
+        J = self._jacobian(q, frame_id, sel)
+        H = self.data.oMf[frame_id].homogeneous
+        return FrameKinematics(position=H[:3, 3], rotation=H[:3, :3], jacobian=J, dofs=sel.dofs)
 
     def jacobian(self, q: np.ndarray, frame_id: int, dofs: np.ndarray) -> np.ndarray:
         """The frame's 6×len(dofs) world-aligned Jacobian (linear rows, then angular)."""
-        return self._jacobian_full(q, frame_id)[:, dofs]
+        return self._jacobian(q, frame_id, self._selection(dofs)[0])
 
     def manipulability(self, q: np.ndarray, frame_id: int, dofs: np.ndarray) -> float:
         """w of the frame's translational Jacobian over ``dofs``."""
-        J = self._jacobian_full(q, frame_id)
-        return float(_manipulability(np.ascontiguousarray(J[:3, dofs])))
+        J = self._jacobian(q, frame_id, self._selection(dofs)[0])
+        return float(_manipulability(J[:3]))
 
     def manipulability_gradient(
         self, q: np.ndarray, frame_id: int, dofs: np.ndarray
     ) -> tuple[float, np.ndarray]:
         """(w, ∂w/∂q[dofs]) for the frame's translational Jacobian over ``dofs``."""
-        J = self._jacobian_full(q, frame_id)[:, dofs]
-        key = dofs.tobytes()
-        before = self._before_cache.get(key)
-        if before is None:
-            before = np.ascontiguousarray(self.before[np.ix_(dofs, dofs)])
-            self._before_cache[key] = before
-        w, grad = _manipulability_gradient(
-            np.ascontiguousarray(J[:3]), np.ascontiguousarray(J[3:]), before
-        )
+        sel, before = self._selection(dofs)
+        J = self._jacobian(q, frame_id, sel)
+        w, grad = _manipulability_gradient(J[:3], J[3:], before)
         return float(w), grad

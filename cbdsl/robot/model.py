@@ -78,6 +78,7 @@ class RobotModel:
         )
         self._base_frame_id = self._frame_ids[manip.base_frame] if manip.base_frame else 0
         self._dofs_cache: dict[object, np.ndarray] = {}
+        self._all_dofs = np.arange(self.nq, dtype=np.int64)
 
     @classmethod
     def from_file(cls, path: str | Path) -> RobotModel:
@@ -169,17 +170,19 @@ class RobotModel:
     def dofs(self, dofs: Dofs = None) -> np.ndarray:
         """Control indices for resource name(s) or indices; ``None`` means every coordinate."""
         if dofs is None:
-            return np.arange(self.nq)
+            return self._all_dofs
+        if isinstance(dofs, np.ndarray) and dofs.dtype == np.int64:
+            return dofs  # checked when Kinematics first selects these columns
         key = dofs if isinstance(dofs, str) else tuple(np.asarray(dofs).tolist())
         hit = self._dofs_cache.get(key)
         if hit is not None:
             return hit
         if isinstance(dofs, str):
-            out = np.array(self.resource(dofs).indices, dtype=int)
+            out = np.array(self.resource(dofs).indices, dtype=np.int64)
         elif len(key) and all(isinstance(d, str) for d in key):
-            out = np.array([i for d in key for i in self.resource(d).indices], dtype=int)
+            out = np.array([i for d in key for i in self.resource(d).indices], dtype=np.int64)
         else:
-            out = np.asarray(key, dtype=int).reshape(-1)
+            out = np.asarray(key, dtype=np.int64).reshape(-1)
             if out.size and (out.min() < 0 or out.max() >= self.nq):
                 raise ValueError(f"control indices must lie in 0…{self.nq - 1}")
         self._dofs_cache[key] = out
@@ -217,7 +220,7 @@ class RobotModel:
     # -- kinematics --------------------------------------------------------------
 
     def _q(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
-        q = np.asarray(q, dtype=float)
+        q = np.asarray(q, dtype=np.float64)
         if q.shape != (self.nq,):
             raise ValueError(
                 f"{self.name} has {self.nq} control coordinates "
