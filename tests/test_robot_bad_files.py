@@ -202,6 +202,13 @@ def test_joints_out_of_chain_order(tmp_path: Path) -> None:
     assert "base to tip" in str(err)
 
 
+def test_gripper_joint_taken_from_the_arm(tmp_path: Path) -> None:
+    text = GOOD.replace("speed = 0.05", 'speed = 0.05\njoint = "theta5"\njoint_positions = [0, 1]')
+    err = fails(tmp_path, text)
+    assert "'theta5' is an arm joint" in str(err)
+    assert err.span is not None and err.span.line == line_of(text, 'joint = "theta5"')
+
+
 def test_neutral_outside_the_limits(tmp_path: Path) -> None:
     text = GOOD.replace(
         'base_frame = "manip_base"', 'base_frame = "manip_base"\nneutral = [0, 0, 4, 0, 0]'

@@ -144,6 +144,7 @@ class _Builder:
         """Joints some resource controls, each with the key that names it."""
         movable = self._movable(model)
         out: dict[str, KeyPath] = {}
+        kinds: dict[str, str] = {}
         for rname, spec in self.desc.resources.items():
             names: Sequence[str] = spec.joints or ()
             key: KeyPath = ("resources", rname, "joints")
@@ -163,6 +164,11 @@ class _Builder:
                         key,
                         f"joint {joint!r} is a {kind}; a resource can control only revolute "
                         "and prismatic joints with limits",
+                    )
+                if kinds.setdefault(joint, spec.kind) != spec.kind:
+                    raise self.file.error(
+                        key,
+                        f"joint {joint!r} is an arm joint; the gripper needs a joint of its own",
                     )
                 out.setdefault(joint, key)
         return out

@@ -305,7 +305,7 @@ class ResourceSpec(BaseModel):
 
     model_config = _FROZEN
 
-    kind: ResourceKind
+    kind: ResourceKind = Field(default=None, validate_default=True)  # type: ignore[assignment]
     aliases: tuple[Annotated[str, Field(pattern=_NAME)], ...] = ()
     sensor: str | None = Field(default=None, min_length=1)
     actuator: str | None = Field(default=None, min_length=1)
@@ -322,6 +322,17 @@ class ResourceSpec(BaseModel):
     speed: Positive | None = None
     joint: str | None = Field(default=None, min_length=1)
     joint_positions: tuple[float, float] | None = None
+
+    @field_validator("kind", mode="before")
+    @classmethod
+    def _kind_given(cls, value: Any) -> Any:
+        if value is None:
+            names = ", ".join(CANONICAL_KIND)
+            raise ValueError(
+                "only the resources named " + names + " have a kind by default; give kind = "
+                "'arm' (a subset of Manip's joints), 'base' or 'gripper'"
+            )
+        return value
 
     @field_validator(
         "frame",
