@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -276,145 +277,102 @@ class _Builder:
                 )
         return ids
 
+    def _check_base_frame(self, model: pin.Model) -> None:
+        if self.base_entry is None:
+            return
+        key = ("resources", self.base_entry[0], "frame")
+        fid = self._frame(model, self.base_frame, key)
+        if model.names[model.frames[fid].parentJoint] != ROOT_JOINT:
+            raise self.file.error(
+                key, f"frame {self.base_frame!r} does not move with the base's planar root joint"
+            )
+
+    def _lay_out_base(self, model: pin.Model, layout: _Layout) -> None:
+        if self.desc.base is None:
+            return
+        root = int(model.getJointId(ROOT_JOINT))
+        layout.base_q, layout.base_v = model.joints[root].idx_q, model.joints[root].idx_v
+        b = self.desc.base
+        speeds = (b.max_linear_velocity, b.max_linear_velocity, b.max_angular_velocity)
+        for k, (name, unit, speed) in enumerate(
+            zip(_BASE_COORDINATES, ("m", "m", "rad"), speeds, strict=True)
+        ):
+            layout.add(name, unit, -math.inf, math.inf, speed, 0.0, (root, k))
+
+    def _lay_out_arm(
+        self, model: pin.Model, arm_ids: list[int], layout: _Layout
+    ) -> tuple[int, ...]:
+        """Add the Manip joints; returns their control indices."""
+        assert self.manip.joints is not None
+        lower, upper, velocity = self._joint_limits(model, self.manip, self.manip_name)
+        neutral = (
+            np.array(self.manip.neutral) if self.manip.neutral is not None else (lower + upper) / 2
+        )
+        start = layout.n
+        for j, jid in enumerate(arm_ids):
+            name = self.manip.joints[j]
+            if not lower[j] <= neutral[j] <= upper[j]:
+                raise self.file.error(
+                    ("resources", self.manip_name, "neutral"),
+                    f"joint {name!r}: neutral {neutral[j]:g} lies outside "
+                    f"[{lower[j]:g}, {upper[j]:g}]",
+                )
+            jm = model.joints[jid]
+            unit = "m" if jm.shortname() in PRISMATIC_JOINTS else "rad"
+            layout.add(
+                name, unit, lower[j], upper[j], velocity[j], neutral[j], (jid, 0),
+                joint=(jm.idx_q, jm.idx_v, 1.0, 0.0),
+            )  # fmt: skip
+        return tuple(range(start, layout.n))
+
+    def _lay_out_gripper(self, model: pin.Model, layout: _Layout) -> None:
+        if self.gripper_entry is None:
+            return
+        gname, g = self.gripper_entry
+        assert g.opening is not None and g.speed is not None
+        closed, opened = g.opening
+        owner, joint = (-1, 0), None
+        if g.joint is not None and g.joint_positions is not None:
+            jid = int(model.getJointId(g.joint))
+            jm = model.joints[jid]
+            lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
+            for p in g.joint_positions:
+                if not lo <= p <= hi:
+                    raise self.file.error(
+                        ("resources", gname, "joint_positions"),
+                        f"{p:g} lies outside joint {g.joint!r}'s limits [{lo:g}, {hi:g}]",
+                    )
+            k = (g.joint_positions[1] - g.joint_positions[0]) / (opened - closed)
+            owner, joint = (jid, 0), (jm.idx_q, jm.idx_v, k, g.joint_positions[0] - closed * k)
+        layout.add(_OPENING, "m", closed, opened, g.speed, opened, owner, joint=joint)
+
     def build(self) -> RobotModel:
         full, renamed = self._load()
         self._add_frames(full)
-        if self.base_entry is not None:
-            fid = self._frame(full, self.base_frame, ("resources", self.base_entry[0], "frame"))
-            if full.names[full.frames[fid].parentJoint] != ROOT_JOINT:
-                raise self.file.error(
-                    ("resources", self.base_entry[0], "frame"),
-                    f"frame {self.base_frame!r} does not move with the base's planar root joint",
-                )
-        controlled = self._controlled(full)
-        model, locked = self._lock(full, controlled)
+        self._check_base_frame(full)
+        model, locked = self._lock(full, self._controlled(full))
         arm_ids = self._check_chain_order(model)
-
-        names: list[str] = []
-        units: list[str] = []
-        lower: list[float] = []
-        upper: list[float] = []
-        velocity: list[float] = []
-        neutral: list[float] = []
-        owner: list[tuple[int, int]] = []  # (pinocchio joint id or -1, sub-index) per coordinate
-        joint_ctrl, joint_q, joint_v, scale, offset = [], [], [], [], []
-        resources: dict[str, Resource] = {}
-        base_q = base_v = -1
-
-        if self.desc.base is not None and self.base_entry is not None:
-            root = model.getJointId(ROOT_JOINT)
-            base_q, base_v = model.joints[root].idx_q, model.joints[root].idx_v
-            b = self.desc.base
-            names += list(_BASE_COORDINATES)
-            units += ["m", "m", "rad"]
-            lower += [-math.inf] * 3
-            upper += [math.inf] * 3
-            velocity += [b.max_linear_velocity, b.max_linear_velocity, b.max_angular_velocity]
-            neutral += [0.0, 0.0, 0.0]
-            owner += [(root, 0), (root, 1), (root, 2)]
-
-        a_lower, a_upper, a_velocity = self._joint_limits(model, self.manip, self.manip_name)
-        assert self.manip.joints is not None
-        arm_start = len(names)
-        arm_neutral = (
-            np.array(self.manip.neutral)
-            if self.manip.neutral is not None
-            else (a_lower + a_upper) / 2.0
-        )
-        for j, (lo, hi, v) in enumerate(zip(a_lower, a_upper, arm_neutral, strict=True)):
-            if not lo <= v <= hi:
-                raise self.file.error(
-                    ("resources", self.manip_name, "neutral"),
-                    f"joint {self.manip.joints[j]!r}: neutral {v:g} lies outside [{lo:g}, {hi:g}]",
-                )
-        for j, jid in enumerate(arm_ids):
-            jm = model.joints[jid]
-            joint_ctrl.append(len(names))
-            joint_q.append(jm.idx_q)
-            joint_v.append(jm.idx_v)
-            scale.append(1.0)
-            offset.append(0.0)
-            names.append(self.manip.joints[j])
-            units.append("m" if jm.shortname() in PRISMATIC_JOINTS else "rad")
-            owner.append((jid, 0))
-        lower += a_lower.tolist()
-        upper += a_upper.tolist()
-        velocity += a_velocity.tolist()
-        neutral += arm_neutral.tolist()
-
-        if self.gripper_entry is not None:
-            gname, g = self.gripper_entry
-            assert g.opening is not None and g.speed is not None
-            closed, opened = g.opening
-            if g.joint is not None and g.joint_positions is not None:
-                jid = model.getJointId(g.joint)
-                jm = model.joints[jid]
-                lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
-                for p in g.joint_positions:
-                    if not lo <= p <= hi:
-                        raise self.file.error(
-                            ("resources", gname, "joint_positions"),
-                            f"{p:g} lies outside joint {g.joint!r}'s limits [{lo:g}, {hi:g}]",
-                        )
-                k = (g.joint_positions[1] - g.joint_positions[0]) / (opened - closed)
-                joint_ctrl.append(len(names))
-                joint_q.append(jm.idx_q)
-                joint_v.append(jm.idx_v)
-                scale.append(k)
-                offset.append(g.joint_positions[0] - closed * k)
-                owner.append((int(jid), 0))
-            else:
-                owner.append((-1, 0))
-            names.append(_OPENING)
-            units.append("m")
-            lower.append(closed)
-            upper.append(opened)
-            velocity.append(g.speed)
-            neutral.append(opened)
-
-        coords = CoordinateMap(
-            names=tuple(names),
-            units=tuple(units),
-            base_q=base_q,
-            base_v=base_v,
-            joint_ctrl=np.array(joint_ctrl, dtype=int),
-            joint_q=np.array(joint_q, dtype=int),
-            joint_v=np.array(joint_v, dtype=int),
-            scale=np.array(scale),
-            offset=np.array(offset),
-            template=pin.neutral(model),
-            nv=model.nv,
-        )
-        before = _ancestry(model, owner)
-
+        layout = _Layout()
+        self._lay_out_base(model, layout)
+        arm_idx = self._lay_out_arm(model, arm_ids, layout)
+        self._lay_out_gripper(model, layout)
         manip_base_frame = self._arm_base_frame(model)
         chain, pairs = self._chain(model, arm_ids, manip_base_frame)
-        n_arm = len(arm_ids)
-        arm_idx = tuple(range(arm_start, arm_start + n_arm))
-        for rname, spec in self.desc.resources.items():
-            resources[rname] = self._resource(
-                model,
-                rname,
-                spec,
-                names=names,
-                lower=lower,
-                upper=upper,
-                velocity=velocity,
-                arm_idx=arm_idx,
-                manip_base_frame=manip_base_frame,
-                chain=chain,
-            )
+        resources = {
+            rname: self._resource(model, rname, spec, layout, arm_idx, manip_base_frame, chain)
+            for rname, spec in self.desc.resources.items()
+        }
         return RobotModel(
             description=self.desc,
             path=self.file.path,
             pinocchio_model=model,
-            coords=coords,
-            before=before,
+            coords=layout.coordinate_map(model),
+            before=_ancestry(model, layout.owner),
             resources=resources,
-            neutral=np.array(neutral),
-            lower=np.array(lower),
-            upper=np.array(upper),
-            velocity=np.array(velocity),
+            neutral=np.array(layout.neutral),
+            lower=np.array(layout.lower),
+            upper=np.array(layout.upper),
+            velocity=np.array(layout.velocity),
             chain=chain,
             link_point_pairs=pairs,
             locked=locked,
@@ -504,15 +462,12 @@ class _Builder:
         model: pin.Model,
         rname: str,
         spec: ResourceSpec,
-        *,
-        names: list[str],
-        lower: list[float],
-        upper: list[float],
-        velocity: list[float],
+        layout: _Layout,
         arm_idx: tuple[int, ...],
         manip_base_frame: str,
         chain: ArmChain,
     ) -> Resource:
+        names, lower, upper, velocity = layout.names, layout.lower, layout.upper, layout.velocity
         sensor, actuator = spec.symbols
         aliases = spec.aliases
         if rname == "Manip" and "Manipulator" not in aliases:
@@ -606,6 +561,64 @@ class _Builder:
                 LinkSegment(start=link.from_, end=link.to, radius=link.radius)
                 for link in spec.links
             ),
+        )
+
+
+@dataclass
+class _Layout:
+    """The control coordinates as the build lays them out, one :meth:`add` each."""
+
+    names: list[str] = field(default_factory=list)
+    units: list[str] = field(default_factory=list)
+    lower: list[float] = field(default_factory=list)
+    upper: list[float] = field(default_factory=list)
+    velocity: list[float] = field(default_factory=list)
+    neutral: list[float] = field(default_factory=list)
+    owner: list[tuple[int, int]] = field(default_factory=list)  # (joint id or -1, sub-index)
+    joints: list[tuple[int, int, int, float, float]] = field(default_factory=list)
+    base_q: int = -1
+    base_v: int = -1
+
+    @property
+    def n(self) -> int:
+        return len(self.names)
+
+    def add(
+        self,
+        name: str,
+        unit: str,
+        lower: float,
+        upper: float,
+        velocity: float,
+        neutral: float,
+        owner: tuple[int, int],
+        joint: tuple[int, int, float, float] | None = None,
+    ) -> None:
+        """One coordinate; ``joint`` = (q index, v index, scale, offset) when a joint drives it."""
+        if joint is not None:
+            self.joints.append((self.n, *joint))
+        self.names.append(name)
+        self.units.append(unit)
+        self.lower.append(float(lower))
+        self.upper.append(float(upper))
+        self.velocity.append(float(velocity))
+        self.neutral.append(float(neutral))
+        self.owner.append(owner)
+
+    def coordinate_map(self, model: pin.Model) -> CoordinateMap:
+        rows = list(zip(*self.joints, strict=True)) if self.joints else [(), (), (), (), ()]
+        return CoordinateMap(
+            names=tuple(self.names),
+            units=tuple(self.units),
+            base_q=self.base_q,
+            base_v=self.base_v,
+            joint_ctrl=np.array(rows[0], dtype=np.int64),
+            joint_q=np.array(rows[1], dtype=np.int64),
+            joint_v=np.array(rows[2], dtype=np.int64),
+            scale=np.array(rows[3], dtype=np.float64),
+            offset=np.array(rows[4], dtype=np.float64),
+            template=pin.neutral(model),
+            nv=model.nv,
         )
 
 
