@@ -6,8 +6,10 @@ import shutil
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from cbdsl.errors import RobotFileError
+from cbdsl.errors import CbdslError, RobotFileError
 from cbdsl.paths import data_dir
 from cbdsl.robot import RobotModel
 
@@ -258,3 +260,26 @@ def test_errors_render_with_file_line_and_caret(tmp_path: Path) -> None:
     assert f"tester.toml:{line_of(text, 'tracked')}:1: error:" in rendered
     assert 'type = "tracked"' in rendered and "^" in rendered
     assert "valid choices: differential, holonomic" in rendered
+
+
+_VALUES = ["-1", "0", "1e9", '"x"', "[]", "[1, 2]", "true", "{}", '"theta9"', '["joint1"]', "0.5"]
+
+
+@settings(max_examples=80, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    st.lists(st.tuples(st.integers(0, 200), st.sampled_from(_VALUES), st.booleans()), max_size=3)
+)
+def test_mangled_files_fail_cleanly(tmp_path: Path, edits: list[tuple[int, str, bool]]) -> None:
+    """Whatever a file says, the build gives a model or a CbdslError, never anything else."""
+    lines = GOOD.splitlines()
+    for where, value, delete in edits:
+        i = where % len(lines)
+        if delete:
+            del lines[i]
+        elif "=" in lines[i]:
+            lines[i] = lines[i].split("=", 1)[0] + "= " + value
+    path = write(tmp_path, "\n".join(lines) + "\n")
+    try:
+        RobotModel.from_file(path)
+    except CbdslError as err:
+        assert err.render()
