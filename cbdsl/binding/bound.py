@@ -1,0 +1,86 @@
+"""A policy bound to a robot and a world: what the scheduler runs.
+
+Binding (``cbdsl.binding.binder``) turns a checked policy AST, a robot model and
+a world into a :class:`BoundPolicy`: one composition tree of controller
+instances per sequence step, the links between steps, the run options, and how
+control coordinates map onto the backend's actuators. The scheduler needs
+nothing else, so it never sees the AST, Pinocchio or world files.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from cbdsl.composition.sequence import Link
+from cbdsl.composition.tree import Mode, Node, leaves
+from cbdsl.controllers.controller import Controller
+from cbdsl.source import Span
+
+__all__ = ["Actuation", "BoundPolicy", "BoundStep"]
+
+
+@dataclass(frozen=True)
+class BoundStep:
+    """One element of the top-level sequence: a ◁/; tree, its text and where it was written."""
+
+    tree: Node
+    label: str
+    span: Span | None = None
+    timeout: float | None = None
+
+    @property
+    def controllers(self) -> list[Controller]:
+        return leaves(self.tree)
+
+
+@dataclass(frozen=True)
+class Actuation:
+    """Where base, arm and gripper sit in the control coordinates, and their velocity limits.
+
+    ``velocity_limits`` [units/s] bounds each coordinate's rate;
+    ``base_speed`` [m/s] bounds the norm of the base's planar velocity.
+    """
+
+    coordinates: tuple[str, ...]
+    base: slice | None
+    arm: slice | None
+    gripper: int | None
+    velocity_limits: np.ndarray
+    base_speed: float | None = None
+
+    def saturation(self, command: np.ndarray) -> float:
+        """The largest factor in ``(0, 1]`` that brings ``command`` within every limit.
+
+        One factor for the whole command: scaling by a positive number keeps the
+        sign of every ``∇Φ·u``, so the subject-to guarantees survive saturation.
+        """
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratios = np.where(np.abs(command) > 0, self.velocity_limits / np.abs(command), np.inf)
+        scale = float(min(1.0, ratios.min(initial=np.inf)))
+        if self.base is not None and self.base_speed is not None:
+            speed = float(np.hypot(*command[self.base][:2]))
+            if speed > 0:
+                scale = min(scale, self.base_speed / speed)
+        return scale
+
+
+@dataclass(frozen=True)
+class BoundPolicy:
+    """Everything a run needs: steps, links, options, actuation, and the frame to record.
+
+    ``links[i]`` joins step ``i`` to step ``i − 1`` (``links[0]`` is ``→``).
+    ``ee_position`` maps a configuration to the end effector's world position
+    [m], for the run log; ``None`` when the robot has no arm.
+    """
+
+    steps: tuple[BoundStep, ...]
+    links: tuple[Link, ...]
+    mode: Mode
+    retries: int
+    actuation: Actuation
+    robot: str
+    world: str
+    ee_position: Callable[[np.ndarray], np.ndarray] | None = None
