@@ -149,10 +149,51 @@ def test_converged_only_when_every_member_is_settled(seed: int, shape: list[int]
     rng = np.random.default_rng(seed)
     tree = random_tree(rng, shape, zero_p=0.3)
     res = evaluate_tree(tree, Observation(rng.normal(size=N)), Mode.PROJECTION, tolerance=1e-6)
-    if res.status is Status.CONVERGED:
-        for m in res.members:
-            assert m.evaluation.status is Status.CONVERGED or m.improvement <= 1e-6
-            assert m.evaluation.status is Status.CONVERGED or not m.controller.seeks_goal
+    for m in res.members:
+        if m.evaluation.status is not Status.CONVERGED:
+            assert m.at_equilibrium == (m.improvement <= 1e-6 and not m.stalled)
+        assert not (m.stalled and m.dominants)
+    assert (res.status is Status.CONVERGED) == all(m.at_equilibrium for m in res.members)
+
+
+def test_a_blocked_subordinate_converges_but_a_stuck_dominant_stalls() -> None:
+    class Flat(Controller):
+        label, outputs, seeks_goal = "flat", np.arange(N), True
+
+        def potential_at(self, q):
+            return 1.0
+
+        def evaluate(self, obs):
+            return Evaluation(1.0, np.zeros(N), np.zeros(N))
+
+    class Wall(Controller):
+        label, outputs, seeks_goal = "wall", np.array([0]), True
+
+        def potential_at(self, q):
+            return 0.0
+
+        def evaluate(self, obs):
+            g = np.zeros(N)
+            g[0] = -1.0
+            return Evaluation(0.0, g, np.zeros(N), Status.CONVERGED)
+
+    class Pusher(Controller):
+        label, outputs, seeks_goal = "push", np.array([0]), True
+
+        def potential_at(self, q):
+            return 0.0
+
+        def evaluate(self, obs):
+            u = np.zeros(N)
+            u[0] = -1.0
+            return Evaluation(1.0, -u, u)
+
+    lone = evaluate_tree(Leaf(Flat()), Observation(np.zeros(N)))
+    assert lone.members[0].stalled and lone.status is Status.RUNNING
+    blocked = evaluate_tree(SubjectTo(Leaf(Pusher()), Leaf(Wall())), Observation(np.zeros(N)))
+    sub = blocked.members[1]
+    assert np.allclose(sub.step, 0.0) and sub.at_equilibrium and not sub.stalled
+    assert blocked.status is Status.CONVERGED
 
 
 def test_holding_dominant_pins_its_task() -> None:

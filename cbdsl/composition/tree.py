@@ -89,8 +89,11 @@ class MemberResult:
     ``dominants`` are the indices (into :attr:`CompositeResult.members`) of the
     controllers it was subject to. ``improvement`` is ``−∇Φ · step``, the
     first-order decrease of its own potential per second that its allowed step
-    buys; ``at_equilibrium`` says no allowed step improves it by more than the
-    tolerance (or it has converged on its own).
+    buys. ``at_equilibrium``: it has converged on its own, or no allowed step
+    improves it by more than the tolerance (its constrained equilibrium).
+    ``stalled``: it seeks a goal, is subject to nothing, has not reached its goal
+    and yet has no step that improves it: "no legal move while away from the
+    goal". A stalled member is not at equilibrium.
     """
 
     controller: Controller
@@ -99,6 +102,7 @@ class MemberResult:
     dominants: tuple[int, ...]
     improvement: float
     at_equilibrium: bool
+    stalled: bool = False
 
 
 @dataclass(frozen=True)
@@ -187,8 +191,11 @@ def _visit(node: Node, doms: tuple[int, ...], tick: _Tick) -> tuple[int, ...]:
         ev = tick.evaluations[id(ctrl)]
         step = _restrict(ctrl, ev, [tick.members[i] for i in doms], tick)
         improvement = float(-(ev.gradient @ step))
-        settled = ev.status is Status.CONVERGED or improvement <= tick.tolerance
-        tick.members.append(MemberResult(ctrl, ev, step, doms, improvement, settled))
+        converged = ev.status is Status.CONVERGED
+        no_progress = not converged and improvement <= tick.tolerance
+        stalled = no_progress and not doms and ctrl.seeks_goal and ev.status is Status.RUNNING
+        settled = converged or (no_progress and not stalled)
+        tick.members.append(MemberResult(ctrl, ev, step, doms, improvement, settled, stalled))
         return (len(tick.members) - 1,)
     if isinstance(node, SubjectTo):
         dom = _visit(node.dominant, doms, tick)
@@ -212,8 +219,9 @@ def evaluate_tree(
     ``dt`` [s] is the control period (search mode tests candidates at
     ``q + step·dt``); ``tolerance`` is the potential change per second below
     which a member counts as settled. The composite converges when every member
-    is at its constrained equilibrium and every member that seeks a goal has
-    reached it; it fails when any member fails.
+    is at its constrained equilibrium (docs/semantics.md); it fails when any
+    member fails. A stalled member keeps it running; the scheduler's step
+    monitor fails the step when the stall persists.
     """
     node = _flatten(node)
     evaluations = {id(c): c.evaluate(obs) for c in leaves(node)}
@@ -228,7 +236,5 @@ def evaluate_tree(
         return CompositeResult(
             command, members, Status.FAILED, f"{m.controller.label}: {m.evaluation.reason}"
         )
-    done = all(m.at_equilibrium for m in members) and all(
-        m.evaluation.status is Status.CONVERGED or not m.controller.seeks_goal for m in members
-    )
+    done = all(m.at_equilibrium for m in members)
     return CompositeResult(command, members, Status.CONVERGED if done else Status.RUNNING)
