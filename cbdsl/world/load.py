@@ -1,0 +1,73 @@
+"""Finding and loading world files: by name from the shipped worlds, or by path.
+
+A policy header names its world (``world experiment1``); the name resolves to
+``policies/worlds/experiment1.toml`` in the shipped data (see
+:func:`cbdsl.paths.data_dir`). Anything that looks like a path (it ends in
+``.toml`` or holds a ``/``) or names an existing file is read as a path.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from cbdsl.datafile import load_model
+from cbdsl.errors import CbdslIOError, WorldFileError
+from cbdsl.paths import data_dir
+from cbdsl.source import Span
+from cbdsl.world.world import NAME_PATTERN, World
+
+__all__ = ["load_world", "resolve_world", "shipped_worlds", "worlds_dir"]
+
+
+def worlds_dir() -> Path:
+    """The folder of shipped world files, ``policies/worlds/``."""
+    return data_dir("policies") / "worlds"
+
+
+def shipped_worlds() -> tuple[str, ...]:
+    """Names of the shipped worlds, sorted."""
+    folder = worlds_dir()
+    return tuple(sorted(p.stem for p in folder.glob("*.toml"))) if folder.is_dir() else ()
+
+
+def resolve_world(ref: str | Path, span: Span | None = None) -> Path:
+    """The file a world reference means: a path as given, or a shipped world's name.
+
+    Raises :class:`~cbdsl.errors.CbdslIOError` for a path that does not exist and
+    :class:`~cbdsl.errors.WorldFileError` (listing the shipped worlds) for an
+    unknown name.
+    """
+    text = str(ref)
+    path = Path(ref)
+    looks_like_path = isinstance(ref, Path) or text.endswith(".toml") or "/" in text or "\\" in text
+    if looks_like_path or path.is_file():
+        if not path.is_file():
+            raise CbdslIOError(f"no such world file: {text}", span=span)
+        return path
+    if not NAME_PATTERN.fullmatch(text):
+        raise WorldFileError(
+            f"{text!r} is neither a world file nor a world name",
+            span=span,
+            choices=shipped_worlds(),
+        )
+    candidate = worlds_dir() / f"{text}.toml"
+    if not candidate.is_file():
+        raise WorldFileError(
+            f"no world named {text!r}",
+            span=span,
+            choices=shipped_worlds(),
+            hint="give a path to a .toml file for a world of your own",
+        )
+    return candidate
+
+
+def load_world(ref: str | Path, span: Span | None = None) -> World:
+    """Load and validate a world by name or path.
+
+    Every problem in the file is reported at once, each at its key's line, as a
+    :class:`~cbdsl.errors.WorldFileError`. ``span`` (where the reference was
+    written, e.g. a policy header) is attached to the error for an unknown name.
+    """
+    path = resolve_world(ref, span)
+    world = load_model(path, World, WorldFileError)
+    return world.with_source(path)
