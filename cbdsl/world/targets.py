@@ -33,7 +33,6 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_val
 from cbdsl.errors import BindingError
 
 __all__ = [
-    "TARGET_KEYS",
     "BaseTarget",
     "BoxTarget",
     "CartesianTarget",
@@ -41,6 +40,7 @@ __all__ = [
     "PointTarget",
     "PostureTarget",
     "SphereTarget",
+    "TARGET_KEYS",
     "Target",
     "TargetKind",
     "target_kind",

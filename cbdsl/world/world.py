@@ -59,7 +59,12 @@ from cbdsl.world.targets import (
     Target,
 )
 
-__all__ = ["NAME_PATTERN", "Bounds", "StartState", "World"]
+__all__ = [
+    "Bounds",
+    "NAME_PATTERN",
+    "StartState",
+    "World",
+]
 
 #: Names of targets, objects and obstacles: identifiers, so a policy can use them.
 NAME_PATTERN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
