@@ -52,7 +52,11 @@ from cbdsl.world.targets import (
 )
 from cbdsl.world.world import World
 
-__all__ = ["VoxelGrid", "goal_voxels", "obstacle_voxels"]
+__all__ = ["ROUNDING_SLACK", "VoxelGrid", "goal_voxels", "obstacle_voxels"]
+
+#: Added to every threshold [m] so that rounding never drops a voxel that a shape
+#: only just touches (a point on a voxel's corner is exactly half a diagonal away).
+ROUNDING_SLACK = 1e-9
 
 
 class VoxelGrid(BaseModel):
@@ -195,7 +199,7 @@ def obstacle_voxels(
         raise ParameterError(f"inflate must be a finite distance ≥ 0 [m], not {inflate}")
     place = _Placement(grid, base_pose, mount)
     mask = grid.empty()
-    threshold = inflate + grid.half_diagonal
+    threshold = inflate + grid.half_diagonal + ROUNDING_SLACK
     for ob in world.obstacles.values():
         x0, y0, x1, y1 = ob.footprint_bounds
         lo, hi = np.array([x0, y0, ob.z_min]), np.array([x1, y1, ob.z_max])
@@ -242,8 +246,14 @@ def goal_voxels(
     marked. ``tolerance`` defaults to the target's own, else 0. The mask is empty
     when the target is out of the grid from this base pose.
     """
+    if not isinstance(target, PointTarget | LineTarget | SphereTarget | BoxTarget):
+        kind = getattr(target, "kind", type(target).__name__)
+        raise BindingError(
+            f"the arm's Cartesian goals are points, lines, boxes or spheres, not a {kind} target",
+            expected=("a point, line, box or sphere target",),
+        )
     grid = voxel_grid or VoxelGrid()
-    threshold = max(_target_tolerance(target, tolerance), grid.half_diagonal)
+    threshold = max(_target_tolerance(target, tolerance), grid.half_diagonal) + ROUNDING_SLACK
     place = _Placement(grid, base_pose, mount)
     mask = grid.empty()
     if isinstance(target, PointTarget | LineTarget):
@@ -256,15 +266,9 @@ def goal_voxels(
         win = place.window(c - r, c + r, threshold)
         if win is not None:
             kernels.mark_segment(mask, *place.args(), *win, c, c, r + threshold)
-    elif isinstance(target, BoxTarget):
+    else:
         lo, hi = target.bounds
         win = place.window(lo, hi, threshold)
         if win is not None:
             kernels.mark_box(mask, *place.args(), *win, lo, hi, threshold)
-    else:
-        kind = getattr(target, "kind", type(target).__name__)
-        raise BindingError(
-            f"the arm's Cartesian goals are points, lines, boxes or spheres, not a {kind} target",
-            expected=("a point, line, box or sphere target",),
-        )
     return mask
