@@ -132,6 +132,9 @@ def test_a_mount_must_be_rigid() -> None:
             check_rigid(bad)
     with pytest.raises(ParameterError):
         obstacle_voxels(load_world("open"), (5, 5, 0), np.eye(3))
+    for pose in ((5, 5), (5, 5, float("nan"))):
+        with pytest.raises(ParameterError):
+            obstacle_voxels(load_world("open"), pose, thesis_mount())
 
 
 # -- the voxel grid ------------------------------------------------------------------
@@ -159,7 +162,7 @@ def test_voxel_of_and_centre_agree(point) -> None:
 
 def test_bad_grids_are_rejected() -> None:
     with pytest.raises(ValueError):
-        VoxelGrid(cells=(0, 4, 4))
+        VoxelGrid(cells=(1, 4, 4))
     with pytest.raises(ValueError):
         VoxelGrid(cell_size=-0.01)
 

@@ -10,6 +10,10 @@ Pioneer 2, 0.215 m).
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from cbdsl.world import World
 
 __all__ = ["DEFAULT_BASE_HEIGHT", "DEFAULT_FOOTPRINT", "register"]
 
@@ -102,11 +106,10 @@ def run_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def summary(world: object, base_height: float) -> str:
+def summary(w: World, base_height: float) -> str:
     """The text ``world show`` prints."""
     from cbdsl.world.obstacles import obstacle_kind
 
-    w = world
     lines = [f"world {w.name}" + (f" ({w.source})" if w.source else "")]
     if w.description:
         lines.append(f"  {w.description}")

@@ -23,7 +23,8 @@ point; obstacles grow by the robot's footprint:
 
 Grids index ``[i, j]`` along x then y, the same order as
 :class:`~cbdsl.fields.grid.GridSpec`'s dimensions. The mapping evaluates each
-obstacle only on the window of cells its inflated bounding box covers, so a
+obstacle only on the window of cells its inflated bounding box covers, with the
+numba kernel of :mod:`cbdsl.cspace.cell_kernels`, so a
 1000 × 1000 grid costs milliseconds.
 """
 

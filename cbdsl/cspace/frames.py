@@ -38,7 +38,10 @@ __all__ = [
 
 def base_pose_matrix(pose: ArrayLike) -> np.ndarray:
     """``T_world_base`` for a base pose ``(x [m], y [m], θ [rad])`` (thesis eq. A.1–A.3)."""
-    x, y, theta = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
+    p = np.asarray(pose, dtype=float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ParameterError(f"a base pose is three finite numbers (x, y, θ), got {p.tolist()}")
+    x, y, theta = (float(v) for v in p)
     c, s = math.cos(theta), math.sin(theta)
     return np.array([[c, -s, 0.0, x], [s, c, 0.0, y], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 

@@ -85,8 +85,8 @@ class VoxelGrid(BaseModel):
 
     @model_validator(mode="after")
     def _positive_cells(self) -> VoxelGrid:
-        if min(self.cells) < 1:
-            raise ValueError(f"a voxel grid needs at least one cell per axis, not {self.cells}")
+        if min(self.cells) < 2:
+            raise ValueError(f"a voxel grid needs at least two cells per axis, not {self.cells}")
         return self
 
     @property
