@@ -297,6 +297,8 @@ def test_python_construction_validates_too() -> None:
     assert info.value.errors()[0]["loc"] == ("targets", "a", "base")
     with pytest.raises(ValidationError):
         Obstacle(box=((0, 0), (1, 1)), z=(1, 0))
+    with pytest.raises(ValidationError):
+        Obstacle(polygon=((0, 0), (1, float("nan")), (1, 1)), z=(0, 1))
     ok = World(targets={"a": {"base": (2, 1)}}, start=StartState(base=(1, 1)))
     assert (
         ok.base_target("a").base == (2.0, 1.0)

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from cbdsl.world import World
 
-__all__ = ["DEFAULT_BASE_HEIGHT", "DEFAULT_FOOTPRINT", "register"]
+__all__ = ["DEFAULT_BASE_HEIGHT", "DEFAULT_FOOTPRINT", "register", "summary"]
 
 #: The thesis robot's base height [m] (Pioneer 2, section 5.1), for obstacle kinds.
 DEFAULT_BASE_HEIGHT = 0.215

@@ -66,7 +66,7 @@ class VoxelGrid(BaseModel):
     (default: the cube centred on the manipulator base).
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     cells: tuple[int, int, int] = (96, 96, 96)
     cell_size: float = Field(default=0.01, gt=0.0)

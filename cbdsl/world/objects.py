@@ -26,7 +26,7 @@ Positive = Annotated[float, Field(gt=0)]
 class GraspObject(BaseModel):
     """A graspable box or cylinder with a mass [kg] and an initial pose."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     shape: ObjectShape
     size: tuple[Positive, Positive, Positive] | None = None

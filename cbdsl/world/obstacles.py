@@ -43,7 +43,7 @@ class Obstacle(BaseModel):
     exactly one of the two. ``z = [z_min, z_max]`` with ``z_min < z_max``.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     box: tuple[Point2, Point2] | None = None
     polygon: tuple[Point2, ...] | None = None

@@ -67,7 +67,7 @@ TARGET_KEYS: dict[str, TargetKind] = {
 class BaseTarget(BaseModel):
     """A base position ``base = [x, y]`` [m], with an optional ``heading_deg`` (a pose)."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     base: Point2
     heading_deg: float | None = None
@@ -96,7 +96,7 @@ class BaseTarget(BaseModel):
 class PointTarget(BaseModel):
     """An end-effector point ``point = [x, y, z]`` [m, world frame]."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     point: Point3
     tolerance: Tolerance = None
@@ -118,7 +118,7 @@ class PointTarget(BaseModel):
 class LineTarget(BaseModel):
     """A segment ``line = [[x, y, z], [x, y, z]]`` [m] the end effector should hold."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     line: tuple[Point3, Point3]
     tolerance: Tolerance = None
@@ -159,7 +159,7 @@ class LineTarget(BaseModel):
 class BoxTarget(BaseModel):
     """An axis-aligned region ``box = [[x, y, z]_min, [x, y, z]_max]`` [m]."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     box: tuple[Point3, Point3]
     tolerance: Tolerance = None
@@ -195,7 +195,7 @@ class BoxTarget(BaseModel):
 class SphereTarget(BaseModel):
     """A ball ``sphere = [x, y, z]`` [m] of ``radius`` [m]."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     sphere: Point3
     radius: float = Field(gt=0)
@@ -227,7 +227,7 @@ class PostureTarget(BaseModel):
     robot by name and the binding stage checks its length against the arm.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     joints_deg: Annotated[JointsDeg, Field(min_length=1)] | dict[str, JointsDeg]
 

@@ -76,7 +76,7 @@ Loc = tuple[str | int, ...]
 class Bounds(BaseModel):
     """The world's extent [m]: 10 m × 10 m × 2 m from the origin unless the file says otherwise."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     x: Range = (0.0, 10.0)
     y: Range = (0.0, 10.0)
@@ -121,7 +121,7 @@ class Bounds(BaseModel):
 class StartState(BaseModel):
     """Where the robot starts: base pose, arm posture (by name or joint values), gripper."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     base: tuple[float, float]
     heading_deg: float = 0.0
@@ -167,7 +167,7 @@ class World(BaseModel):
     :class:`~cbdsl.errors.BindingError` listing the names that exist.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     name: str = ""
     description: str = ""
