@@ -6,7 +6,14 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from cbdsl.composition.tree import Concurrent, Leaf, Mode, SubjectTo, evaluate_tree
+from cbdsl.composition.tree import (
+    Concurrent,
+    Leaf,
+    Mode,
+    PositionLimits,
+    SubjectTo,
+    evaluate_tree,
+)
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 
 N = 6  # control coordinates
@@ -241,3 +248,25 @@ def test_a_failed_member_fails_the_composite_with_its_reason() -> None:
         SubjectTo(Leaf(Quadratic(rng, "a")), Leaf(Broken())), Observation(np.zeros(N))
     )
     assert res.status is Status.FAILED and res.reason == "H^<Base>φ(B): goal unreachable"
+
+
+@given(seed=seeds, shape=shapes)
+def test_no_step_pushes_past_a_position_limit(seed: int, shape: list[int]) -> None:
+    rng = np.random.default_rng(seed)
+    tree = random_tree(rng, shape)
+    q = rng.normal(size=N)
+    lower, upper = q - rng.uniform(0.1, 2, N), q + rng.uniform(0.1, 2, N)
+    where = rng.integers(0, 3, size=N)  # 0 free, 1 at the lower limit, 2 at the upper
+    lower[where == 1] = q[where == 1]
+    upper[where == 2] = q[where == 2]
+    limits = PositionLimits(lower, upper, margin=1e-9)
+    for mode in Mode:
+        res = evaluate_tree(tree, Observation(q), mode, limits=limits)
+        for m in res.members:
+            assert np.all(m.step[q >= upper - 1e-9] <= 1e-12)
+            assert np.all(m.step[q <= lower + 1e-9] >= -1e-12)
+        if mode is Mode.PROJECTION:
+            for m in res.members:
+                for d in m.dominants:
+                    g = res.members[d].evaluation.gradient
+                    assert g @ m.step <= 1e-10 * (1 + np.linalg.norm(g) * np.linalg.norm(m.step))

@@ -45,6 +45,7 @@ __all__ = [
     "MemberResult",
     "Mode",
     "Node",
+    "PositionLimits",
     "SubjectTo",
     "evaluate_tree",
     "leaves",
@@ -142,17 +143,36 @@ class _Tick:
     tolerance: float
     evaluations: dict[int, Evaluation]
     members: list[MemberResult]
+    limit_rows: np.ndarray
+
+
+@dataclass(frozen=True)
+class PositionLimits:
+    """Position limits of the control coordinates, the most dominant constraint of all.
+
+    Within ``margin`` of a limit, no step may push a coordinate further out: the
+    row ``+e_j`` (at the upper limit) or ``−e_j`` (at the lower) joins the
+    half-spaces every member is restricted by. Unbounded coordinates use ±inf.
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    margin: float = 1e-3
+
+    def rows(self, q: np.ndarray) -> np.ndarray:
+        n = len(q)
+        at_hi = np.flatnonzero(q >= self.upper - self.margin)
+        at_lo = np.flatnonzero(q <= self.lower + self.margin)
+        rows = np.zeros((len(at_hi) + len(at_lo), n))
+        rows[np.arange(len(at_hi)), at_hi] = 1.0
+        rows[len(at_hi) + np.arange(len(at_lo)), at_lo] = -1.0
+        return rows
 
 
 def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], tick: _Tick):
     u = ev.step
-    if not doms:
-        return u.copy()
-    if tick.mode is Mode.NULLSPACE:
-        return project_to_nullspace(
-            u, [d.evaluation.task_jacobian for d in doms if d.evaluation.task_jacobian is not None]
-        )
-    if tick.mode is Mode.SEARCH:
+    limits = tick.limit_rows
+    if doms and tick.mode is Mode.SEARCH:
         changes = [
             (
                 lambda s, d=d, base=d.evaluation.potential: (
@@ -161,9 +181,16 @@ def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], ti
             )
             for d in doms
         ]
+        changes += [lambda s, r=r: float(r @ s) for r in limits]
         ranked = ctrl.candidates(tick.q, ev)
         pick = first_admissible(ranked, changes, tolerance=tick.tolerance * tick.dt)
         return np.zeros_like(u) if pick is None else np.array(ranked[pick], dtype=float)
+    if doms and tick.mode is Mode.NULLSPACE:
+        u = project_to_nullspace(
+            u, [d.evaluation.task_jacobian for d in doms if d.evaluation.task_jacobian is not None]
+        )
+    if tick.mode is not Mode.PROJECTION or not doms:
+        return project_to_cone(u, limits) if len(limits) else u.copy()
     # projection: holding dominants pin their task (null space); the others are half-spaces
     held = [
         d.evaluation.task_jacobian
@@ -171,6 +198,8 @@ def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], ti
         if d.evaluation.holding and d.evaluation.task_jacobian is not None
     ]
     gradients = np.array([d.evaluation.gradient for d in doms if not d.evaluation.holding])
+    if len(limits):
+        gradients = np.vstack([gradients.reshape(-1, len(u)), limits])
     if not held:
         return project_to_cone(u, gradients)
     J = np.vstack([np.atleast_2d(j) for j in held])
@@ -213,19 +242,23 @@ def evaluate_tree(
     mode: Mode = Mode.PROJECTION,
     dt: float = 0.05,
     tolerance: float = 1e-6,
+    limits: PositionLimits | None = None,
 ) -> CompositeResult:
     """One tick of a concurrent composition for the observation ``obs``.
 
     ``dt`` [s] is the control period (search mode tests candidates at
     ``q + step·dt``); ``tolerance`` is the potential change per second below
-    which a member counts as settled. The composite converges when every member
+    which a member counts as settled. ``limits``, when given, keep every step
+    from pushing a coordinate past its position limit. The composite converges when every member
     is at its constrained equilibrium (docs/semantics.md); it fails when any
     member fails. A stalled member keeps it running; the scheduler's step
     monitor fails the step when the stall persists.
     """
     node = _flatten(node)
     evaluations = {id(c): c.evaluate(obs) for c in leaves(node)}
-    tick = _Tick(np.asarray(obs.q, dtype=float), Mode(mode), dt, tolerance, evaluations, [])
+    q = np.asarray(obs.q, dtype=float)
+    rows = limits.rows(q) if limits is not None else np.zeros((0, len(q)))
+    tick = _Tick(q, Mode(mode), dt, tolerance, evaluations, [], rows)
     _visit(node, (), tick)
     members = tuple(tick.members)
     steps = np.array([m.step for m in members])
