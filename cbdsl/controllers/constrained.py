@@ -1,0 +1,89 @@
+"""Constrained Jacobians: redirect a controller's output so a frame stays on its manifold.
+
+Thesis 4.1.2 and 4.3.1.2: "fixing the end effector to a certain point in
+Cartesian space relates the joint angles of the manipulator to the location of
+the mobile platform". In the notation, ``H^<Base>φ(B, hold=ee)``: the base step
+``Δx`` is accompanied by the arm motion that keeps frame ``ee`` where its
+dominant wants it,
+
+    Δθ = −(P J_θ)⁺ P J_x Δx,
+
+with ``J_x`` and ``J_θ`` the frame's translational Jacobian columns for every
+coordinate outside the arm and for the arm, and ``P`` the projector onto the
+directions the goal constrains (``I − ddᵀ`` for a line of direction ``d``, ``I``
+for a point, ``0`` inside a region). The pseudo-inverse is damped near
+singularities. The wrapped controller's potential, gradient and status are
+unchanged: only where its output goes changes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from cbdsl.controllers.controller import Controller, Evaluation, Observation
+from cbdsl.robot.model import RobotModel
+
+__all__ = ["HoldFrame", "damped_pinv"]
+
+#: Projector onto the constrained directions at a frame position (3,) → (3, 3).
+Projector = Callable[[np.ndarray], np.ndarray]
+
+
+def damped_pinv(A: np.ndarray, damping: float = 1e-3) -> np.ndarray:
+    """``Aᵀ (A Aᵀ + λ² I)⁻¹``: the damped least-squares inverse, finite at singularities."""
+    m = A.shape[0]
+    return A.T @ np.linalg.solve(A @ A.T + damping**2 * np.eye(m), np.eye(m))
+
+
+class HoldFrame(Controller):
+    """``inner`` with its output extended by the arm motion that holds ``frame`` (see module)."""
+
+    def __init__(
+        self,
+        inner: Controller,
+        robot: RobotModel,
+        frame: str,
+        projector: Projector | None,
+        label: str | None = None,
+    ) -> None:
+        self.inner = inner
+        self.robot = robot
+        self.frame = frame
+        self.projector = projector
+        self.label = label or inner.label
+        self.seeks_goal = inner.seeks_goal
+        self._arm = robot.dofs("Manip")
+        self._other = np.setdiff1d(np.arange(robot.nq), self._arm)
+        self.outputs = np.union1d(inner.outputs, self._arm)
+        robot.frame_id(frame)  # unknown frames fail at binding, not in the first tick
+
+    def compensate(self, q: np.ndarray, step: np.ndarray) -> np.ndarray:
+        """``step`` plus the arm motion that keeps the frame on its manifold to first order."""
+        J = self.robot.jacobian(q, self.frame)[:3]
+        P = np.eye(3)
+        if self.projector is not None:
+            P = self.projector(self.robot.frame_position(q, self.frame))
+        drift = P @ (J[:, self._other] @ step[self._other])
+        out = step.copy()
+        out[self._arm] += -damped_pinv(P @ J[:, self._arm]) @ drift
+        return out
+
+    def evaluate(self, obs: Observation) -> Evaluation:
+        ev = self.inner.evaluate(obs)
+        step = self.compensate(obs.q, ev.step)
+        cands = ev.candidates
+        if cands is not None:
+            cands = np.array([self.compensate(obs.q, c) for c in cands])
+        return replace(ev, step=step, candidates=cands)
+
+    def potential_at(self, q: np.ndarray) -> float:
+        return self.inner.potential_at(q)
+
+    def activate(self, obs: Observation) -> None:
+        self.inner.activate(obs)
+
+    def halt(self) -> None:
+        self.inner.halt()
