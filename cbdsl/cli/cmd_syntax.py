@@ -1,0 +1,193 @@
+"""``cbdsl parse``, ``cbdsl fmt`` and ``cbdsl check``: the language's commands.
+
+* ``cbdsl parse FILE [--json] [--ascii]`` or ``cbdsl parse --expr TEXT``: the
+  tree, as an outline or as JSON.
+* ``cbdsl fmt FILE… [--ascii] [--check | --write]`` or ``cbdsl fmt --expr
+  TEXT``: the canonical text. Without ``--check`` or ``--write`` it is printed;
+  ``--check`` names the files that would change and exits 1; ``--write``
+  rewrites them in place.
+* ``cbdsl check FILE…`` or ``cbdsl check --expr TEXT``: every problem in every
+  file (syntax, names, arity, recursion, controller types, σ/τ symbols,
+  header), compiler-style on stderr; exit 1 if there is an error.
+
+Exit codes: 0 fine, 1 problems in the input, 2 usage or unreadable files.
+These commands import lark and pydantic only (never pinocchio or numba).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register"]
+
+#: The name diagnostics give to ``--expr`` text.
+EXPR_SOURCE = "<expr>"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("parse", help="parse a policy (or one expression) and print its tree")
+    p.add_argument("file", nargs="?", metavar="FILE", help="a policy file (.cb)")
+    p.add_argument("--expr", metavar="TEXT", help="parse this composition expression instead")
+    p.add_argument("--json", action="store_true", help="print the typed tree as JSON")
+    p.add_argument("--ascii", action="store_true", help="write operators in ASCII in the outline")
+    p.set_defaults(handler=run_parse)
+
+    f = sub.add_parser("fmt", help="print policies (or one expression) in canonical form")
+    f.add_argument("files", nargs="*", metavar="FILE", help="policy files (.cb)")
+    f.add_argument("--expr", metavar="TEXT", help="format this composition expression instead")
+    f.add_argument("--ascii", action="store_true", help="write <| -> <-> phi theta, not ◁ → ⇌ φ θ")
+    mode = f.add_mutually_exclusive_group()
+    mode.add_argument("--check", action="store_true", help="exit 1 naming files that would change")
+    mode.add_argument("--write", action="store_true", help="rewrite the files in place")
+    f.set_defaults(handler=run_fmt)
+
+    c = sub.add_parser("check", help="report every problem in policies (or one expression)")
+    c.add_argument("files", nargs="*", metavar="FILE", help="policy files (.cb)")
+    c.add_argument("--expr", metavar="TEXT", help="check this composition expression instead")
+    c.set_defaults(handler=run_check)
+
+
+def _source(files: list[str], expr: str | None, command: str) -> None:
+    from cbdsl.errors import UsageError
+
+    if expr is not None and files:
+        raise UsageError(f"cbdsl {command}: give files or --expr, not both")
+    if expr is None and not files:
+        raise UsageError(f"cbdsl {command}: give a policy file or --expr TEXT")
+
+
+def _read(path: str) -> str:
+    from cbdsl.errors import CbdslIOError
+
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise CbdslIOError(f"no such file: {path}") from None
+    except IsADirectoryError:
+        raise CbdslIOError(f"{path} is a folder, not a policy file") from None
+    except UnicodeDecodeError as exc:
+        raise CbdslIOError(f"cannot read {path}: not UTF-8 text ({exc.reason})") from None
+    except OSError as exc:
+        raise CbdslIOError(f"cannot read {path}: {exc.strerror or exc}") from None
+    return text.removeprefix("\ufeff")
+
+
+def _report(diagnostics: Any, text: str) -> None:
+    for d in diagnostics:
+        print(d.render(text), file=sys.stderr)
+
+
+def run_parse(args: argparse.Namespace) -> int:
+    from cbdsl.errors import CbdslSyntaxError
+    from cbdsl.syntax import outline_expression, outline_policy, parse_expression, parse_policy
+
+    _source([args.file] if args.file else [], args.expr, "parse")
+    text = args.expr if args.expr is not None else _read(args.file)
+    try:
+        if args.expr is not None:
+            tree: Any = parse_expression(text, file=EXPR_SOURCE)
+            shown = outline_expression(tree, ascii=args.ascii)
+        else:
+            tree = parse_policy(text, file=args.file)
+            shown = outline_policy(tree, ascii=args.ascii)
+    except CbdslSyntaxError as exc:
+        _report(exc.diagnostics, text)
+        return exc.exit_code
+    print(tree.model_dump_json(indent=2) if args.json else shown)
+    return 0
+
+
+def run_fmt(args: argparse.Namespace) -> int:
+    from cbdsl.errors import CbdslError, CbdslSyntaxError, UsageError
+    from cbdsl.syntax import format_expression, format_policy, parse_expression, parse_policy
+
+    _source(args.files, args.expr, "fmt")
+    if args.expr is not None:
+        if args.check or args.write:
+            raise UsageError("cbdsl fmt: --check and --write work on files, not --expr")
+        try:
+            expr = parse_expression(args.expr, file=EXPR_SOURCE)
+        except CbdslSyntaxError as exc:
+            _report(exc.diagnostics, args.expr)
+            return exc.exit_code
+        print(format_expression(expr, ascii=args.ascii))
+        return 0
+    status = 0
+    for path in args.files:
+        try:
+            text = _read(path)
+            formatted = format_policy(parse_policy(text, file=path), ascii=args.ascii)
+        except CbdslSyntaxError as exc:
+            _report(exc.diagnostics, text)
+            status = max(status, exc.exit_code)
+            continue
+        except CbdslError as exc:
+            print(exc.render(), file=sys.stderr)
+            status = max(status, exc.exit_code)
+            continue
+        if args.check:
+            if formatted != text:
+                print(f"would reformat {path}", file=sys.stderr)
+                status = max(status, 1)
+        elif args.write:
+            if formatted != text:
+                _write(path, formatted)
+                print(f"reformatted {path}", file=sys.stderr)
+        else:
+            sys.stdout.write(formatted)
+    return status
+
+
+def _write(path: str, text: str) -> None:
+    import os
+    import tempfile
+
+    from cbdsl.errors import CbdslIOError
+
+    target = Path(path)
+    try:
+        fd, temp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as out:
+            out.write(text)
+        os.replace(temp, target)
+    except OSError as exc:
+        raise CbdslIOError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def run_check(args: argparse.Namespace) -> int:
+    from cbdsl.errors import CbdslError, CbdslSyntaxError, Severity
+    from cbdsl.syntax import check_expression, check_policy, parse_expression, parse_policy
+
+    _source(args.files, args.expr, "check")
+    sources = (
+        [(EXPR_SOURCE, args.expr)] if args.expr is not None else [(f, None) for f in args.files]
+    )
+    status = 0
+    errors = warnings = 0
+    for name, given in sources:
+        try:
+            text = given if given is not None else _read(name)
+        except CbdslError as exc:
+            print(exc.render(), file=sys.stderr)
+            status = max(status, exc.exit_code)
+            continue
+        try:
+            if given is not None:
+                diagnostics = check_expression(parse_expression(text, file=name), file=name)
+            else:
+                diagnostics = check_policy(parse_policy(text, file=name))
+        except CbdslSyntaxError as exc:
+            diagnostics = list(exc.diagnostics)
+        _report(diagnostics, text)
+        n_errors = sum(d.severity is Severity.ERROR for d in diagnostics)
+        errors += n_errors
+        warnings += sum(d.severity is Severity.WARNING for d in diagnostics)
+        if n_errors:
+            status = max(status, 1)
+    if errors or warnings:
+        summary = f"{errors} error{'s' * (errors != 1)}, {warnings} warning{'s' * (warnings != 1)}"
+        print(f"{summary} in {len(sources)} file{'s' * (len(sources) != 1)}", file=sys.stderr)
+    return status
