@@ -57,6 +57,11 @@ def _source(files: list[str], expr: str | None, command: str) -> None:
         raise UsageError(f"cbdsl {command}: give files or --expr, not both")
     if expr is None and not files:
         raise UsageError(f"cbdsl {command}: give a policy file or --expr TEXT")
+    if expr is not None:
+        try:
+            expr.encode("utf-8")
+        except UnicodeEncodeError:
+            raise UsageError(f"cbdsl {command}: the --expr text is not valid UTF-8") from None
 
 
 def _read(path: str) -> str:

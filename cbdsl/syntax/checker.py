@@ -232,7 +232,7 @@ def _check_call(call: Call, d: Definition, file: str | None) -> Iterator[Diagnos
     if missing:
         yield _error(
             f"{name!r} is missing {'argument' if len(missing) == 1 else 'arguments'} "
-            f"{words(repr(m) for m in missing)}; {takes}",
+            f"{words((repr(m) for m in missing), 'and')}; {takes}",
             call.span,
             file,
         )

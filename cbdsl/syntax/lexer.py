@@ -41,6 +41,8 @@ _CLOSERS = frozenset({"RPAREN", "RSQUARE", "_RANGLE"})
 #: After these a line end never ends the statement.
 _CONTINUE_AFTER = OPERATORS | _OPENERS | frozenset({"_EQUALS", "_COMMA", "_CARET", "SLASH"})
 _CONTINUE_AFTER_OR_START = _CONTINUE_AFTER | {None}
+#: What str.splitlines() breaks lines at, besides "\n" and "\r\n" (which the grammar reads).
+_LINE_BREAKS = frozenset("\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029")
 
 
 class Lexeme:
@@ -152,15 +154,24 @@ def scan(text: str, scanner: Scanner) -> Scan:
                 comments.append(
                     RawComment(body[1:].rstrip(), line, col, col + len(body), not line_has_token)
                 )
-                start += len(body)
             if pending is None and depth == 0 and last_type not in _CONTINUE_AFTER_OR_START:
-                pending = Lexeme("_NL", "\n", line, start - line_start + 1, start, end)
+                # the line end sits where the line's text stops: at "\r\n" or "\n"
+                at = end - 2 if end >= 2 and text[end - 2] == "\r" else end - 1
+                pending = Lexeme("_NL", "\n", line, at - line_start + 1, at, end)
             line += 1
             line_start = end
             line_has_token = False
             continue
         if kind == "_BAD":
             kind = ERROR
+            if value in _LINE_BREAKS:
+                # not a line end of the language, but splitlines() (and so every
+                # excerpt and editor) counts one: keep line numbers in step.
+                emit(Lexeme(ERROR, value, line, start - line_start + 1, start, end))
+                line += 1
+                line_start = end
+                line_has_token = False
+                continue
         else:
             table = keywords.get(kind)
             if table is not None:

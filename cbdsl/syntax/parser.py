@@ -195,7 +195,12 @@ class _TreeBuilder:
             if value in (float("inf"), float("-inf")):
                 raise _RejectedError(f"the number {text} is too large", self._token_span(t))
         else:
-            value = int(text)
+            try:
+                value = int(text)
+            except ValueError:  # longer than Python's int-to-text limit
+                raise _RejectedError(
+                    f"the number {text[:12]}… is too long", self._token_span(t)
+                ) from None
         return _trusted(Number, {"span": self._token_span(t), "kind": "number", "value": value})
 
     def string(self, c: list[Any]) -> String:
@@ -407,13 +412,9 @@ def _end_span(text: str, file: str | None) -> Span:
 
 
 def _token_span(tok: Lexeme, file: str | None) -> Span:
-    return Span(
-        file=file,
-        line=tok.line,
-        column=tok.column,
-        end_line=tok.line,
-        end_column=max(tok.end_column, tok.column + 1),
-    )
+    """Where an unexpected token is; a line end or the end of the input is one column wide."""
+    width = 1 if tok.type in ("_NL", "$END") else max(tok.end_column - tok.column, 1)
+    return Span.point(tok.line, tok.column, file=file, width=width)
 
 
 def _character_message(ch: str) -> str:

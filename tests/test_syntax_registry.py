@@ -1,0 +1,93 @@
+"""The registry of controller type names and σ/τ symbols."""
+
+from __future__ import annotations
+
+import pytest
+
+from cbdsl.syntax import parse_expression, register_controller_type, register_symbol
+from cbdsl.syntax.registry import (
+    _CONTROLLER_TYPES,
+    _SPELLINGS,
+    _SYMBOLS,
+    ControllerType,
+    controller_type,
+    controller_type_names,
+    resolve_symbol,
+    symbol,
+    symbol_names,
+    symbol_spelling,
+)
+
+
+@pytest.fixture
+def restore_registry():
+    saved = (dict(_CONTROLLER_TYPES), dict(_SYMBOLS), dict(_SPELLINGS))
+    yield
+    for table, old in zip((_CONTROLLER_TYPES, _SYMBOLS, _SPELLINGS), saved, strict=True):
+        table.clear()
+        table.update(old)
+
+
+def test_builtins() -> None:
+    assert controller_type_names() == ("G", "H", "M")
+    h, m, g = controller_type("H"), controller_type("M"), controller_type("G")
+    assert (h.min_resources, h.max_resources) == (1, 1)
+    assert (m.min_resources, m.max_resources) == (1, None)
+    assert (
+        g.resource_count() == "exactly one resource"
+        and m.resource_count() == "one or more resources"
+    )
+    assert "manipulability" in m.description
+    assert controller_type("Q") is None
+    assert symbol_names() == ("θ", "Θ", "x", "X", "θg")
+    assert symbol("θg").ascii == "theta_g" and symbol("nope") is None
+
+
+def test_registering_a_type_makes_it_known_to_the_checker(restore_registry) -> None:
+    from cbdsl.syntax import check_expression
+
+    expr = parse_expression("F^<Base,Manip>φ")
+    assert [d.message for d in check_expression(expr)] == ["unknown controller type 'F'"]
+    info = register_controller_type("F", "force control", min_resources=2, max_resources=2)
+    assert isinstance(info, ControllerType) and controller_type("F") is info
+    assert check_expression(expr) == []
+    assert [d.message for d in check_expression(parse_expression("F^<Base>φ"))] == [
+        "F binds exactly two resources, not 1"
+    ]
+    with pytest.raises(ValueError):
+        register_controller_type("F", "again")
+    register_controller_type("F", "replaced", replace=True)
+    assert controller_type("F").description == "replaced"
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"name": "2bad", "description": "x"},
+        {"name": "ok", "description": "x", "min_resources": 0},
+        {"name": "ok", "description": "x", "min_resources": 3, "max_resources": 2},
+    ],
+)
+def test_bad_registrations_are_refused(restore_registry, kwargs) -> None:
+    with pytest.raises(ValueError):
+        register_controller_type(**kwargs)
+
+
+def test_registering_a_symbol(restore_registry) -> None:
+    register_symbol("ψ", "psi", "a new sensor")
+    assert resolve_symbol("psi_3") == ("ψ", "3")
+    assert symbol_spelling("ψ", "3", ascii=True) == "psi_3"
+    e = parse_expression("H^<B>φ[psi/ψ]")
+    assert [s.name for s in (*e.signature.sigma, *e.signature.tau)] == ["ψ", "ψ"]
+    with pytest.raises(ValueError):
+        register_symbol("ω", "theta", "clashes with θ's spelling")
+    with pytest.raises(ValueError):
+        register_symbol("ω", "ωmega", "not ASCII")
+
+
+def test_resolution_prefers_the_longest_known_spelling() -> None:
+    assert resolve_symbol("theta_g_i") == ("θg", "i")
+    assert resolve_symbol("θ_g") == ("θg", None)
+    assert resolve_symbol("θ_gg") == ("θ", "gg")
+    assert resolve_symbol("x__j") == ("x__j", None)
+    assert resolve_symbol("thetax") == ("thetax", None)
