@@ -20,6 +20,7 @@ checker and JSON output recurse over the tree).
 from __future__ import annotations
 
 import functools
+import gc
 import threading
 from typing import Any, NamedTuple
 
@@ -171,7 +172,11 @@ class _TreeBuilder:
 
     def _nest(self, node: Expr, children: Any) -> Expr:
         depth = self.depth
-        level = 1 + max(depth.get(id(child), 1) for child in children)
+        level = 1
+        for child in children:
+            below = depth.get(id(child), 1)
+            if below >= level:
+                level = below + 1
         if level > MAX_NESTING:
             raise _RejectedError(
                 f"this composition nests more than {MAX_NESTING} operators deep",
@@ -181,16 +186,14 @@ class _TreeBuilder:
         depth[id(node)] = level
         return node
 
-    # -- leaves -------------------------------------------------------------------
-    def name(self, c: list[Any]) -> Name:
-        t = c[0]
+    # -- leaves: terminal callbacks, applied as the parser shifts each token ---------
+    def NAME(self, t: Lexeme) -> Name:
         return _trusted(Name, {"span": self._token_span(t), "kind": "name", "text": t.value})
 
-    def number(self, c: list[Any]) -> Number:
-        t = c[0]
+    def NUMBER(self, t: Lexeme) -> Number:
         text = t.value
         value: int | float
-        if any(ch in text for ch in ".eE"):
+        if "." in text or "e" in text or "E" in text:
             value = float(text)
             if value in (float("inf"), float("-inf")):
                 raise _RejectedError(f"the number {text} is too large", self._token_span(t))
@@ -203,20 +206,21 @@ class _TreeBuilder:
                 ) from None
         return _trusted(Number, {"span": self._token_span(t), "kind": "number", "value": value})
 
-    def string(self, c: list[Any]) -> String:
-        t = c[0]
+    def STRING(self, t: Lexeme) -> String:
         value = _unescape(t.value[1:-1])
         return _trusted(String, {"span": self._token_span(t), "kind": "string", "value": value})
 
-    def symbol(self, c: list[Any]) -> Symbol:
-        t = c[0]
-        name, index = resolve_symbol(t.value)
-        return _trusted(
-            Symbol, {"span": self._token_span(t), "kind": "symbol", "name": name, "index": index}
-        )
-
-    def symbols(self, c: list[Any]) -> tuple[Symbol, ...]:
-        return tuple(c)
+    def symbols(self, c: list[Name]) -> tuple[Symbol, ...]:
+        out = []
+        for name in c:
+            canonical, index = resolve_symbol(name.text)
+            out.append(
+                _trusted(
+                    Symbol,
+                    {"span": name.span, "kind": "symbol", "name": canonical, "index": index},
+                )
+            )
+        return tuple(out)
 
     def resources(self, c: list[Any]) -> tuple[Name, ...]:
         return tuple(c)
@@ -516,12 +520,19 @@ class _Parse:
 
 
 def _run(text: str, file: str | None, start: str) -> tuple[Any, list[Any]]:
+    # A parse allocates tens of thousands of small objects and no reference
+    # cycles; pausing the cyclic collector meanwhile saves it from scanning them
+    # over and over (a tenth to a fifth of the parse time).
+    collecting = gc.isenabled()
     with _LOCK:
         _BUILDER.file = file
         _BUILDER.depth = {}
+        gc.disable()
         try:
             return _Parse(text, file, start).run()
         finally:
+            if collecting:
+                gc.enable()
             _BUILDER.depth = {}
 
 
