@@ -4,16 +4,28 @@ from __future__ import annotations
 
 from cbdsl.bench.runner import SUITES
 from cbdsl.bench.syntax import atom_policy, call_policy
-from cbdsl.syntax import Call, Controller, Sequence, check_policy, iter_expressions, parse_policy
+from cbdsl.syntax import (
+    Call,
+    Concurrent,
+    Controller,
+    Sequence,
+    SubjectTo,
+    check_policy,
+    iter_expressions,
+    parse_policy,
+)
 
 
 def operators(policy) -> int:
+    """The operator symbols written in main: one per ◁, one per ; and one per sequence link."""
     count = 0
     for node in iter_expressions(policy.main.body):
         if isinstance(node, Sequence):
             count += len(node.links)
-        elif not isinstance(node, Controller | Call):
-            count += len(getattr(node, "members", ())) - 1 if hasattr(node, "members") else 1
+        elif isinstance(node, Concurrent):
+            count += len(node.members) - 1
+        elif isinstance(node, SubjectTo):
+            count += 1
     return count
 
 

@@ -400,6 +400,13 @@ def test_missing_operator_names_the_operators_in_words() -> None:
     ]
 
 
+def test_hints_for_likely_slips() -> None:
+    (d,) = error("main = a <- b").diagnostics
+    assert d.hint and "'<->'" in d.hint
+    (d,) = error("robot r\nworld w\nmain = a\n  b\n").diagnostics
+    assert (d.span.line, d.hint is not None) == (4, True) and "next line" in d.hint
+
+
 def test_ascii_input_gets_ascii_operators_in_messages() -> None:
     (d,) = error("main = a b").diagnostics
     assert "(<|, ;, -> or <->)" in d.message
@@ -433,6 +440,15 @@ def test_syntax_errors_in_words(text: str, words: str, column: int) -> None:
     assert d.span.column == column and d.span.line == 1
     for term in ("NAME", "RPAREN", "_NL", "$END", "LSQUARE", "SUBJECT_TO"):
         assert term not in d.message and all(term not in e for e in d.expected)
+
+
+def test_names_are_described_by_their_role_after_earlier_statements_too() -> None:
+    (d,) = error("robot r\nworld w\nf(a b) = x\n").diagnostics
+    assert d.message.startswith("expected ',' or ')' after 'a'")
+    (d,) = error("robot r\nworld w\nf(a, ) = x\n").diagnostics
+    assert d.message.startswith("expected a parameter name")
+    (d,) = error("robot r\nworld w\n)\n").diagnostics
+    assert d.message.startswith("expected a statement")
 
 
 def test_every_bad_statement_is_reported_and_the_rest_parsed() -> None:

@@ -25,7 +25,7 @@ from cbdsl.errors import words
 from cbdsl.syntax.lexer import OPERATORS, Lexeme
 from cbdsl.syntax.registry import symbol_names
 
-__all__ = ["after_text", "describe_expected", "name_role"]
+__all__ = ["after_text", "describe_expected", "name_role", "statement_boundary"]
 
 _UNICODE = {"SUBJECT_TO": "'◁'", "_SEMICOLON": "';'", "THEN": "'→'", "RETRY": "'⇌'"}
 _ASCII = {"SUBJECT_TO": "'<|'", "_SEMICOLON": "';'", "THEN": "'->'", "RETRY": "'<->'"}
@@ -85,6 +85,17 @@ def _is(item: Any, *types: str) -> bool:
     return isinstance(item, Lexeme) and item.type in types
 
 
+def statement_boundary(item: Any) -> bool:
+    """Whether a value-stack item (or ``None``, the bottom) ends the statements before.
+
+    That is a line end, or the statements already read, which lark keeps as a
+    ``__policy_…`` tree of its repetition helper until the file ends.
+    """
+    if item is None or _is(item, "_NL"):
+        return True
+    return str(getattr(item, "data", "")).startswith("__policy")
+
+
 def _opener_role(stack: Sequence[Any], at: int) -> str:
     """The role of a name right after the opening bracket ``stack[at]``."""
     opener = stack[at]
@@ -97,7 +108,7 @@ def _opener_role(stack: Sequence[Any], at: int) -> str:
         return "value"
     if type(below).__name__ == "Name":
         before = stack[at - 2] if at >= 2 else None
-        return "parameter" if before is None or _is(before, "_NL") else "value"
+        return "parameter" if statement_boundary(before) else "value"
     return "composition"
 
 
@@ -107,7 +118,7 @@ def name_role(stack: Sequence[Any], start: str) -> str:
     One of ``statement``, ``composition``, ``resource``, ``symbol``, ``value``,
     ``parameter``, ``robot``, ``world``, ``option``.
     """
-    if not stack or _is(stack[-1], "_NL"):
+    if not stack or statement_boundary(stack[-1]):
         return "statement" if start == "policy" else "composition"
     top = stack[-1]
     if isinstance(top, Lexeme):
@@ -129,7 +140,7 @@ def name_role(stack: Sequence[Any], start: str) -> str:
             before = stack[-3] if len(stack) >= 3 else None
             if _is(before, "OPTION"):
                 return "value"
-            return "composition" if before is None or _is(before, "_NL") else "value"
+            return "composition" if statement_boundary(before) else "value"
         if kind == "_COMMA":
             depth = 0
             for at in range(len(stack) - 1, -1, -1):
@@ -256,6 +267,8 @@ def after_text(stack: Sequence[Any], text: str, limit: int = 40) -> str:
     depth = 0
     for at in range(len(stack) - 1, -1, -1):
         item = stack[at]
+        if statement_boundary(item):
+            break
         if isinstance(item, Lexeme):
             if item.type in _CLOSERS:
                 depth += 1

@@ -51,7 +51,7 @@ from cbdsl.syntax.ast import (
 )
 from cbdsl.syntax.grammar import lark_parser
 from cbdsl.syntax.lexer import ERROR, Lexeme, Scanner, scan
-from cbdsl.syntax.messages import after_text, describe_expected, name_role
+from cbdsl.syntax.messages import after_text, describe_expected, name_role, statement_boundary
 from cbdsl.syntax.registry import resolve_symbol
 
 __all__ = ["MAX_NESTING", "MAX_SYNTAX_ERRORS", "lark_terminals", "parse_expression", "parse_policy"]
@@ -433,6 +433,13 @@ def _character_message(ch: str) -> str:
     return f"unexpected character {code}" + (f" ({name.lower()})" if name else "")
 
 
+def _lone_name(stack: list[Any]) -> bool:
+    """Whether the statement read so far is one bare name (a line that was meant to go on)."""
+    if not stack or type(stack[-1]).__name__ != "Name":
+        return False
+    return statement_boundary(stack[-2] if len(stack) >= 2 else None)
+
+
 class _Parse:
     """One run of the parser over one text."""
 
@@ -462,10 +469,18 @@ class _Parse:
                     message += f", not {found}"
             else:
                 message = f"expected {words(headline)}, not {found}"
-            if tok.type == "NAME" and any(op in expected for op in ("THEN", "SUBJECT_TO")):
+            operators = any(op in expected for op in ("THEN", "SUBJECT_TO"))
+            if tok.type == "NAME" and operators:
                 hint = (
                     "compositions are joined by an operator: ◁ (subject to), ; (concurrent), "
                     "→ (then) or ⇌ (then, retrying the step before on failure)"
+                )
+            elif tok.type == "_LANGLE" and operators:
+                hint = "in ASCII, subject to is '<|', then is '->' and retry is '<->'"
+            elif tok.type in ("_NL", "$END") and _lone_name(stack):
+                hint = (
+                    "a statement goes on to the next line only after an operator, '=' or ',', "
+                    "inside brackets, or when the next line starts with an operator"
                 )
         return Diagnostic(message=message, span=span, file=self.file, expected=items, hint=hint)
 
