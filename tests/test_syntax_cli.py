@@ -237,3 +237,30 @@ def test_the_console_entry_point_runs_check_in_a_fresh_process(tmp_path: Path) -
     )
     assert out.returncode == 1 and "Traceback" not in out.stderr
     assert f"{bad}:1:8: error:" in out.stderr
+
+
+def _json_of_parse(cache: str) -> subprocess.CompletedProcess[str]:
+    env = {
+        **os.environ,
+        "CBDSL_CACHE_DIR": cache,
+        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+    }
+    return subprocess.run(
+        [sys.executable, "-m", "cbdsl", "parse", "--json", str(EXPERIMENT2)],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=False,
+    )
+
+
+def test_the_parser_tables_are_cached_on_disk_and_loaded_back(tmp_path: Path) -> None:
+    built = _json_of_parse(str(tmp_path))
+    cached = list(tmp_path.glob("grammar-lark*.pickle"))
+    assert built.returncode == 0 and len(cached) == 1
+    loaded = _json_of_parse(str(tmp_path))
+    assert loaded.returncode == 0 and loaded.stdout == built.stdout
+    blocked = tmp_path / "not-a-folder"
+    blocked.write_text("", encoding="utf-8")
+    without = _json_of_parse(str(blocked / "cache"))  # cannot be created: no cache, same result
+    assert without.returncode == 0 and without.stdout == built.stdout

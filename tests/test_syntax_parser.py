@@ -251,6 +251,9 @@ def test_hold_keyword_is_parsed_as_an_ordinary_keyword() -> None:
         ("X", "X", None),
         ("q", "q", None),
         ("θ_", "θ_", None),
+        ("θᵢ", "θ", "i"),
+        ("x₁₂", "x", "12"),
+        ("qᵢ", "qᵢ", None),
     ],
 )
 def test_symbols_resolve_to_canonical_names(written: str, name: str, index: str | None) -> None:
@@ -485,6 +488,12 @@ def test_line_breaks_python_counts_keep_positions_in_step() -> None:
         assert 1 <= d.span.line <= len(lines)
         assert d.span.column <= len(lines[d.span.line - 1]) + 1
     assert err.diagnostics[-1].span.line == 3
+
+
+def test_a_line_break_inside_a_comment_is_named() -> None:
+    err = error("main = a  # note\x0cmore\nrobot r\n")
+    assert "comment holds a line break" in err.diagnostics[0].message
+    assert err.diagnostics[0].span.line == 1
 
 
 def test_errors_are_cbdsl_errors_with_exit_code_one() -> None:

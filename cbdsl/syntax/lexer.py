@@ -164,14 +164,6 @@ def scan(text: str, scanner: Scanner) -> Scan:
             continue
         if kind == "_BAD":
             kind = ERROR
-            if value in _LINE_BREAKS:
-                # not a line end of the language, but splitlines() (and so every
-                # excerpt and editor) counts one: keep line numbers in step.
-                emit(Lexeme(ERROR, value, line, start - line_start + 1, start, end))
-                line += 1
-                line_start = end
-                line_has_token = False
-                continue
         else:
             table = keywords.get(kind)
             if table is not None:
@@ -186,7 +178,14 @@ def scan(text: str, scanner: Scanner) -> Scan:
             depth -= 1
         emit(Lexeme(kind, value, line, start - line_start + 1, start, end))
         last_type = kind
-        line_has_token = True
+        if kind == ERROR and value in _LINE_BREAKS:
+            # not a line end of the language, but splitlines() (and so every
+            # excerpt and editor) counts one: keep line numbers in step.
+            line += 1
+            line_start = end
+            line_has_token = False
+        else:
+            line_has_token = True
     if pending is not None:
         emit(pending)
     elif tokens and tokens[-1].type != "_NL":

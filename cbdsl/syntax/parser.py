@@ -424,6 +424,11 @@ def _token_span(tok: Lexeme, file: str | None) -> Span:
 def _character_message(ch: str) -> str:
     if ch == '"':
         return "unterminated string: a string ends with '\"' on the same line"
+    if ch == "#":
+        return (
+            "this comment holds a line break other than a line end "
+            "(a form feed, vertical tab, U+2028 …), which is not allowed"
+        )
     if ch.isprintable() and not ch.isspace():
         return f"unexpected character {ch!r}"
     import unicodedata

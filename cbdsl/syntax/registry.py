@@ -92,6 +92,9 @@ _CONTROLLER_TYPES: dict[str, ControllerType] = {}
 _SYMBOLS: dict[str, SymbolInfo] = {}
 #: every accepted spelling (Unicode, ASCII, aliases) → canonical name
 _SPELLINGS: dict[str, str] = {}
+#: Unicode subscript characters a symbol may end with instead of ``_index``
+_SUBSCRIPTS = "₀₁₂₃₄₅₆₇₈₉ᵢⱼₖₘₙ"
+_FROM_SUBSCRIPT = str.maketrans(_SUBSCRIPTS, "0123456789ijkmn")
 
 
 def register_controller_type(
@@ -159,7 +162,7 @@ def symbol_names() -> tuple[str, ...]:
 def resolve_symbol(text: str) -> tuple[str, str | None]:
     """``(canonical name, subscript)`` for a symbol as written.
 
-    ``θ_i`` and ``theta_i`` give ``("θ", "i")``; ``θg``, ``θ_g`` and ``theta_g``
+    ``θ_i``, ``θᵢ`` and ``theta_i`` give ``("θ", "i")``; ``θg``, ``θ_g`` and ``theta_g``
     give ``("θg", None)``; ``theta_g_2`` gives ``("θg", "2")``. The longest
     known spelling before an underscore wins. Text with no known spelling (or
     an empty subscript) comes back whole, ``(text, None)``, for the checker to
@@ -168,6 +171,9 @@ def resolve_symbol(text: str) -> tuple[str, str | None]:
     known = _SPELLINGS.get(text)
     if known is not None:
         return known, None
+    stem = text.rstrip(_SUBSCRIPTS)
+    if stem != text and stem in _SPELLINGS:  # θᵢ, x₁: Unicode subscripts
+        return _SPELLINGS[stem], text[len(stem) :].translate(_FROM_SUBSCRIPT)
     parts = text.split("_")
     for cut in range(len(parts) - 1, 0, -1):
         known = _SPELLINGS.get("_".join(parts[:cut]))
