@@ -184,24 +184,23 @@ class _Placed(NamedTuple):
     after: list[Comment]  # own lines, after the statement
 
 
-def _place(stmt: Statement, comments: list[Comment], broken_steps: list[Any] | None) -> _Placed:
+def _place(comments: list[Comment], steps: tuple[Expr, ...]) -> _Placed:
+    """Where each comment inside a statement goes when its sequence prints a step per line."""
     placed = _Placed([], {}, {}, [])
-    steps = broken_steps or []
     for c in comments:
         line = c.span.line
         if c.own_line:
-            later = [i for i, s in enumerate(steps) if s.span.line > line]
-            if later and later[0] >= 1:
-                placed.leading.setdefault(later[0], []).append(c)
-            elif steps and not later:
+            # before the first step that starts below it
+            nxt = next((i for i, s in enumerate(steps) if s.span.line > line), None)
+            if nxt is None:
                 placed.after.append(c)
-            else:
+            elif nxt == 0:
                 placed.before.append(c)
+            else:
+                placed.leading.setdefault(nxt, []).append(c)
         else:
-            at = 0
-            for i, s in enumerate(steps):
-                if s.span.line <= line:
-                    at = i
+            # at the end of the last step that starts on or above its line
+            at = max((i for i, s in enumerate(steps) if s.span.line <= line), default=0)
             placed.trailing.setdefault(at, []).append(c)
     return placed
 
@@ -218,7 +217,7 @@ def _statement_lines(
     lines: list[str] = []
     if isinstance(body, Sequence):
         flat = head + _format(body, sp, ascii)
-        placed = _place(stmt, comments, list(body.steps))
+        placed = _place(comments, body.steps)
         interior = bool(placed.leading) or any(i < len(body.steps) - 1 for i in placed.trailing)
         if len(flat) > LINE_WIDTH or interior:
             lines.extend(_comment(c) for c in placed.before)
@@ -247,41 +246,30 @@ def _statement_lines(
 
 
 def _assign(policy: Policy) -> tuple[list[tuple[int, Any]], dict[int, list[Comment]]]:
-    """Top-level items (statements, free comments) in order; the comments inside each statement."""
+    """Top-level items in order, as ``(statement index or -1 for a free comment, item)``,
+    and the comments inside each statement (those on its lines)."""
+    statements = policy.statements
     inside: dict[int, list[Comment]] = {}
-    items: list[tuple[int, Any]] = []
-    statements = list(policy.statements)
-    for index, stmt in enumerate(statements):
-        items.append((index, stmt))
     free: list[Comment] = []
     for c in policy.comments:
         line = c.span.line
         owner = next(
-            (
-                i
-                for i, s in enumerate(statements)
-                if s.span.line <= line <= s.span.end_line
-                and not (c.own_line and line in (s.span.line, s.span.end_line))
-            ),
-            None,
+            (i for i, s in enumerate(statements) if s.span.line <= line <= s.span.end_line), None
         )
         if owner is None:
             free.append(c)
         else:
             inside.setdefault(owner, []).append(c)
+    free.sort(key=lambda c: (c.span.line, c.span.column))
     merged: list[tuple[int, Any]] = []
-    pending = sorted(free, key=lambda c: (c.span.line, c.span.column))
-    for index, stmt in items:
-        while pending and pending[0].span.line < stmt.span.line:
-            merged.append((-1, pending.pop(0)))
+    k = 0
+    for index, stmt in enumerate(statements):
+        while k < len(free) and free[k].span.line < stmt.span.line:
+            merged.append((-1, free[k]))
+            k += 1
         merged.append((index, stmt))
-    merged.extend((-1, c) for c in pending)
+    merged.extend((-1, c) for c in free[k:])
     return merged, inside
-
-
-def _first_line(item: Any, inside: list[Comment]) -> int:
-    lines = [item.span.line, *(c.span.line for c in inside if c.own_line)]
-    return min(lines)
 
 
 def format_policy(policy: Policy, ascii: bool = False) -> str:
@@ -292,12 +280,11 @@ def format_policy(policy: Policy, ascii: bool = False) -> str:
     previous_end: int | None = None
     for index, item in items:
         own = inside.get(index, []) if index >= 0 else []
-        start = _first_line(item, own)
-        if previous_end is not None and start > previous_end + 1:
+        if previous_end is not None and item.span.line > previous_end + 1:
             out.append("")
         if isinstance(item, Comment):
             out.append(_comment(item))
         else:
             out.extend(_statement_lines(item, own, sp, ascii))
-        previous_end = max([item.span.end_line, *(c.span.line for c in own)])
+        previous_end = item.span.end_line
     return "".join(f"{line}\n" for line in out)
