@@ -403,6 +403,18 @@ def test_missing_operator_names_the_operators_in_words() -> None:
     ]
 
 
+def test_every_terminal_of_the_grammar_has_words() -> None:
+    from cbdsl.syntax.messages import describe_expected
+    from cbdsl.syntax.parser import lark_terminals
+
+    terminals, _ignored = lark_terminals()
+    for t in [*(t.name for t in terminals), "$END"]:
+        for ascii in (False, True):
+            _headline, items = describe_expected({t}, "value", ascii)
+            assert items and all(t not in word for word in items), (t, items)
+    assert describe_expected({"PHI_ASCII", "PHI"}, "value", True)[1] == ["'phi'"]
+
+
 def test_hints_for_likely_slips() -> None:
     (d,) = error("main = a <- b").diagnostics
     assert d.hint and "'<->'" in d.hint

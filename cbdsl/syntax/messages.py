@@ -206,7 +206,8 @@ def describe_expected(
     if ops:
         items.extend(spell[op] for op in ops)
         if len(ops) == len(_OPERATOR_ORDER):
-            headline.append(f"an operator ({words(spell[op].strip(chr(39)) for op in ops)})")
+            bare = [spell[op].strip("'") for op in ops]
+            headline.append(f"an operator ({words(bare)})")
         else:
             headline.extend(spell[op] for op in ops)
     rest = sorted(
@@ -214,7 +215,7 @@ def describe_expected(
         key=lambda t: (_ORDER.index(t) if t in _ORDER else len(_ORDER), t),
     )
     for t in rest:
-        word = _PLAIN.get(t, t.lower())
+        word = "'phi'" if (t == "PHI" and ascii) else _PLAIN.get(t, t.lower())
         items.append(word)
         optional_suffix = t in ("LPAREN", "LSQUARE", "_CARET") and bool(ops)
         if not optional_suffix:
