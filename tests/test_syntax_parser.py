@@ -502,6 +502,11 @@ def test_line_breaks_python_counts_keep_positions_in_step() -> None:
     assert err.diagnostics[-1].span.line == 3
 
 
+def test_after_text_counts_lines_as_the_lexer_does() -> None:
+    d = error("\r\rrobot r\nmain =( a ⇌ b\n").diagnostics[-1]  # after the two lone \r
+    assert (d.span.line, d.message) == (4, "expected ')' after 'a ⇌ b'")
+
+
 def test_a_line_break_inside_a_comment_is_named() -> None:
     err = error("main = a  # note\x0cmore\nrobot r\n")
     assert "comment holds a line break" in err.diagnostics[0].message

@@ -185,7 +185,7 @@ def assert_parses_or_fails_inside(text: str) -> None:
     assert format_policy(reparsed) == formatted
 
 
-@settings(max_examples=300)
+@settings(max_examples=1000)
 @given(st.text(noise, max_size=60))
 def test_random_text_only_raises_positioned_cbdsl_errors(text: str) -> None:
     assert_parses_or_fails_inside(text)
@@ -207,7 +207,7 @@ def mutated_policies(draw: st.DrawFn) -> str:
     return text
 
 
-@settings(max_examples=300)
+@settings(max_examples=1000)
 @given(mutated_policies())
 def test_mutated_policies_only_raise_positioned_cbdsl_errors(text: str) -> None:
     assert_parses_or_fails_inside(text)

@@ -231,7 +231,7 @@ def _start_offset(item: Any, line_starts: Sequence[int]) -> int:
     if isinstance(item, tuple):
         return _start_offset(item[0], line_starts) if item else -1
     span = getattr(item, "span", None)
-    if span is None:
+    if span is None or span.line > len(line_starts):
         return -1
     return line_starts[span.line - 1] + span.column - 1
 
@@ -244,7 +244,7 @@ def _end_offset(item: Any, line_starts: Sequence[int]) -> int:
     if isinstance(item, tuple):
         return _end_offset(item[-1], line_starts) if item else -1
     span = getattr(item, "span", None)
-    if span is None:
+    if span is None or span.end_line > len(line_starts):
         return -1
     return line_starts[span.end_line - 1] + span.end_column - 1
 
@@ -260,10 +260,10 @@ def after_text(stack: Sequence[Any], text: str, limit: int = 40) -> str:
     """
     if not stack:
         return ""
+    # lines as splitlines() counts them, as the lexer does
     line_starts = [0]
-    for i, ch in enumerate(text):
-        if ch == "\n":
-            line_starts.append(i + 1)
+    for line in text.splitlines(keepends=True):
+        line_starts.append(line_starts[-1] + len(line))
     first = len(stack)
     depth = 0
     for at in range(len(stack) - 1, -1, -1):
