@@ -184,8 +184,9 @@ def test_extra_passes_run_after_the_default_ones() -> None:
 
 def test_check_expression_against_given_definitions() -> None:
     defs = parse_policy("move(to) = H^<Base>φ(to)\n").definitions
-    assert check_expression(parse_expression("move(A) → Q^<B>φ"), defs) == [
-        d for d in check_expression(parse_expression("move(A) → Q^<B>φ"), defs)
+    assert check_expression(parse_expression("move(A) → H^<B>φ"), defs) == []
+    assert [d.message for d in check_expression(parse_expression("move(A)"))] == [
+        "undefined name 'move'"
     ]
     found = [d.message for d in check_expression(parse_expression("move(A) → Q^<B>φ ; x"), defs)]
     assert found == ["unknown controller type 'Q'", "undefined name 'x'"]
