@@ -12,6 +12,7 @@ __all__ = ["SUITES", "machine_summary", "run_suites"]
 
 #: Suite modules, each with ``run(quick: bool) -> list[BenchRecord]``.
 SUITES: tuple[str, ...] = (
+    "cbdsl.bench.syntax",
     "cbdsl.bench.robot",
     "cbdsl.bench.worlds",
 )

@@ -21,6 +21,7 @@ __all__ = ["COMMAND_MODULES", "build_parser", "main"]
 
 #: The modules that register subcommands, in the order ``cbdsl --help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
+    "cbdsl.cli.cmd_syntax",
     "cbdsl.cli.cmd_robot",
     "cbdsl.cli.cmd_world",
     "cbdsl.cli.cmd_bench",
