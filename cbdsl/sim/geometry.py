@@ -1,0 +1,545 @@
+"""The per-step distance tests: arm capsules against obstacle prisms, footprints against walls.
+
+Two questions are asked every physics step, so they are numba kernels over
+packed arrays (:class:`PackedPolygons`: all vertices in one ``(P, 2)`` array,
+``offsets[i]:offsets[i + 1]`` the rows of polygon ``i``):
+
+* **Arm links vs obstacles** (:func:`arm_contacts`). A link is a capsule, a
+  segment ``ab`` with a radius r; an obstacle is a right prism ``P × [z_min,
+  z_max]`` over a simple (possibly non-convex) polygon P. They touch iff
+  ``dist(ab, prism) ≤ r``. The distance is exact: for a point p,
+  ``dist(p, prism)² = dist_xy(p, P)² + dist_z(p)²`` (a product of sets in
+  orthogonal subspaces), with ``dist_xy = 0`` inside P. Along the segment this
+  is the minimum of (a) ``dist_z(t)²`` over the parameter intervals where the
+  segment's shadow lies inside P (found from its crossings with P's edges) and
+  (b) for every edge e, ``d_e(t)² + dist_z(t)²``, the squared distance to the
+  vertical rectangle ``e × [z_min, z_max]``. Each term in (b) is a convex,
+  piecewise quadratic function of t whose pieces break where the projection on
+  e leaves ``[0, 1]`` and where z crosses ``z_min`` or ``z_max``; on each piece
+  three samples fix the quadratic and its minimum exactly.
+
+* **Base footprint vs obstacles and walls** (:func:`footprint_clearances`), for
+  the kinematic backend's collide-and-slide and for checking a start pose: the
+  signed clearance (negative when overlapping) of a circular or convex
+  polygonal footprint from each obstacle polygon and from the world bounds,
+  with the outward normal of the nearest obstacle point.
+
+All lengths are metres, angles radians; poses are ``(x, y, θ)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "FootprintWorld",
+    "PackedPolygons",
+    "PrismSet",
+    "arm_contacts",
+    "footprint_clearances",
+    "pack_polygons",
+    "segment_prism_distance",
+]
+
+
+class PackedPolygons(NamedTuple):
+    """Polygons flattened for the kernels: vertices, row offsets and x-y bounding boxes."""
+
+    vertices: np.ndarray
+    """All vertices, ``(P, 2)`` [m]."""
+    offsets: np.ndarray
+    """``(n + 1,)`` int64; polygon ``i`` is ``vertices[offsets[i]:offsets[i + 1]]``."""
+    boxes: np.ndarray
+    """``(n, 4)`` (x_min, y_min, x_max, y_max) [m]."""
+
+    @property
+    def count(self) -> int:
+        return len(self.offsets) - 1
+
+
+def pack_polygons(polygons: Sequence[Sequence[tuple[float, float]]]) -> PackedPolygons:
+    """Pack polygons (each a sequence of ``(x, y)`` [m]) for the kernels."""
+    offsets = np.zeros(len(polygons) + 1, dtype=np.int64)
+    for i, poly in enumerate(polygons):
+        offsets[i + 1] = offsets[i] + len(poly)
+    vertices = np.zeros((int(offsets[-1]), 2), dtype=np.float64)
+    boxes = np.zeros((len(polygons), 4), dtype=np.float64)
+    for i, poly in enumerate(polygons):
+        pts = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
+        vertices[offsets[i] : offsets[i + 1]] = pts
+        boxes[i] = (pts[:, 0].min(), pts[:, 1].min(), pts[:, 0].max(), pts[:, 1].max())
+    return PackedPolygons(vertices, offsets, boxes)
+
+
+# ---------------------------------------------------------------------------- 2-D basics
+
+
+@njit(cache=True, inline="always")
+def _point_segment(px, py, ax, ay, bx, by):
+    """Squared distance from p to segment ab, and the closest point's parameter on ab."""
+    ux, uy = bx - ax, by - ay
+    uu = ux * ux + uy * uy
+    s = 0.0
+    if uu > 0.0:
+        s = ((px - ax) * ux + (py - ay) * uy) / uu
+        s = min(max(s, 0.0), 1.0)
+    dx, dy = ax + s * ux - px, ay + s * uy - py
+    return dx * dx + dy * dy, s
+
+
+@njit(cache=True)
+def _inside(px, py, verts, start, end):
+    """Crossing-number test: whether p lies inside the polygon verts[start:end]."""
+    inside = False
+    n = end - start
+    for k in range(n):
+        ax, ay = verts[start + k, 0], verts[start + k, 1]
+        bx, by = verts[start + (k + 1) % n, 0], verts[start + (k + 1) % n, 1]
+        if (ay > py) != (by > py):
+            xc = ax + (py - ay) * (bx - ax) / (by - ay)
+            if px < xc:
+                inside = not inside
+    return inside
+
+
+@njit(cache=True, inline="always")
+def _cross(ox, oy, ax, ay, bx, by):
+    return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
+
+
+@njit(cache=True)
+def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
+    """Whether closed segments ab and cd share a point."""
+    d1 = _cross(cx, cy, dx, dy, ax, ay)
+    d2 = _cross(cx, cy, dx, dy, bx, by)
+    d3 = _cross(ax, ay, bx, by, cx, cy)
+    d4 = _cross(ax, ay, bx, by, dx, dy)
+    if ((d1 > 0.0 > d2) or (d1 < 0.0 < d2)) and ((d3 > 0.0 > d4) or (d3 < 0.0 < d4)):
+        return True
+    if d1 == 0.0 and _point_segment(ax, ay, cx, cy, dx, dy)[0] == 0.0:
+        return True
+    if d2 == 0.0 and _point_segment(bx, by, cx, cy, dx, dy)[0] == 0.0:
+        return True
+    if d3 == 0.0 and _point_segment(cx, cy, ax, ay, bx, by)[0] == 0.0:
+        return True
+    return d4 == 0.0 and _point_segment(dx, dy, ax, ay, bx, by)[0] == 0.0
+
+
+# ---------------------------------------------------------------------------- capsule vs prism
+
+
+@njit(cache=True, inline="always")
+def _dz(z, zmin, zmax):
+    if z < zmin:
+        return zmin - z
+    if z > zmax:
+        return z - zmax
+    return 0.0
+
+
+@njit(cache=True)
+def _edge_rect_dist2(a, b, cx, cy, ex, ey, zmin, zmax):
+    """min over t ∈ [0, 1] of d_e(t)² + dz(t)²: segment ab to the rectangle (c→e) × [zmin, zmax]."""
+    ux, uy = ex - cx, ey - cy
+    uu = ux * ux + uy * uy
+    vx, vy, vz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    # breakpoints: projection parameter s(t) = s0 + s1 t hits 0 or 1; z(t) hits zmin or zmax
+    brk = np.empty(6)
+    brk[0] = 0.0
+    brk[1] = 1.0
+    nb = 2
+    if uu > 0.0:
+        s0 = ((a[0] - cx) * ux + (a[1] - cy) * uy) / uu
+        s1 = (vx * ux + vy * uy) / uu
+        if s1 != 0.0:
+            for target in (0.0, 1.0):
+                t = (target - s0) / s1
+                if 0.0 < t < 1.0:
+                    brk[nb] = t
+                    nb += 1
+    if vz != 0.0:
+        for target in (zmin, zmax):
+            t = (target - a[2]) / vz
+            if 0.0 < t < 1.0:
+                brk[nb] = t
+                nb += 1
+    ts = np.sort(brk[:nb])
+    best = math.inf
+    for k in range(nb - 1):
+        lo, hi = ts[k], ts[k + 1]
+        mid = 0.5 * (lo + hi)
+        g = np.empty(3)
+        for i, t in enumerate((lo, mid, hi)):
+            d2, _ = _point_segment(a[0] + t * vx, a[1] + t * vy, cx, cy, ex, ey)
+            dz = _dz(a[2] + t * vz, zmin, zmax)
+            g[i] = d2 + dz * dz
+        best = min(best, g[0], g[2])
+        h = 0.5 * (hi - lo)
+        if h <= 0.0:
+            continue
+        curv = (g[0] + g[2] - 2.0 * g[1]) / (2.0 * h * h)
+        slope = (g[2] - g[0]) / (2.0 * h)
+        if curv > 0.0:
+            tv = -slope / (2.0 * curv)
+            if -h < tv < h:
+                best = min(best, g[1] - slope * slope / (4.0 * curv))
+    return max(best, 0.0)
+
+
+@njit(cache=True)
+def _segment_prism_dist2(a, b, verts, start, end, zmin, zmax):
+    n = end - start
+    vx, vy, vz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    shadow2 = vx * vx + vy * vy
+    best = math.inf
+    # (a) where the shadow of ab is inside the polygon, only the height counts
+    ts = np.empty(n + 2)
+    ts[0] = 0.0
+    nt = 1
+    if shadow2 > 0.0:
+        for k in range(n):
+            cx, cy = verts[start + k, 0], verts[start + k, 1]
+            ex, ey = verts[start + (k + 1) % n, 0], verts[start + (k + 1) % n, 1]
+            ux, uy = ex - cx, ey - cy
+            den = vx * uy - vy * ux
+            if den == 0.0:
+                continue
+            t = ((cx - a[0]) * uy - (cy - a[1]) * ux) / den
+            s = ((cx - a[0]) * vy - (cy - a[1]) * vx) / den
+            if 0.0 < t < 1.0 and 0.0 <= s <= 1.0:
+                ts[nt] = t
+                nt += 1
+    ts[nt] = 1.0
+    nt += 1
+    ts = np.sort(ts[:nt])
+    for k in range(nt - 1):
+        lo, hi = ts[k], ts[k + 1]
+        mid = 0.5 * (lo + hi)
+        if not _inside(a[0] + mid * vx, a[1] + mid * vy, verts, start, end):
+            continue
+        z_lo, z_hi = a[2] + lo * vz, a[2] + hi * vz
+        if min(z_lo, z_hi) <= zmax and max(z_lo, z_hi) >= zmin:
+            return 0.0
+        d = min(_dz(z_lo, zmin, zmax), _dz(z_hi, zmin, zmax))
+        best = min(best, d * d)
+    # (b) the vertical side walls
+    for k in range(n):
+        cx, cy = verts[start + k, 0], verts[start + k, 1]
+        ex, ey = verts[start + (k + 1) % n, 0], verts[start + (k + 1) % n, 1]
+        best = min(best, _edge_rect_dist2(a, b, cx, cy, ex, ey, zmin, zmax))
+    return best
+
+
+@njit(cache=True)
+def _segment_prism_distance(a, b, verts, start, end, zmin, zmax):
+    return math.sqrt(_segment_prism_dist2(a, b, verts, start, end, zmin, zmax))
+
+
+def segment_prism_distance(
+    a: np.ndarray, b: np.ndarray, polygon: np.ndarray, z_min: float, z_max: float
+) -> float:
+    """Exact distance [m] from segment ``ab`` (3-D points) to the prism polygon × [z_min, z_max].
+
+    Zero when they intersect. ``polygon`` is ``(m, 2)`` [m], simple, either winding.
+    """
+    verts = np.ascontiguousarray(polygon, dtype=np.float64)
+    return float(
+        _segment_prism_distance(
+            np.asarray(a, dtype=np.float64),
+            np.asarray(b, dtype=np.float64),
+            verts,
+            0,
+            len(verts),
+            float(z_min),
+            float(z_max),
+        )
+    )
+
+
+@njit(cache=True)
+def _arm_contacts(segments, radii, x, y, th, verts, offsets, boxes, zmin, zmax, out, prev):
+    """Fill ``out[link, prism]`` with contact flags; return how many differ from ``prev``."""
+    c, s = math.cos(th), math.sin(th)
+    changed = 0
+    n_links = segments.shape[0]
+    n_obs = offsets.shape[0] - 1
+    a = np.empty(3)
+    b = np.empty(3)
+    for i in range(n_links):
+        px, py, pz = segments[i, 0, 0], segments[i, 0, 1], segments[i, 0, 2]
+        a[0], a[1], a[2] = x + c * px - s * py, y + s * px + c * py, pz
+        px, py, pz = segments[i, 1, 0], segments[i, 1, 1], segments[i, 1, 2]
+        b[0], b[1], b[2] = x + c * px - s * py, y + s * px + c * py, pz
+        r = radii[i]
+        for j in range(n_obs):
+            hit = False
+            if (
+                min(a[0], b[0]) - r > boxes[j, 2]
+                or max(a[0], b[0]) + r < boxes[j, 0]
+                or min(a[1], b[1]) - r > boxes[j, 3]
+                or max(a[1], b[1]) + r < boxes[j, 1]
+                or min(a[2], b[2]) - r > zmax[j]
+                or max(a[2], b[2]) + r < zmin[j]
+            ):
+                hit = False
+            else:
+                start, end = offsets[j], offsets[j + 1]
+                hit = _segment_prism_dist2(a, b, verts, start, end, zmin[j], zmax[j]) <= r * r
+            out[i, j] = hit
+            if hit != prev[i, j]:
+                changed += 1
+    return changed
+
+
+class PrismSet:
+    """Obstacle prisms packed for the arm test; :meth:`capsule_contacts` runs every step."""
+
+    def __init__(
+        self,
+        polygons: Sequence[Sequence[tuple[float, float]]],
+        z_min: Sequence[float],
+        z_max: Sequence[float],
+    ) -> None:
+        self.packed = pack_polygons(polygons)
+        self.z_min = np.asarray(z_min, dtype=np.float64).reshape(-1)
+        self.z_max = np.asarray(z_max, dtype=np.float64).reshape(-1)
+
+    @property
+    def count(self) -> int:
+        return self.packed.count
+
+    def capsule_contacts(
+        self,
+        segments: np.ndarray,
+        radii: np.ndarray,
+        pose: Sequence[float],
+        out: np.ndarray,
+        previous: np.ndarray,
+    ) -> int:
+        """Fill ``out`` ``(n_links, n_prisms)`` with which capsule touches which prism.
+
+        ``segments`` are the links in the *base* frame, ``(n_links, 2, 3)`` [m],
+        moved to ``pose`` (x, y, θ) here; a capsule touches a prism when the
+        segment's exact distance to it is at most the link's radius. Returns
+        how many entries differ from ``previous``.
+        """
+        p = self.packed
+        return _arm_contacts(
+            segments,
+            radii,
+            pose[0],
+            pose[1],
+            pose[2],
+            p.vertices,
+            p.offsets,
+            p.boxes,
+            self.z_min,
+            self.z_max,
+            out,
+            previous,
+        )
+
+
+def arm_contacts(
+    segments: np.ndarray, radii: np.ndarray, pose: Sequence[float], prisms: PrismSet
+) -> np.ndarray:
+    """Which arm capsule touches which prism, ``(n_links, n_prisms)`` bool (:class:`PrismSet`)."""
+    out = np.zeros((len(radii), prisms.count), dtype=np.bool_)
+    if prisms.count:
+        segs = np.ascontiguousarray(segments, dtype=np.float64)
+        rad = np.asarray(radii, dtype=np.float64)
+        pose_f = (float(pose[0]), float(pose[1]), float(pose[2]))
+        prisms.capsule_contacts(segs, rad, pose_f, out, np.zeros_like(out))
+    return out
+
+
+# ---------------------------------------------------------------------------- footprints
+
+
+@njit(cache=True)
+def _footprint_clearances(x, y, th, radius, foot, verts, offsets, boxes, bounds, out):
+    """Row 0: the world bounds; row 1 + i: obstacle i. Columns: clearance, normal x, normal y.
+
+    Returns the smallest clearance.
+    """
+    c, s = math.cos(th), math.sin(th)
+    k = foot.shape[0]
+    world = np.empty((k, 2))
+    for v in range(k):
+        world[v, 0] = x + c * foot[v, 0] - s * foot[v, 1]
+        world[v, 1] = y + s * foot[v, 0] + c * foot[v, 1]
+    # bounds: the nearest wall, measured inward
+    best, nx, ny = math.inf, 0.0, 0.0
+    npts = k if k > 0 else 1
+    for v in range(npts):
+        px = world[v, 0] if k > 0 else x
+        py = world[v, 1] if k > 0 else y
+        rad = 0.0 if k > 0 else radius
+        for d, ex, ey in (
+            (px - bounds[0] - rad, 1.0, 0.0),
+            (bounds[2] - px - rad, -1.0, 0.0),
+            (py - bounds[1] - rad, 0.0, 1.0),
+            (bounds[3] - py - rad, 0.0, -1.0),
+        ):
+            if d < best:
+                best, nx, ny = d, ex, ey
+    out[0, 0], out[0, 1], out[0, 2] = best, nx, ny
+    least = best
+    reach = radius if k == 0 else 0.0
+    if k > 0:
+        for v in range(k):
+            reach = max(reach, math.hypot(foot[v, 0], foot[v, 1]))
+    for j in range(offsets.shape[0] - 1):
+        start, end = offsets[j], offsets[j + 1]
+        n = end - start
+        out[j + 1, 0], out[j + 1, 1], out[j + 1, 2] = math.inf, 0.0, 0.0
+        gap = max(boxes[j, 0] - x, x - boxes[j, 2], boxes[j, 1] - y, y - boxes[j, 3], 0.0)
+        if gap > reach + 1.0:
+            out[j + 1, 0] = gap - reach  # far away: a lower bound is all anyone needs
+            least = min(least, gap - reach)
+            continue
+        if k == 0:  # circle
+            best2, qx, qy = math.inf, 0.0, 0.0
+            for e in range(n):
+                ax, ay = verts[start + e, 0], verts[start + e, 1]
+                bx, by = verts[start + (e + 1) % n, 0], verts[start + (e + 1) % n, 1]
+                d2, t = _point_segment(x, y, ax, ay, bx, by)
+                if d2 < best2:
+                    best2, qx, qy = d2, ax + t * (bx - ax), ay + t * (by - ay)
+            d = math.sqrt(best2)
+            inside = _inside(x, y, verts, start, end)
+            if d > 0.0:
+                nx, ny = (x - qx) / d, (y - qy) / d
+                if inside:
+                    nx, ny = -nx, -ny
+            out[j + 1, 0] = -d - radius if inside else d - radius
+            out[j + 1, 1], out[j + 1, 2] = nx, ny
+            least = min(least, out[j + 1, 0])
+            continue
+        # convex polygon footprint
+        overlap = False
+        for e in range(n):
+            ax, ay = verts[start + e, 0], verts[start + e, 1]
+            bx, by = verts[start + (e + 1) % n, 0], verts[start + (e + 1) % n, 1]
+            for f in range(k):
+                cx, cy = world[f, 0], world[f, 1]
+                dx, dy = world[(f + 1) % k, 0], world[(f + 1) % k, 1]
+                if _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
+                    overlap = True
+                    break
+            if overlap:
+                break
+        if not overlap:
+            overlap = _inside(world[0, 0], world[0, 1], verts, start, end) or _inside(
+                verts[start, 0], verts[start, 1], world, 0, k
+            )
+        if overlap:
+            depth = 1e-12
+            for f in range(k):
+                if _inside(world[f, 0], world[f, 1], verts, start, end):
+                    for e in range(n):
+                        ax, ay = verts[start + e, 0], verts[start + e, 1]
+                        bx, by = verts[start + (e + 1) % n, 0], verts[start + (e + 1) % n, 1]
+                        d2, _ = _point_segment(world[f, 0], world[f, 1], ax, ay, bx, by)
+                        depth = max(depth, math.sqrt(d2))
+            out[j + 1, 0] = -depth
+            least = min(least, -depth)
+            continue
+        best2, nx, ny = math.inf, 0.0, 0.0
+        for e in range(n):
+            ax, ay = verts[start + e, 0], verts[start + e, 1]
+            bx, by = verts[start + (e + 1) % n, 0], verts[start + (e + 1) % n, 1]
+            for f in range(k):  # footprint vertex to obstacle edge
+                d2, t = _point_segment(world[f, 0], world[f, 1], ax, ay, bx, by)
+                if d2 < best2:
+                    best2 = d2
+                    nx, ny = world[f, 0] - ax - t * (bx - ax), world[f, 1] - ay - t * (by - ay)
+            for f in range(k):  # obstacle vertex to footprint edge
+                cx, cy = world[f, 0], world[f, 1]
+                dx, dy = world[(f + 1) % k, 0], world[(f + 1) % k, 1]
+                d2, t = _point_segment(ax, ay, cx, cy, dx, dy)
+                if d2 < best2:
+                    best2 = d2
+                    nx, ny = cx + t * (dx - cx) - ax, cy + t * (dy - cy) - ay
+        d = math.sqrt(best2)
+        if d > 0.0:
+            nx, ny = nx / d, ny / d
+        out[j + 1, 0], out[j + 1, 1], out[j + 1, 2] = d, nx, ny
+        least = min(least, d)
+    return least
+
+
+class FootprintWorld:
+    """A base footprint among walls: the obstacle polygons and the world bounds.
+
+    A circular footprint has ``radius > 0`` and no vertices; a polygonal one
+    its convex vertices in the base frame [m]. :meth:`clearances` fills a
+    ``(1 + n, 3)`` table: row 0 the bounds, row ``1 + i`` obstacle ``i``;
+    columns the signed clearance [m] (negative when overlapping) and the unit
+    normal pointing from the obstacle towards the footprint (for the bounds:
+    into the world).
+    """
+
+    def __init__(
+        self,
+        radius: float,
+        footprint: np.ndarray,
+        obstacles: Sequence[Sequence[tuple[float, float]]],
+        bounds: Sequence[float],
+    ) -> None:
+        self.radius = float(radius)
+        self.footprint = np.ascontiguousarray(footprint, dtype=np.float64).reshape(-1, 2)
+        self.packed = pack_polygons(obstacles)
+        self.bounds = np.asarray(bounds, dtype=np.float64)
+        self.table = np.empty((self.packed.count + 1, 3))
+
+    @classmethod
+    def of(
+        cls,
+        base: object,
+        obstacles: Sequence[Sequence[tuple[float, float]]],
+        bounds: Sequence[float],
+    ) -> FootprintWorld:
+        """The world of a :data:`~cbdsl.sim.spec.BaseSpec`'s footprint."""
+        poly = getattr(base, "footprint_polygon", None)
+        if poly is not None:
+            return cls(0.0, np.asarray(poly, dtype=np.float64), obstacles, bounds)
+        return cls(
+            float(getattr(base, "footprint_radius", 0.0)), np.zeros((0, 2)), obstacles, bounds
+        )
+
+    def clearances(self, pose: Sequence[float]) -> float:
+        """Fill :attr:`table` for the footprint at ``pose`` (x, y, θ); return the least value."""
+        p = self.packed
+        return _footprint_clearances(
+            pose[0],
+            pose[1],
+            pose[2],
+            self.radius,
+            self.footprint,
+            p.vertices,
+            p.offsets,
+            p.boxes,
+            self.bounds,
+            self.table,
+        )
+
+
+def footprint_clearances(
+    pose: Sequence[float],
+    base: object,
+    obstacles: Sequence[Sequence[tuple[float, float]]],
+    bounds: Sequence[float],
+) -> np.ndarray:
+    """Signed clearance [m] of ``base``'s footprint at ``pose`` from the bounds, then each obstacle.
+
+    ``base`` is a :data:`~cbdsl.sim.spec.BaseSpec`; negative means overlapping.
+    """
+    world = FootprintWorld.of(base, obstacles, bounds)
+    world.clearances((float(pose[0]), float(pose[1]), float(pose[2])))
+    return world.table[:, 0].copy()
