@@ -1,0 +1,402 @@
+"""What both backends share: the step loop, the arm, the gripper, faults, events and state.
+
+:class:`SimBackend` implements the :class:`~cbdsl.sim.protocol.Backend`
+protocol except for the base's physics, which a subclass supplies through six
+hooks (``_reset_base``, ``_step_base``, ``_base_pose``, ``_base_twist``,
+``_push_base`` and ``_set_payload``). The pymunk backend gives the base
+rigid-body dynamics with contacts; the kinematic backend integrates it and
+stops it at walls geometrically.
+
+One physics step of ``dt`` [s] runs, in this order:
+
+1. faults due at the step's start time strike (impulse, joint knock, object
+   moved, actuator saturation), each reported as a ``perturbation`` event;
+2. the base: the :class:`~cbdsl.sim.drive.Drive` turns the held command into
+   a target twist at the true heading, and the subclass steps the base towards
+   it, reporting contacts as they begin and end;
+3. the arm integrates its joint rates within limits;
+4. the gripper moves, and grasps, releases or reports closing on nothing;
+5. the arm's capsules are tested against every obstacle prism at the base's
+   new pose whenever the arm or the base moved (so a link the *base* carries
+   into a shelf is caught too), and collisions are reported as they begin
+   and end.
+
+The state is read after the last step of :meth:`advance`; measured ``q`` gets
+sensor noise then, one draw per reading. Nothing depends on wall-clock time or
+on set or dict iteration order, so the same seed and the same calls give
+bit-identical results.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import ClassVar
+
+import numpy as np
+
+from cbdsl.sim.arm import KinematicArm
+from cbdsl.sim.drive import Drive, Twist
+from cbdsl.sim.faults import FaultSchedule, noise_scales
+from cbdsl.sim.geometry import PrismSet
+from cbdsl.sim.gripper import Gripper, GripperEvent, ObjectState, place_object
+from cbdsl.sim.protocol import (
+    Command,
+    CommandError,
+    EventKind,
+    ObjectPose,
+    SimEvent,
+    State,
+)
+from cbdsl.sim.spec import (
+    BaseImpulse,
+    JointDisplacement,
+    ObjectMove,
+    Perturbation,
+    QLayout,
+    Saturation,
+    SimSpec,
+)
+
+__all__ = ["SimBackend", "wrap_angle"]
+
+Pose = tuple[float, float, float]
+
+_GRIPPER_EVENTS = {
+    "grasp": EventKind.GRASP,
+    "release": EventKind.RELEASE,
+    "closed_on_nothing": EventKind.CLOSED_ON_NOTHING,
+}
+
+
+def wrap_angle(theta: float) -> float:
+    """``theta`` [rad] wrapped to [−π, π)."""
+    return (theta + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+class SimBackend(ABC):
+    """The backend machinery around a base whose physics a subclass provides."""
+
+    #: Short name used by :func:`cbdsl.sim.make_backend` and the benchmarks.
+    name: ClassVar[str]
+
+    def __init__(self, spec: SimSpec) -> None:
+        self._spec = spec
+        self._layout = spec.layout
+        self._dt = spec.dt
+        self._prisms = PrismSet(
+            [o.polygon for o in spec.obstacles],
+            [o.z_min for o in spec.obstacles],
+            [o.z_max for o in spec.obstacles],
+        )
+        self._obstacle_names = tuple(o.name for o in spec.obstacles)
+        self._noise = noise_scales(spec.perturbations.noise, self._layout)
+        self.reset(spec.seed)
+
+    # ------------------------------------------------------------------ protocol
+
+    @property
+    def spec(self) -> SimSpec:
+        return self._spec
+
+    @property
+    def dt(self) -> float:
+        return self._dt
+
+    @property
+    def layout(self) -> QLayout:
+        return self._layout
+
+    def reset(self, seed: int | None = None) -> State:
+        spec = self._spec
+        self._rng = np.random.default_rng(spec.seed if seed is None else seed)
+        self._steps = 0
+        self._event_time = 0.0
+        self._requested = 0.0
+        self._events: list[SimEvent] = []
+        self._faults = FaultSchedule(spec.perturbations.events)
+        self._base_command: Twist = (0.0, 0.0, 0.0)
+        self._touch_count: dict[str, int] = {}
+        self._base_contacts = 0
+        self._drive = Drive(spec.base) if spec.base is not None else None
+        self._arm: KinematicArm | None = None
+        if spec.arm is not None:
+            self._arm = KinematicArm(spec.arm, spec.start_arm or spec.arm.middle)
+        self._objects = [
+            ObjectState(o, place_object(o, o.position, spec.obstacles)) for o in spec.objects
+        ]
+        self._gripper: Gripper | None = None
+        if spec.gripper is not None:
+            opening = spec.start_gripper
+            self._gripper = Gripper(
+                spec.gripper,
+                self._objects,
+                spec.obstacles,
+                spec.gripper.opening_range[1] if opening is None else opening,
+                self._ee_world,
+                self._heading,
+            )
+        self._payload = 0.0
+        n_links = len(spec.arm.link_radii) if spec.arm is not None else 0
+        self._arm_hits = np.zeros((n_links, len(spec.obstacles)), dtype=np.bool_)
+        self._arm_scratch = np.zeros_like(self._arm_hits)
+        self._arm_collisions = 0
+        self._checked_pose: Pose | None = None
+        self._pose_now: Pose = spec.start_pose
+        if spec.base is not None:
+            self._reset_base()
+            self._pose_now = self._base_pose()
+        self._check_arm(force=True)
+        self._state = self._read_state()
+        return self._state
+
+    def state(self) -> State:
+        return self._state
+
+    def apply(self, command: Command) -> None:
+        spec = self._spec
+        if command.base_velocity is None:
+            self._base_command = (0.0, 0.0, 0.0)
+        else:
+            if spec.base is None:
+                raise CommandError("a base velocity was commanded, but the robot has no base")
+            v = command.base_velocity
+            if len(v) != 3:
+                raise CommandError(f"base_velocity needs (vx, vy, ω), not {len(v)} numbers")
+            vx, vy, w = float(v[0]), float(v[1]), float(v[2])
+            if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(w)):
+                raise CommandError(f"base_velocity must be finite, not {(vx, vy, w)}")
+            self._base_command = (vx, vy, w)
+        if self._arm is not None:
+            if command.arm_velocity is None:
+                self._arm.command([0.0] * self._arm.n)
+            else:
+                rates = [float(r) for r in np.asarray(command.arm_velocity).reshape(-1)]
+                if len(rates) != self._arm.n or np.ndim(command.arm_velocity) != 1:
+                    raise CommandError(
+                        f"arm_velocity needs {self._arm.n} joint rates, not {len(rates)}"
+                    )
+                if not all(math.isfinite(r) for r in rates):
+                    raise CommandError("arm_velocity must be finite")
+                self._arm.command(rates)
+        elif command.arm_velocity is not None:
+            raise CommandError("arm joint rates were commanded, but the robot has no arm")
+        if command.gripper is not None:
+            if self._gripper is None:
+                raise CommandError("a gripper opening was commanded, but the robot has no gripper")
+            target = float(command.gripper)
+            if not math.isfinite(target):
+                raise CommandError("the gripper target opening must be finite")
+            self._gripper.command(target)
+
+    def advance(self, duration: float) -> State:
+        duration = float(duration)
+        if not (math.isfinite(duration) and duration >= 0):
+            raise CommandError(f"advance needs a finite duration ≥ 0 [s], not {duration}")
+        self._requested += duration
+        target = round(self._requested / self._dt)
+        while self._steps < target:
+            self._physics_step()
+        self._state = self._read_state()
+        return self._state
+
+    def events(self) -> list[SimEvent]:
+        out, self._events = self._events, []
+        return out
+
+    # ------------------------------------------------------------------ base hooks
+
+    @abstractmethod
+    def _reset_base(self) -> None:
+        """Build the base at the spec's start pose (by :meth:`reset`, when there is a base)."""
+
+    @abstractmethod
+    def _step_base(self, target: Twist, dt: float) -> None:
+        """Move the base one step towards the world twist ``target``; report contacts."""
+
+    @abstractmethod
+    def _base_pose(self) -> Pose:
+        """True base pose (x [m], y [m], θ [rad], θ unwrapped)."""
+
+    @abstractmethod
+    def _base_twist(self) -> Twist:
+        """True base velocity (vx [m/s], vy [m/s], ω [rad/s]), world frame."""
+
+    @abstractmethod
+    def _push_base(self, impulse: tuple[float, float], angular: float) -> None:
+        """Apply an impulse [N·s] through the base's centre and an angular impulse [N·m·s]."""
+
+    @abstractmethod
+    def _set_payload(self, mass: float) -> None:
+        """Carry ``mass`` [kg] on top of the base's own."""
+
+    # ------------------------------------------------------------------ for subclasses
+
+    def _contact(self, name: str, change: int) -> None:
+        """Count a shape of obstacle ``name`` starting (+1) or ceasing (−1) to touch the base."""
+        before = self._touch_count.get(name, 0)
+        after = max(before + change, 0)
+        self._touch_count[name] = after
+        if before == 0 and after > 0:
+            self._base_contacts += 1
+            self._emit(EventKind.CONTACT_BEGIN, name)
+        elif before > 0 and after == 0:
+            self._emit(EventKind.CONTACT_END, name)
+
+    def _emit(
+        self, kind: EventKind, subject: str, detail: str = "", time: float | None = None
+    ) -> None:
+        t = self._event_time if time is None else time
+        self._events.append(SimEvent(t, kind, subject, detail))
+
+    # ------------------------------------------------------------------ the step
+
+    def _physics_step(self) -> None:
+        dt = self._dt
+        start = self._steps * dt
+        self._event_time = (self._steps + 1) * dt
+        if self._faults.next_time <= start + 1e-9 * dt:
+            for fault in self._faults.due(start + 1e-9 * dt):
+                self._strike(fault, start)
+        if self._drive is not None:
+            target = self._drive.target(self._base_command, self._pose_now[2], dt)
+            self._step_base(target, dt)
+            self._pose_now = self._base_pose()
+        moved = self._arm.step(dt) if self._arm is not None else False
+        if self._gripper is not None:
+            self._gripper_events(self._gripper.step(dt))
+        self._check_arm(force=moved)
+        self._steps += 1
+
+    def _gripper_events(self, events: list[GripperEvent]) -> None:
+        for e in events:
+            self._emit(_GRIPPER_EVENTS[e.kind], e.subject, e.detail)
+        if events and self._spec.base is not None and self._gripper is not None:
+            payload = self._gripper.payload if self._gripper.spec.payload_on_base else 0.0
+            if payload != self._payload:
+                self._payload = payload
+                self._set_payload(payload)
+
+    def _check_arm(self, force: bool) -> None:
+        if self._arm is None or not self._obstacle_names:
+            return
+        pose = self._pose_now
+        if not force and pose == self._checked_pose:
+            return
+        self._checked_pose = pose
+        hits = self._arm_scratch
+        changed = self._prisms.capsule_contacts(
+            self._arm.segments(), self._arm.radii, pose, hits, self._arm_hits
+        )
+        if not changed:
+            return
+        for link, j in zip(*np.nonzero(hits != self._arm_hits), strict=True):
+            name, detail = self._obstacle_names[j], f"link {link}"
+            if hits[link, j]:
+                self._arm_collisions += 1
+                self._emit(EventKind.ARM_COLLISION_BEGIN, name, detail)
+            else:
+                self._emit(EventKind.ARM_COLLISION_END, name, detail)
+        self._arm_hits, self._arm_scratch = hits, self._arm_hits
+
+    def _strike(self, fault: Perturbation, time: float) -> None:
+        if isinstance(fault, BaseImpulse):
+            self._push_base(fault.impulse, fault.angular_impulse)
+            detail = f"impulse {fault.impulse} N·s, angular {fault.angular_impulse} N·m·s"
+        elif isinstance(fault, JointDisplacement):
+            assert self._arm is not None and self._spec.arm is not None
+            self._arm.displace(self._spec.arm.joint_names.index(fault.joint), fault.delta)
+            detail = f"{fault.joint} by {fault.delta} rad"
+        elif isinstance(fault, ObjectMove):
+            self._move_object(fault.object, fault.position)
+            detail = f"{fault.object} to {fault.position}"
+        else:
+            assert isinstance(fault, Saturation)
+            self._saturate(fault.target, fault.factor)
+            detail = f"{fault.target} limits × {fault.factor}"
+        self._emit(EventKind.PERTURBATION, fault.kind, detail, time=time)
+
+    def _move_object(self, name: str, position: tuple[float, ...]) -> None:
+        obj = next(o for o in self._objects if o.name == name)
+        if obj.held and self._gripper is not None:
+            self._gripper_events([self._gripper.release("taken away")])
+        obj.position = place_object(obj.spec, position, self._spec.obstacles)
+
+    def _saturate(self, target: str, factor: float) -> None:
+        if target in ("base", "all") and self._drive is not None:
+            self._drive.saturate(factor)
+        if target in ("arm", "all") and self._arm is not None:
+            self._arm.saturate(factor)
+        if target in ("gripper", "all") and self._gripper is not None:
+            self._gripper.factor = factor
+
+    # ------------------------------------------------------------------ geometry
+
+    def _heading(self) -> float:
+        return self._pose_now[2]
+
+    def _ee_world(self) -> np.ndarray:
+        assert self._arm is not None
+        x, y, th = self._pose_now
+        ex, ey, ez = self._arm.ee_in_base()
+        c, s = math.cos(th), math.sin(th)
+        return np.array([x + c * ex - s * ey, y + s * ex + c * ey, ez])
+
+    # ------------------------------------------------------------------ state
+
+    def _read_state(self) -> State:
+        layout = self._layout
+        q = np.empty(layout.size)
+        qd = np.zeros(layout.size)
+        if layout.base is not None:
+            x, y, th = self._pose_now
+            q[0], q[1], q[2] = x, y, wrap_angle(th)
+            qd[0:3] = self._base_twist()
+        if layout.arm is not None and self._arm is not None:
+            q[layout.arm] = self._arm.q
+            qd[layout.arm] = self._arm.qd
+        opening = None
+        if layout.gripper is not None and self._gripper is not None:
+            opening = self._gripper.opening
+            q[layout.gripper] = opening
+            qd[layout.gripper] = self._gripper.rate
+        measured = q
+        if self._noise is not None:
+            measured = q + self._rng.standard_normal(layout.size) * self._noise
+            if layout.base is not None:
+                measured[2] = wrap_angle(measured[2])
+            _read_only(measured)
+        hits = self._arm_hits
+        colliding = tuple(n for j, n in enumerate(self._obstacle_names) if hits[:, j].any())
+        holding = None
+        if self._gripper is not None and self._gripper.holding is not None:
+            holding = self._gripper.holding.name
+        return State(
+            time=self._steps * self._dt,
+            q=measured,
+            q_true=_read_only(q),
+            qd=_read_only(qd),
+            gripper_opening=opening,
+            holding=holding,
+            closed_on_nothing=bool(self._gripper and self._gripper.closed_on_nothing),
+            base_contacts=self._base_contacts,
+            arm_collisions=self._arm_collisions,
+            touching=tuple(sorted(n for n, c in self._touch_count.items() if c > 0)),
+            arm_colliding=colliding,
+            objects=tuple(self._object_poses()),
+        )
+
+    def _object_poses(self) -> list[ObjectPose]:
+        out = []
+        for o in self._objects:
+            if o.held and self._gripper is not None:
+                p = self._gripper.carried_position(o)
+            else:
+                p = o.position
+            out.append(ObjectPose(o.name, (float(p[0]), float(p[1]), float(p[2])), o.held))
+        return out
