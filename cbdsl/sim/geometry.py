@@ -18,11 +18,11 @@ packed arrays (:class:`PackedPolygons`: all vertices in one ``(P, 2)`` array,
   e leaves ``[0, 1]`` and where z crosses ``z_min`` or ``z_max``; on each piece
   three samples fix the quadratic and its minimum exactly.
 
-* **Base footprint vs obstacles and walls** (:func:`footprint_clearances`), for
-  the kinematic backend's collide-and-slide and for checking a start pose: the
-  signed clearance (negative when overlapping) of a circular or convex
-  polygonal footprint from each obstacle polygon and from the world bounds,
-  with the outward normal of the nearest obstacle point.
+* **Base footprint vs walls** (:class:`FootprintWorld`), for the kinematic
+  backend's collide-and-slide and for checking a start pose: the signed
+  clearance (negative when overlapping) of a circular or convex polygonal
+  footprint from each polygon (obstacle pieces and the boxes walling the
+  world in), with the normal from the polygon's nearest point.
 
 All lengths are metres, angles radians; poses are ``(x, y, θ)``.
 """
@@ -180,8 +180,8 @@ def _edge_rect_dist2(a, b, cx, cy, ex, ey, zmin, zmax):
             g[i] = d2 + dz * dz
         best = min(best, g[0], g[2])
         h = 0.5 * (hi - lo)
-        if h <= 0.0:
-            continue
+        if h < 1e-12:
+            continue  # the ends, already taken, are as good as the interior
         curv = (g[0] + g[2] - 2.0 * g[1]) / (2.0 * h * h)
         slope = (g[2] - g[0]) / (2.0 * h)
         if curv > 0.0:
@@ -362,47 +362,19 @@ def arm_contacts(
 
 
 @njit(cache=True)
-def _footprint_clearances(x, y, th, radius, foot, verts, offsets, boxes, bounds, out):
-    """Row 0: the world bounds; row 1 + i: obstacle i. Columns: clearance, normal x, normal y.
-
-    Returns the smallest clearance.
-    """
+def _footprint_clearances(x, y, th, radius, foot, verts, offsets, out):
+    """Row i: polygon i's clearance from the footprint and the normal. Returns the least."""
     c, s = math.cos(th), math.sin(th)
     k = foot.shape[0]
     world = np.empty((k, 2))
     for v in range(k):
         world[v, 0] = x + c * foot[v, 0] - s * foot[v, 1]
         world[v, 1] = y + s * foot[v, 0] + c * foot[v, 1]
-    # bounds: the nearest wall, measured inward
-    best, nx, ny = math.inf, 0.0, 0.0
-    npts = k if k > 0 else 1
-    for v in range(npts):
-        px = world[v, 0] if k > 0 else x
-        py = world[v, 1] if k > 0 else y
-        rad = 0.0 if k > 0 else radius
-        for d, ex, ey in (
-            (px - bounds[0] - rad, 1.0, 0.0),
-            (bounds[2] - px - rad, -1.0, 0.0),
-            (py - bounds[1] - rad, 0.0, 1.0),
-            (bounds[3] - py - rad, 0.0, -1.0),
-        ):
-            if d < best:
-                best, nx, ny = d, ex, ey
-    out[0, 0], out[0, 1], out[0, 2] = best, nx, ny
-    least = best
-    reach = radius if k == 0 else 0.0
-    if k > 0:
-        for v in range(k):
-            reach = max(reach, math.hypot(foot[v, 0], foot[v, 1]))
+    least = math.inf
     for j in range(offsets.shape[0] - 1):
         start, end = offsets[j], offsets[j + 1]
         n = end - start
-        out[j + 1, 0], out[j + 1, 1], out[j + 1, 2] = math.inf, 0.0, 0.0
-        gap = max(boxes[j, 0] - x, x - boxes[j, 2], boxes[j, 1] - y, y - boxes[j, 3], 0.0)
-        if gap > reach + 1.0:
-            out[j + 1, 0] = gap - reach  # far away: a lower bound is all anyone needs
-            least = min(least, gap - reach)
-            continue
+        nx, ny = 0.0, 0.0
         if k == 0:  # circle
             best2, qx, qy = math.inf, 0.0, 0.0
             for e in range(n):
@@ -417,9 +389,9 @@ def _footprint_clearances(x, y, th, radius, foot, verts, offsets, boxes, bounds,
                 nx, ny = (x - qx) / d, (y - qy) / d
                 if inside:
                     nx, ny = -nx, -ny
-            out[j + 1, 0] = -d - radius if inside else d - radius
-            out[j + 1, 1], out[j + 1, 2] = nx, ny
-            least = min(least, out[j + 1, 0])
+            out[j, 0] = -d - radius if inside else d - radius
+            out[j, 1], out[j, 2] = nx, ny
+            least = min(least, out[j, 0])
             continue
         # convex polygon footprint
         overlap = False
@@ -447,10 +419,10 @@ def _footprint_clearances(x, y, th, radius, foot, verts, offsets, boxes, bounds,
                         bx, by = verts[start + (e + 1) % n, 0], verts[start + (e + 1) % n, 1]
                         d2, _ = _point_segment(world[f, 0], world[f, 1], ax, ay, bx, by)
                         depth = max(depth, math.sqrt(d2))
-            out[j + 1, 0] = -depth
+            out[j, 0], out[j, 1], out[j, 2] = -depth, 0.0, 0.0
             least = min(least, -depth)
             continue
-        best2, nx, ny = math.inf, 0.0, 0.0
+        best2 = math.inf
         for e in range(n):
             ax, ay = verts[start + e, 0], verts[start + e, 1]
             bx, by = verts[start + (e + 1) % n, 0], verts[start + (e + 1) % n, 1]
@@ -469,52 +441,46 @@ def _footprint_clearances(x, y, th, radius, foot, verts, offsets, boxes, bounds,
         d = math.sqrt(best2)
         if d > 0.0:
             nx, ny = nx / d, ny / d
-        out[j + 1, 0], out[j + 1, 1], out[j + 1, 2] = d, nx, ny
+        out[j, 0], out[j, 1], out[j, 2] = d, nx, ny
         least = min(least, d)
     return least
 
 
 class FootprintWorld:
-    """A base footprint among walls: the obstacle polygons and the world bounds.
+    """A base footprint among polygons: the walls around the world and the obstacles.
 
     A circular footprint has ``radius > 0`` and no vertices; a polygonal one
-    its convex vertices in the base frame [m]. :meth:`clearances` fills a
-    ``(1 + n, 3)`` table: row 0 the bounds, row ``1 + i`` obstacle ``i``;
-    columns the signed clearance [m] (negative when overlapping) and the unit
-    normal pointing from the obstacle towards the footprint (for the bounds:
-    into the world).
+    its convex vertices in the base frame [m]. :meth:`clearances` fills
+    :attr:`table`, one row per polygon: the signed clearance [m] (negative
+    when overlapping) and the unit normal pointing from the polygon's nearest
+    point towards the footprint. Give non-convex obstacles as convex pieces
+    when the normals matter (a concave corner has two), as the kinematic
+    backend does.
     """
 
     def __init__(
         self,
         radius: float,
         footprint: np.ndarray,
-        obstacles: Sequence[Sequence[tuple[float, float]]],
-        bounds: Sequence[float],
+        polygons: Sequence[Sequence[tuple[float, float]]],
     ) -> None:
         self.radius = float(radius)
         self.footprint = np.ascontiguousarray(footprint, dtype=np.float64).reshape(-1, 2)
-        self.packed = pack_polygons(obstacles)
-        self.bounds = np.asarray(bounds, dtype=np.float64)
-        self.table = np.empty((self.packed.count + 1, 3))
+        self.packed = pack_polygons(polygons)
+        self.table = np.zeros((self.packed.count, 3))
 
     @classmethod
-    def of(
-        cls,
-        base: object,
-        obstacles: Sequence[Sequence[tuple[float, float]]],
-        bounds: Sequence[float],
-    ) -> FootprintWorld:
-        """The world of a :data:`~cbdsl.sim.spec.BaseSpec`'s footprint."""
+    def of(cls, base: object, polygons: Sequence[Sequence[tuple[float, float]]]) -> FootprintWorld:
+        """The world of a :data:`~cbdsl.sim.spec.BaseSpec`'s footprint among ``polygons``."""
         poly = getattr(base, "footprint_polygon", None)
         if poly is not None:
-            return cls(0.0, np.asarray(poly, dtype=np.float64), obstacles, bounds)
-        return cls(
-            float(getattr(base, "footprint_radius", 0.0)), np.zeros((0, 2)), obstacles, bounds
-        )
+            return cls(0.0, np.asarray(poly, dtype=np.float64), polygons)
+        return cls(float(getattr(base, "footprint_radius", 0.0)), np.zeros((0, 2)), polygons)
 
     def clearances(self, pose: Sequence[float]) -> float:
         """Fill :attr:`table` for the footprint at ``pose`` (x, y, θ); return the least value."""
+        if not self.packed.count:
+            return math.inf
         p = self.packed
         return _footprint_clearances(
             pose[0],
@@ -524,22 +490,17 @@ class FootprintWorld:
             self.footprint,
             p.vertices,
             p.offsets,
-            p.boxes,
-            self.bounds,
             self.table,
         )
 
 
 def footprint_clearances(
-    pose: Sequence[float],
-    base: object,
-    obstacles: Sequence[Sequence[tuple[float, float]]],
-    bounds: Sequence[float],
+    pose: Sequence[float], base: object, polygons: Sequence[Sequence[tuple[float, float]]]
 ) -> np.ndarray:
-    """Signed clearance [m] of ``base``'s footprint at ``pose`` from the bounds, then each obstacle.
+    """Signed clearance [m] of ``base``'s footprint at ``pose`` from each polygon.
 
     ``base`` is a :data:`~cbdsl.sim.spec.BaseSpec`; negative means overlapping.
     """
-    world = FootprintWorld.of(base, obstacles, bounds)
+    world = FootprintWorld.of(base, polygons)
     world.clearances((float(pose[0]), float(pose[1]), float(pose[2])))
     return world.table[:, 0].copy()

@@ -9,14 +9,18 @@ shared with the pymunk backend. So that the two stay comparable:
   most μ·g·dt, its angular change μ·m·g·lever/I·dt. In free motion the drive's
   own acceleration limits are lower, so the twist *is* the target; after a
   fault's impulse (Δv = J/m, Δω = L/I) it is pulled back at the traction limit.
+  As in Chipmunk, a step first moves the base with the twist the previous step
+  left and then updates the twist, so in free space the backends agree to
+  rounding.
 * **Walls without physics: collide and slide.** A step's motion is cut into
   moves no longer than half the footprint's smallest width, so no move can
   jump a wall however thin. A move that would overlap an obstacle (or leave
   the bounds) is bisected to the last free fraction (12 halvings: within
   1/4096 of a move); the rest of it is projected onto the tangent of the
   nearest obstacle's surface and taken if free. The twist becomes the motion
-  actually made. The base therefore stops at walls and slides along them, but
-  nothing pushes back.
+  actually made, and while the base touches an obstacle the part of its twist
+  pointing into it is removed (what a contact would do). The base therefore
+  stops at walls and slides along them, but nothing pushes back.
 * **Contacts.** The base touches an obstacle while its clearance is at most
   :data:`CONTACT_TOLERANCE`; contacts begin and end as events, like pymunk's.
 """
@@ -48,9 +52,9 @@ class KinematicBackend(SimBackend):
         spec = self._spec
         base = spec.base
         assert base is not None and spec.bounds is not None
-        obstacles = spec.base_obstacles
-        self._world = FootprintWorld.of(base, [o.polygon for o in obstacles], spec.bounds)
-        self._wall_names = ("bounds", *(o.name for o in obstacles))
+        walls = spec.base_walls
+        self._world = FootprintWorld.of(base, [polygon for _, polygon in walls])
+        self._wall_names = tuple(name for name, _ in walls)
         self._touching = np.zeros(len(self._wall_names), dtype=np.bool_)
         self._any_touching = False
         self._table_pose: Pose | None = None
@@ -65,9 +69,45 @@ class KinematicBackend(SimBackend):
     # ------------------------------------------------------------------ hooks
 
     def _step_base(self, target: Twist, dt: float) -> None:
+        # Chipmunk's order, so that both backends agree in free space: move with the
+        # velocity the last step left, then let the wheels change it.
+        vx, vy, w = self._twist
+        start = self._pose
+        end, blocked = self._slide(start, (vx * dt, vy * dt, w * dt))
+        if blocked:
+            vx, vy, w = ((end[i] - start[i]) / dt for i in range(3))
+        self._pose = end
+        self._update_contacts()
+        self._twist = self._held_back(self._servo((vx, vy, w), target, dt))
+
+    def _held_back(self, twist: Twist) -> Twist:
+        """``twist`` without its components into the walls the base touches (a contact).
+
+        The touching pieces' normals are projected out in turn, a few sweeps
+        (a wedge between two walls needs more than one); a velocity that still
+        points into one is stopped.
+        """
+        if not self._any_touching:
+            return twist
+        vx, vy, w = twist
+        table = self._world.table  # filled at the current pose by _update_contacts
+        normals = [(table[j, 1], table[j, 2]) for j in np.nonzero(self._touching)[0]]
+        for _ in range(4):
+            pushed = False
+            for nx, ny in normals:
+                into = vx * nx + vy * ny
+                if into < -1e-12:
+                    vx, vy = vx - into * nx, vy - into * ny
+                    pushed = True
+            if not pushed:
+                return (vx, vy, w)
+        return (0.0, 0.0, w)
+
+    def _servo(self, twist: Twist, target: Twist, dt: float) -> Twist:
+        """``twist`` moved towards ``target`` within one step of the wheels' traction."""
         base = self._spec.base
         assert base is not None
-        vx, vy, w = self._twist
+        vx, vy, w = twist
         dvx, dvy, dw = target[0] - vx, target[1] - vy, target[2] - w
         lin_step = base.max_force / self._mass * dt
         ang_step = base.max_torque / self._moment * dt
@@ -75,13 +115,7 @@ class KinematicBackend(SimBackend):
         if dv > lin_step:
             dvx, dvy = dvx * lin_step / dv, dvy * lin_step / dv
         dw = min(max(dw, -ang_step), ang_step)
-        vx, vy, w = vx + dvx, vy + dvy, w + dw
-        start = self._pose
-        end, blocked = self._slide(start, (vx * dt, vy * dt, w * dt))
-        if blocked:
-            vx, vy, w = ((end[i] - start[i]) / dt for i in range(3))
-        self._pose, self._twist = end, (vx, vy, w)
-        self._update_contacts()
+        return (vx + dvx, vy + dvy, w + dw)
 
     def _base_pose(self) -> Pose:
         return self._pose

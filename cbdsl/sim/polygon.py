@@ -15,6 +15,8 @@ from collections.abc import Sequence
 
 __all__ = [
     "Point",
+    "WALL_THICKNESS",
+    "bounds_walls",
     "ccw",
     "contains_point",
     "convex_pieces",
@@ -25,6 +27,9 @@ __all__ = [
 ]
 
 Point = tuple[float, float]
+
+#: Thickness of the boxes that wall the world in [m]: far more than any step's motion.
+WALL_THICKNESS = 1.0
 
 #: Relative tolerance for collinearity (ear clipping, convexity) [m²] per unit area.
 _EPS = 1e-12
@@ -161,3 +166,19 @@ def polygon_moment(mass: float, poly: Sequence[Point]) -> float:
         num += c * (x0 * x0 + x0 * x1 + x1 * x1 + y0 * y0 + y0 * y1 + y1 * y1)
         den += c
     return mass * num / (6.0 * den)
+
+
+def bounds_walls(bounds: Sequence[float]) -> list[tuple[Point, ...]]:
+    """Four boxes :data:`WALL_THICKNESS` thick just outside ``bounds`` (x0, y0, x1, y1) [m]."""
+    x0, y0, x1, y1 = (float(v) for v in bounds)
+    t = WALL_THICKNESS
+
+    def box(a: float, b: float, c: float, d: float) -> tuple[Point, ...]:
+        return ((a, b), (c, b), (c, d), (a, d))
+
+    return [
+        box(x0 - t, y0 - t, x0, y1 + t),
+        box(x1, y0 - t, x1 + t, y1 + t),
+        box(x0, y0 - t, x1, y0),
+        box(x0, y1, x1, y1 + t),
+    ]

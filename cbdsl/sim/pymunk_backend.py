@@ -17,9 +17,10 @@ the displacement stays.
 
 **The world.** Obstacles that reach below the base's top become static
 shapes: one ``Poly`` for a convex footprint, triangles (ear clipping) for a
-non-convex one. The bounds are four 1 m-thick static boxes just outside the
-world. Every base–obstacle contact goes through a collision handler, which
-counts it per obstacle; nothing is ignored. The collision slop is 0.2 mm
+non-convex one (:attr:`~cbdsl.sim.spec.SimSpec.base_walls`). The bounds are
+four 1 m-thick static boxes just outside the world. Every base–obstacle
+contact goes through a collision handler, which counts it per obstacle;
+nothing is ignored. The collision slop is 0.2 mm
 (pymunk's default of 0.1 assumes pixels).
 
 **Determinism.** Shapes are added in spec order and stepped at a fixed dt;
@@ -36,14 +37,11 @@ import pymunk
 
 from cbdsl.sim.backend import Pose, SimBackend
 from cbdsl.sim.drive import Twist
-from cbdsl.sim.polygon import convex_pieces
 
-__all__ = ["COLLISION_SLOP", "PymunkBackend", "SURFACE_FRICTION", "WALL_THICKNESS"]
+__all__ = ["COLLISION_SLOP", "PymunkBackend", "SURFACE_FRICTION"]
 
 #: Overlap pymunk tolerates between touching shapes [m].
 COLLISION_SLOP = 2e-4
-#: Thickness of the static boxes that wall the world in [m].
-WALL_THICKNESS = 1.0
 #: Friction coefficient of base and obstacle surfaces (Chipmunk multiplies the two).
 SURFACE_FRICTION = 0.5
 
@@ -88,11 +86,8 @@ class PymunkBackend(SimBackend):
         space.add(body, shape, servo, pivot, gear)
 
         self._shape_names: dict[pymunk.Shape, str] = {}
-        for wall in _walls(spec.bounds):
-            self._add_static(space, wall, "bounds")
-        for obstacle in spec.base_obstacles:
-            for piece in convex_pieces(obstacle.polygon):
-                self._add_static(space, piece, obstacle.name)
+        for name, piece in spec.base_walls:
+            self._add_static(space, piece, name)
         space.on_collision(
             _BASE, _OBSTACLE, begin=self._begin, separate=self._separate, data=self._generation
         )
@@ -144,19 +139,3 @@ class PymunkBackend(SimBackend):
         total = self._own_mass + mass
         self._body.mass = total
         self._body.moment = self._own_moment * total / self._own_mass
-
-
-def _walls(bounds: tuple[float, float, float, float]) -> list[list[tuple[float, float]]]:
-    """Four boxes of :data:`WALL_THICKNESS` just outside ``bounds`` (x0, y0, x1, y1) [m]."""
-    x0, y0, x1, y1 = bounds
-    t = WALL_THICKNESS
-
-    def box(a: float, b: float, c: float, d: float) -> list[tuple[float, float]]:
-        return [(a, b), (c, b), (c, d), (a, d)]
-
-    return [
-        box(x0 - t, y0 - t, x0, y1 + t),
-        box(x1, y0 - t, x1 + t, y1 + t),
-        box(x0, y0 - t, x1, y0),
-        box(x0, y1, x1, y1 + t),
-    ]

@@ -30,7 +30,16 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from cbdsl.errors import CbdslError, Diagnostic
-from cbdsl.sim.polygon import ccw, contains_point, is_convex, is_simple, polygon_moment
+from cbdsl.sim.polygon import (
+    Point,
+    bounds_walls,
+    ccw,
+    contains_point,
+    convex_pieces,
+    is_convex,
+    is_simple,
+    polygon_moment,
+)
 
 __all__ = [
     "ArmSpec",
@@ -504,11 +513,9 @@ class SimSpec(BaseModel):
             raise ValueError("bounds must be (x_min, y_min, x_max, y_max) with min < max")
         from cbdsl.sim.geometry import footprint_clearances
 
-        obstacles = self.base_obstacles
-        clearance = footprint_clearances(
-            self.start_pose, self.base, [o.polygon for o in obstacles], self.bounds
-        )
-        for name, c in zip(["bounds", *(o.name for o in obstacles)], clearance, strict=True):
+        walls = self.base_walls
+        clearance = footprint_clearances(self.start_pose, self.base, [p for _, p in walls])
+        for (name, _), c in zip(walls, clearance, strict=True):
             if c < 0:
                 raise ValueError(f"the base's footprint at start_pose overlaps {name!r}")
 
@@ -542,6 +549,18 @@ class SimSpec(BaseModel):
         if self.base is None:
             return ()
         return tuple(o for o in self.obstacles if o.z_min < self.base.height and o.z_max > 0)
+
+    @property
+    def base_walls(self) -> tuple[tuple[str, tuple[Point, ...]], ...]:
+        """What the base runs into, as named convex polygons [m]: the world's walls, then
+        the pieces of every base obstacle (a non-convex footprint is cut into triangles).
+        """
+        if self.base is None or self.bounds is None:
+            return ()
+        walls = [("bounds", box) for box in bounds_walls(self.bounds)]
+        for o in self.base_obstacles:
+            walls += [(o.name, piece) for piece in convex_pieces(o.polygon)]
+        return tuple(walls)
 
     @property
     def layout(self) -> QLayout:
