@@ -15,6 +15,8 @@ per-step NumPy calls on such short vectors cost more than the arithmetic.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from cbdsl.sim.spec import ArmSpec
@@ -40,22 +42,28 @@ class KinematicArm:
         self.qd = [0.0] * self.n
         """Actual joint rates over the last step [rad/s] (zero at a limit)."""
         self.factor = 1.0
+        self.idle = (0.0,) * self.n
+        """The command that holds every joint still."""
         self._moving = False
         self._segments: np.ndarray | None = None
         self._ee: np.ndarray | None = None
 
-    def command(self, rates: np.ndarray | list[float]) -> None:
-        """Hold ``rates`` [rad/s] (one per joint) until the next command."""
+    def command(self, rates: Sequence[float]) -> None:
+        """Hold ``rates`` [rad/s] (one float per joint) until the next command."""
+        if not any(rates):
+            self.rate = list(self.idle)
+            self._moving = False
+            self.qd = list(self.idle)
+            return
         f = self.factor
         clipped = []
         for r, m in zip(rates, self.max_rate, strict=True):
-            r = float(r)
             limit = m * f
             clipped.append(limit if r > limit else -limit if r < -limit else r)
         self.rate = clipped
         self._moving = any(clipped)
         if not self._moving:
-            self.qd = [0.0] * self.n
+            self.qd = list(self.idle)
 
     def saturate(self, factor: float) -> None:
         """Scale the velocity limits to ``factor`` × nominal (re-clipping the held command)."""

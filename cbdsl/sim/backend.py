@@ -74,6 +74,21 @@ def wrap_angle(theta: float) -> float:
     return (theta + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def _numbers(values: object, n: int, what: str, wanted: str) -> tuple[float, ...]:
+    """``values`` as ``n`` finite floats, or a :class:`CommandError` saying what was wanted."""
+    try:
+        if isinstance(values, np.ndarray):
+            values = values.tolist()
+        out = tuple(float(v) for v in values)  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        raise CommandError(f"{what} needs {wanted}, not {values!r}") from None
+    if len(out) != n:
+        raise CommandError(f"{what} needs {wanted}, not {len(out)} numbers")
+    if not all(map(math.isfinite, out)):
+        raise CommandError(f"{what} must be finite, not {out}")
+    return out
+
+
 def _read_only(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
@@ -122,6 +137,9 @@ class SimBackend(ABC):
         self._faults = FaultSchedule(spec.perturbations.events)
         self._base_command: Twist = (0.0, 0.0, 0.0)
         self._touch_count: dict[str, int] = {}
+        self._touching_names: tuple[str, ...] = ()
+        self._colliding_names: tuple[str, ...] = ()
+        self._resting_poses: tuple[ObjectPose, ...] | None = None
         self._base_contacts = 0
         self._drive = Drive(spec.base) if spec.base is not None else None
         self._arm: KinematicArm | None = None
@@ -159,39 +177,26 @@ class SimBackend(ABC):
         return self._state
 
     def apply(self, command: Command) -> None:
-        spec = self._spec
-        if command.base_velocity is None:
+        base = command.base_velocity
+        if base is None:
             self._base_command = (0.0, 0.0, 0.0)
+        elif self._spec.base is None:
+            raise CommandError("a base velocity was commanded, but the robot has no base")
         else:
-            if spec.base is None:
-                raise CommandError("a base velocity was commanded, but the robot has no base")
-            v = command.base_velocity
-            if len(v) != 3:
-                raise CommandError(f"base_velocity needs (vx, vy, ω), not {len(v)} numbers")
-            vx, vy, w = float(v[0]), float(v[1]), float(v[2])
-            if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(w)):
-                raise CommandError(f"base_velocity must be finite, not {(vx, vy, w)}")
-            self._base_command = (vx, vy, w)
-        if self._arm is not None:
-            if command.arm_velocity is None:
-                self._arm.command([0.0] * self._arm.n)
+            self._base_command = _numbers(base, 3, "base_velocity", "(vx, vy, ω)")
+        arm = self._arm
+        if arm is not None:
+            rates = command.arm_velocity
+            if rates is None:
+                arm.command(arm.idle)
             else:
-                rates = [float(r) for r in np.asarray(command.arm_velocity).reshape(-1)]
-                if len(rates) != self._arm.n or np.ndim(command.arm_velocity) != 1:
-                    raise CommandError(
-                        f"arm_velocity needs {self._arm.n} joint rates, not {len(rates)}"
-                    )
-                if not all(math.isfinite(r) for r in rates):
-                    raise CommandError("arm_velocity must be finite")
-                self._arm.command(rates)
+                arm.command(_numbers(rates, arm.n, "arm_velocity", f"{arm.n} joint rates"))
         elif command.arm_velocity is not None:
             raise CommandError("arm joint rates were commanded, but the robot has no arm")
         if command.gripper is not None:
             if self._gripper is None:
                 raise CommandError("a gripper opening was commanded, but the robot has no gripper")
-            target = float(command.gripper)
-            if not math.isfinite(target):
-                raise CommandError("the gripper target opening must be finite")
+            (target,) = _numbers((command.gripper,), 1, "gripper", "a target opening [m]")
             self._gripper.command(target)
 
     def advance(self, duration: float) -> State:
@@ -200,8 +205,8 @@ class SimBackend(ABC):
             raise CommandError(f"advance needs a finite duration ≥ 0 [s], not {duration}")
         self._requested += duration
         target = round(self._requested / self._dt)
-        while self._steps < target:
-            self._physics_step()
+        if target > self._steps:
+            self._run_steps(target - self._steps)
         self._state = self._read_state()
         return self._state
 
@@ -242,6 +247,8 @@ class SimBackend(ABC):
         before = self._touch_count.get(name, 0)
         after = max(before + change, 0)
         self._touch_count[name] = after
+        if (before == 0) != (after == 0):
+            self._touching_names = tuple(sorted(n for n, c in self._touch_count.items() if c))
         if before == 0 and after > 0:
             self._base_contacts += 1
             self._emit(EventKind.CONTACT_BEGIN, name)
@@ -256,24 +263,34 @@ class SimBackend(ABC):
 
     # ------------------------------------------------------------------ the step
 
-    def _physics_step(self) -> None:
+    def _run_steps(self, count: int) -> None:
+        """``count`` physics steps (see the module docstring for what one step does)."""
         dt = self._dt
-        start = self._steps * dt
-        self._event_time = (self._steps + 1) * dt
-        if self._faults.next_time <= start + 1e-9 * dt:
-            for fault in self._faults.due(start + 1e-9 * dt):
-                self._strike(fault, start)
-        if self._drive is not None:
-            target = self._drive.target(self._base_command, self._pose_now[2], dt)
-            self._step_base(target, dt)
-            self._pose_now = self._base_pose()
-        moved = self._arm.step(dt) if self._arm is not None else False
-        if self._gripper is not None:
-            self._gripper_events(self._gripper.step(dt))
-        self._check_arm(force=moved)
-        self._steps += 1
+        faults, drive, arm, gripper = self._faults, self._drive, self._arm, self._gripper
+        step_base, base_pose = self._step_base, self._base_pose
+        check_arm = self._check_arm if arm is not None and self._obstacle_names else None
+        for _ in range(count):
+            k = self._steps
+            self._event_time = (k + 1) * dt
+            start = k * dt
+            if faults.next_time <= start + 1e-9 * dt:
+                for fault in faults.due(start + 1e-9 * dt):
+                    self._strike(fault, start)
+            if drive is not None:
+                step_base(drive.target(self._base_command, self._pose_now[2], dt), dt)
+                self._pose_now = base_pose()
+            moved = arm.step(dt) if arm is not None else False
+            if gripper is not None:
+                events = gripper.step(dt)
+                if events:
+                    self._gripper_events(events)
+            if check_arm is not None:
+                check_arm(moved)
+            self._steps = k + 1
 
     def _gripper_events(self, events: list[GripperEvent]) -> None:
+        if events:
+            self._resting_poses = None
         for e in events:
             self._emit(_GRIPPER_EVENTS[e.kind], e.subject, e.detail)
         if events and self._spec.base is not None and self._gripper is not None:
@@ -283,6 +300,7 @@ class SimBackend(ABC):
                 self._set_payload(payload)
 
     def _check_arm(self, force: bool) -> None:
+        """Test the arm's capsules at the current pose (if it or the base moved, or ``force``)."""
         if self._arm is None or not self._obstacle_names:
             return
         pose = self._pose_now
@@ -303,6 +321,9 @@ class SimBackend(ABC):
             else:
                 self._emit(EventKind.ARM_COLLISION_END, name, detail)
         self._arm_hits, self._arm_scratch = hits, self._arm_hits
+        self._colliding_names = tuple(
+            n for j, n in enumerate(self._obstacle_names) if hits[:, j].any()
+        )
 
     def _strike(self, fault: Perturbation, time: float) -> None:
         if isinstance(fault, BaseImpulse):
@@ -326,6 +347,7 @@ class SimBackend(ABC):
         if obj.held and self._gripper is not None:
             self._gripper_events([self._gripper.release("taken away")])
         obj.position = place_object(obj.spec, position, self._spec.obstacles)
+        self._resting_poses = None
 
     def _saturate(self, target: str, factor: float) -> None:
         if target in ("base", "all") and self._drive is not None:
@@ -351,52 +373,56 @@ class SimBackend(ABC):
 
     def _read_state(self) -> State:
         layout = self._layout
-        q = np.empty(layout.size)
-        qd = np.zeros(layout.size)
+        values: list[float] = []
+        rates: list[float] = []
         if layout.base is not None:
             x, y, th = self._pose_now
-            q[0], q[1], q[2] = x, y, wrap_angle(th)
-            qd[0:3] = self._base_twist()
-        if layout.arm is not None and self._arm is not None:
-            q[layout.arm] = self._arm.q
-            qd[layout.arm] = self._arm.qd
-        opening = None
-        if layout.gripper is not None and self._gripper is not None:
-            opening = self._gripper.opening
-            q[layout.gripper] = opening
-            qd[layout.gripper] = self._gripper.rate
+            values += (x, y, wrap_angle(th))
+            rates += self._base_twist()
+        arm = self._arm
+        if arm is not None:
+            values += arm.q
+            rates += arm.qd
+        gripper = self._gripper
+        opening = holding = None
+        if gripper is not None:
+            opening = gripper.opening
+            values.append(opening)
+            rates.append(gripper.rate)
+            if gripper.holding is not None:
+                holding = gripper.holding.name
+        q = np.array(values)
         measured = q
         if self._noise is not None:
             measured = q + self._rng.standard_normal(layout.size) * self._noise
             if layout.base is not None:
                 measured[2] = wrap_angle(measured[2])
             _read_only(measured)
-        hits = self._arm_hits
-        colliding = tuple(n for j, n in enumerate(self._obstacle_names) if hits[:, j].any())
-        holding = None
-        if self._gripper is not None and self._gripper.holding is not None:
-            holding = self._gripper.holding.name
         return State(
             time=self._steps * self._dt,
             q=measured,
             q_true=_read_only(q),
-            qd=_read_only(qd),
+            qd=_read_only(np.array(rates)),
             gripper_opening=opening,
             holding=holding,
-            closed_on_nothing=bool(self._gripper and self._gripper.closed_on_nothing),
+            closed_on_nothing=gripper is not None and gripper.closed_on_nothing,
             base_contacts=self._base_contacts,
             arm_collisions=self._arm_collisions,
-            touching=tuple(sorted(n for n, c in self._touch_count.items() if c > 0)),
-            arm_colliding=colliding,
-            objects=tuple(self._object_poses()),
+            touching=self._touching_names,
+            arm_colliding=self._colliding_names,
+            objects=self._object_poses(),
         )
 
-    def _object_poses(self) -> list[ObjectPose]:
+    def _object_poses(self) -> tuple[ObjectPose, ...]:
+        """Every object's pose; recomputed only when one is held or was moved since."""
+        gripper = self._gripper
+        resting = gripper is None or gripper.holding is None
+        if resting and self._resting_poses is not None:
+            return self._resting_poses
         out = []
         for o in self._objects:
-            if o.held and self._gripper is not None:
-                p = self._gripper.carried_position(o)
-            else:
-                p = o.position
+            p = gripper.carried_position(o) if o.held and gripper is not None else o.position
             out.append(ObjectPose(o.name, (float(p[0]), float(p[1]), float(p[2])), o.held))
-        return out
+        poses = tuple(out)
+        self._resting_poses = poses if resting else None
+        return poses

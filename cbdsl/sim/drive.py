@@ -78,6 +78,15 @@ class Drive:
         self.factor = 1.0
         self.setpoint: Twist = (0.0, 0.0, 0.0)
         self._differential = isinstance(base, DifferentialBaseSpec)
+        # the limits as plain floats: target() runs every physics step
+        self._accel = (base.max_linear_acceleration, base.max_angular_acceleration)
+        if isinstance(base, DifferentialBaseSpec):
+            self._half_track = 0.5 * base.wheel_base
+            self._lookahead = base.lookahead
+            self._wheel_speed = base.max_wheel_speed
+        else:
+            assert isinstance(base, HolonomicBaseSpec)
+            self._max_velocity = base.max_velocity
 
     def reset(self) -> None:
         self.factor = 1.0
@@ -90,40 +99,31 @@ class Drive:
 
     def target(self, command: Twist, theta: float, dt: float) -> Twist:
         """One step: the world twist (vx [m/s], vy [m/s], ω [rad/s]) for ``command`` at θ."""
-        base = self.base
         c, s = math.cos(theta), math.sin(theta)
+        vx, vy = command[0], command[1]
         if self._differential:
-            assert isinstance(base, DifferentialBaseSpec)
-            v, w = differential_tracking(command[0], command[1], theta, base.lookahead)
-            wanted = self._limit_speed((v, 0.0, w))
+            wanted = self._limit_speed((c * vx + s * vy, 0.0, (c * vy - s * vx) / self._lookahead))
         else:
-            fwd = c * command[0] + s * command[1]
-            left = -s * command[0] + c * command[1]
-            wanted = self._limit_speed((fwd, left, command[2]))
-        self.setpoint = _ramp(
-            self.setpoint,
-            wanted,
-            base.max_linear_acceleration * dt,
-            base.max_angular_acceleration * dt,
-            planar=not self._differential,
-        )
+            wanted = self._limit_speed((c * vx + s * vy, c * vy - s * vx, command[2]))
+        current = self.setpoint
+        if wanted != current:
+            lin, ang = self._accel
+            self.setpoint = _ramp(current, wanted, lin * dt, ang * dt, not self._differential)
         fwd, left, w = self.setpoint
         return c * fwd - s * left, s * fwd + c * left, w
 
     def _limit_speed(self, twist: Twist) -> Twist:
-        base = self.base
         f = self.factor
-        if isinstance(base, DifferentialBaseSpec):
+        if self._differential:
             v, _, w = twist
-            half = 0.5 * base.wheel_base * w
-            fastest = max(abs(v - half), abs(v + half))
-            limit = base.max_wheel_speed * f
+            half = self._half_track * w
+            fastest = abs(v) + abs(half)  # the faster wheel, max(|v − half|, |v + half|)
+            limit = self._wheel_speed * f
             if fastest <= limit:
                 return (v, 0.0, w)
             k = limit / fastest
             return (v * k, 0.0, w * k)
-        assert isinstance(base, HolonomicBaseSpec)
-        mx, my, mw = base.max_velocity
+        mx, my, mw = self._max_velocity
         worst = max(abs(twist[0]) / mx, abs(twist[1]) / my, abs(twist[2]) / mw)
         if worst <= f:
             return twist

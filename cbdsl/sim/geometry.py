@@ -262,7 +262,7 @@ def segment_prism_distance(
 
 
 @njit(cache=True)
-def _arm_contacts(segments, radii, x, y, th, verts, offsets, boxes, zmin, zmax, out, prev):
+def _arm_contacts(segments, radii, x, y, th, verts, offsets, extent, out, prev):
     """Fill ``out[link, prism]`` with contact flags; return how many differ from ``prev``."""
     c, s = math.cos(th), math.sin(th)
     changed = 0
@@ -279,17 +279,18 @@ def _arm_contacts(segments, radii, x, y, th, verts, offsets, boxes, zmin, zmax, 
         for j in range(n_obs):
             hit = False
             if (
-                min(a[0], b[0]) - r > boxes[j, 2]
-                or max(a[0], b[0]) + r < boxes[j, 0]
-                or min(a[1], b[1]) - r > boxes[j, 3]
-                or max(a[1], b[1]) + r < boxes[j, 1]
-                or min(a[2], b[2]) - r > zmax[j]
-                or max(a[2], b[2]) + r < zmin[j]
+                min(a[0], b[0]) - r > extent[j, 2]
+                or max(a[0], b[0]) + r < extent[j, 0]
+                or min(a[1], b[1]) - r > extent[j, 3]
+                or max(a[1], b[1]) + r < extent[j, 1]
+                or min(a[2], b[2]) - r > extent[j, 5]
+                or max(a[2], b[2]) + r < extent[j, 4]
             ):
                 hit = False
             else:
                 start, end = offsets[j], offsets[j + 1]
-                hit = _segment_prism_dist2(a, b, verts, start, end, zmin[j], zmax[j]) <= r * r
+                zmin, zmax = extent[j, 4], extent[j, 5]
+                hit = _segment_prism_dist2(a, b, verts, start, end, zmin, zmax) <= r * r
             out[i, j] = hit
             if hit != prev[i, j]:
                 changed += 1
@@ -308,6 +309,10 @@ class PrismSet:
         self.packed = pack_polygons(polygons)
         self.z_min = np.asarray(z_min, dtype=np.float64).reshape(-1)
         self.z_max = np.asarray(z_max, dtype=np.float64).reshape(-1)
+        # x-y box and height range of every prism, one row each, for the kernel
+        self.extent = np.ascontiguousarray(
+            np.column_stack([self.packed.boxes, self.z_min, self.z_max]).reshape(-1, 6)
+        )
 
     @property
     def count(self) -> int:
@@ -337,9 +342,7 @@ class PrismSet:
             pose[2],
             p.vertices,
             p.offsets,
-            p.boxes,
-            self.z_min,
-            self.z_max,
+            self.extent,
             out,
             previous,
         )

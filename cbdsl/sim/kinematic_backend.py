@@ -55,7 +55,7 @@ class KinematicBackend(SimBackend):
         walls = spec.base_walls
         self._world = FootprintWorld.of(base, [polygon for _, polygon in walls])
         self._wall_names = tuple(name for name, _ in walls)
-        self._touching = np.zeros(len(self._wall_names), dtype=np.bool_)
+        self._touching = [False] * len(self._wall_names)
         self._any_touching = False
         self._table_pose: Pose | None = None
         self._table_least = 0.0
@@ -91,7 +91,7 @@ class KinematicBackend(SimBackend):
             return twist
         vx, vy, w = twist
         table = self._world.table  # filled at the current pose by _update_contacts
-        normals = [(table[j, 1], table[j, 2]) for j in np.nonzero(self._touching)[0]]
+        normals = [(table[j, 1], table[j, 2]) for j, t in enumerate(self._touching) if t]
         for _ in range(4):
             pushed = False
             for nx, ny in normals:
@@ -190,12 +190,13 @@ class KinematicBackend(SimBackend):
         least = self._least_clearance(self._pose)
         if least > CONTACT_TOLERANCE and not self._any_touching:
             return
-        now = self._world.table[:, 0] <= CONTACT_TOLERANCE
-        self._any_touching = bool(now.any())
-        if np.array_equal(now, self._touching):
+        now = [c <= CONTACT_TOLERANCE for c in self._world.table[:, 0].tolist()]
+        self._any_touching = any(now)
+        if now == self._touching:
             return
-        for j in np.nonzero(now != self._touching)[0]:
-            self._contact(self._wall_names[j], +1 if now[j] else -1)
+        for j, (was, is_) in enumerate(zip(self._touching, now, strict=True)):
+            if was != is_:
+                self._contact(self._wall_names[j], +1 if is_ else -1)
         self._touching = now
 
 

@@ -85,8 +85,11 @@ def five_joint_points(q: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 
 def _segments(q: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    p = _chain(q, pose)
-    return np.array([(p[i], p[i + 1]) for i in range(len(p) - 1)])
+    p = np.array(_chain(q, pose))
+    out = np.empty((len(p) - 1, 2, 3))
+    out[:, 0] = p[:-1]
+    out[:, 1] = p[1:]
+    return out
 
 
 def _ee(q: np.ndarray, pose: np.ndarray) -> np.ndarray:
