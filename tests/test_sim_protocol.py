@@ -525,3 +525,12 @@ def test_random_commands_stay_finite_and_never_tunnel(name, script, pushes, head
             assert 0.0 <= s.gripper_opening <= 0.05
     settled = run(backend, Command(), 1.0)[-1]
     assert settled.q_true[0] + 0.26 <= 5.0 + 1e-3
+
+
+def test_a_refused_command_changes_nothing(backend_name: str) -> None:
+    backend = make_backend(backend_name, open_world(start_pose=(5.0, 5.0, 0.0)))
+    backend.apply(Command(base_velocity=(0.3, 0.0, 0.0), arm_velocity=[0.2, 0, 0, 0, 0]))
+    with pytest.raises(CommandError):
+        backend.apply(Command(base_velocity=(0.0, 0.0, 0.0), arm_velocity=[[0.1] * 5]))
+    state = backend.advance(1.0)
+    assert state.qd[0] == pytest.approx(0.3) and state.qd[3] == pytest.approx(0.2)

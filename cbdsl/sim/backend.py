@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -74,12 +75,13 @@ def wrap_angle(theta: float) -> float:
     return (theta + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _numbers(values: object, n: int, what: str, wanted: str) -> tuple[float, ...]:
+def _numbers(
+    values: Sequence[float] | np.ndarray, n: int, what: str, wanted: str
+) -> tuple[float, ...]:
     """``values`` as ``n`` finite floats, or a :class:`CommandError` saying what was wanted."""
     try:
-        if isinstance(values, np.ndarray):
-            values = values.tolist()
-        out = tuple(float(v) for v in values)  # type: ignore[attr-defined]
+        items = values.tolist() if isinstance(values, np.ndarray) else values
+        out = tuple(float(v) for v in items)
     except (TypeError, ValueError):
         raise CommandError(f"{what} needs {wanted}, not {values!r}") from None
     if len(out) != n:
@@ -177,26 +179,28 @@ class SimBackend(ABC):
         return self._state
 
     def apply(self, command: Command) -> None:
-        base = command.base_velocity
-        if base is None:
-            self._base_command = (0.0, 0.0, 0.0)
-        elif self._spec.base is None:
-            raise CommandError("a base velocity was commanded, but the robot has no base")
-        else:
-            self._base_command = _numbers(base, 3, "base_velocity", "(vx, vy, ω)")
+        # check the whole command before holding any of it
+        base = (0.0, 0.0, 0.0)
+        if command.base_velocity is not None:
+            if self._spec.base is None:
+                raise CommandError("a base velocity was commanded, but the robot has no base")
+            vx, vy, w = _numbers(command.base_velocity, 3, "base_velocity", "(vx, vy, ω)")
+            base = (vx, vy, w)
         arm = self._arm
-        if arm is not None:
-            rates = command.arm_velocity
-            if rates is None:
-                arm.command(arm.idle)
-            else:
-                arm.command(_numbers(rates, arm.n, "arm_velocity", f"{arm.n} joint rates"))
-        elif command.arm_velocity is not None:
-            raise CommandError("arm joint rates were commanded, but the robot has no arm")
+        rates: tuple[float, ...] = ()
+        if command.arm_velocity is not None:
+            if arm is None:
+                raise CommandError("arm joint rates were commanded, but the robot has no arm")
+            rates = _numbers(command.arm_velocity, arm.n, "arm_velocity", f"{arm.n} joint rates")
+        target = None
         if command.gripper is not None:
             if self._gripper is None:
                 raise CommandError("a gripper opening was commanded, but the robot has no gripper")
             (target,) = _numbers((command.gripper,), 1, "gripper", "a target opening [m]")
+        self._base_command = base
+        if arm is not None:
+            arm.command(rates or arm.idle)
+        if target is not None and self._gripper is not None:
             self._gripper.command(target)
 
     def advance(self, duration: float) -> State:

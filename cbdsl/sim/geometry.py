@@ -4,7 +4,7 @@ Two questions are asked every physics step, so they are numba kernels over
 packed arrays (:class:`PackedPolygons`: all vertices in one ``(P, 2)`` array,
 ``offsets[i]:offsets[i + 1]`` the rows of polygon ``i``):
 
-* **Arm links vs obstacles** (:func:`arm_contacts`). A link is a capsule, a
+* **Arm links vs obstacles** (:class:`PrismSet`, :func:`arm_contacts`). A link is a capsule, a
   segment ``ab`` with a radius r; an obstacle is a right prism ``P × [z_min,
   z_max]`` over a simple (possibly non-convex) polygon P. They touch iff
   ``dist(ab, prism) ≤ r``. The distance is exact: for a point p,
