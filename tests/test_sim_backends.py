@@ -18,7 +18,7 @@ from cbdsl.sim import (
     PymunkBackend,
     make_backend,
 )
-from cbdsl.sim.geometry import FootprintWorld
+from cbdsl.sim.geometry import FootprintWorld, PrismSet
 from cbdsl.sim.polygon import convex_pieces
 from cbdsl.sim.sample import pioneer_base, sample_obstacles, sample_spec
 from cbdsl.sim.spec import GRAVITY
@@ -111,3 +111,26 @@ def test_kinematic_base_blocks_before_overlap() -> None:
     assert gap[-1] < 1e-3 and states[-1].touching == ("crate",)
     kinds = [e.kind for e in backend.events()]
     assert kinds.count(EventKind.CONTACT_BEGIN) == 1
+
+
+@pytest.mark.parametrize("name", ["pymunk", "kinematic"])
+def test_skipping_arm_tests_in_the_clear_changes_no_result(name: str, monkeypatch) -> None:
+    def script(backend):
+        rng = np.random.default_rng(3)
+        out = []
+        for k in range(200):
+            moving = k % 40 < 10  # the arm moves now and then, and is still in between
+            rates = rng.uniform(-1.0, 1.0, 5) if moving else None
+            heading = 0.5 * math.sin(0.05 * k) + math.pi / 2
+            velocity = (0.4 * math.cos(heading), 0.4 * math.sin(heading), 0.0)
+            backend.apply(Command(base_velocity=velocity, arm_velocity=rates))
+            s = backend.advance(PERIOD)
+            out.append((s.arm_collisions, s.arm_colliding))
+        return out, backend.events()
+
+    spec = sample_spec(objects=(), start_pose=(2.5, 4.8, math.pi / 2))  # heading for the shelf
+    skipping = script(make_backend(name, spec))
+    monkeypatch.setattr(PrismSet, "clear_radius", lambda *args: -1.0)
+    testing_always = script(make_backend(name, spec))
+    assert skipping == testing_always
+    assert skipping[0][-1][0] > 0  # the arm did hit the shelf on the way

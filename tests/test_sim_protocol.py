@@ -279,6 +279,20 @@ def test_arm_collision_by_its_own_motion_begins_and_ends(backend_name: str) -> N
     assert backend.state().arm_colliding == ()
 
 
+def test_a_knocked_arm_is_tested_at_once(backend_name: str) -> None:
+    knock = JointDisplacement(time=0.5, joint="j2", delta=-0.75)
+    spec = sample_spec(
+        start_pose=(2.5, 7.25, HALF_PI),
+        start_arm=(HALF_PI, 2.2, 0.6435, 0.927, 0),
+        perturbations=PerturbationSpec(events=(knock,)),
+    )
+    backend = make_backend(backend_name, spec)
+    states = run(backend, Command(base_velocity=(0.0, 0.02, 0.0)), 1.0)  # creeping forward
+    assert states[8].arm_collisions == 0 and states[10].arm_colliding == ("shelf",)
+    still = make_backend(backend_name, spec)
+    assert run(still, Command(), 1.0)[-1].arm_colliding == ("shelf",)  # the base still, too
+
+
 # ---------------------------------------------------------------------------- gripper and objects
 
 

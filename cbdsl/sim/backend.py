@@ -19,7 +19,10 @@ One physics step of ``dt`` [s] runs, in this order:
 5. the arm's capsules are tested against every obstacle prism at the base's
    new pose whenever the arm or the base moved (so a link the *base* carries
    into a shelf is caught too), and collisions are reported as they begin
-   and end.
+   and end. While the arm is still, a test that finds it clear also bounds how
+   far the base can go (turning freely) before any link could reach any
+   obstacle's box; inside that circle the test is skipped, which changes no
+   result.
 
 The state is read after the last step of :meth:`advance`; measured ``q`` gets
 sensor noise then, one draw per reading. Nothing depends on wall-clock time or
@@ -167,6 +170,7 @@ class SimBackend(ABC):
         self._arm_scratch = np.zeros_like(self._arm_hits)
         self._arm_collisions = 0
         self._checked_pose: Pose | None = None
+        self._clear: tuple[float, float, float] | None = None
         self._pose_now: Pose = spec.start_pose
         if spec.base is not None:
             self._reset_base()
@@ -308,13 +312,24 @@ class SimBackend(ABC):
         if self._arm is None or not self._obstacle_names:
             return
         pose = self._pose_now
-        if not force and pose == self._checked_pose:
+        if force:
+            self._clear = None  # the arm moved: its reach changed
+        elif pose == self._checked_pose:
             return
+        elif self._clear is not None:
+            cx, cy, radius = self._clear
+            if math.hypot(pose[0] - cx, pose[1] - cy) < radius:
+                return  # the base has not left the zone where nothing can be hit
         self._checked_pose = pose
+        segments = self._arm.segments()
         hits = self._arm_scratch
         changed = self._prisms.capsule_contacts(
-            self._arm.segments(), self._arm.radii, pose, hits, self._arm_hits
+            segments, self._arm.radii, pose, hits, self._arm_hits
         )
+        if not force and not self._arm_hits.any() and not changed:
+            # the arm is still and clear: find how far the base may go before testing again
+            radius = self._prisms.clear_radius(segments, self._arm.radii, pose[0], pose[1])
+            self._clear = (pose[0], pose[1], radius) if radius > 0 else None
         if not changed:
             return
         for link, j in zip(*np.nonzero(hits != self._arm_hits), strict=True):
@@ -336,6 +351,7 @@ class SimBackend(ABC):
         elif isinstance(fault, JointDisplacement):
             assert self._arm is not None and self._spec.arm is not None
             self._arm.displace(self._spec.arm.joint_names.index(fault.joint), fault.delta)
+            self._clear = self._checked_pose = None  # test the knocked arm this step
             detail = f"{fault.joint} by {fault.delta} rad"
         elif isinstance(fault, ObjectMove):
             self._move_object(fault.object, fault.position)

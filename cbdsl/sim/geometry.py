@@ -297,6 +297,22 @@ def _arm_contacts(segments, radii, x, y, th, verts, offsets, extent, out, prev):
     return changed
 
 
+@njit(cache=True)
+def _clear_radius(segments, radii, x, y, extent):
+    """How far the base origin can move (turning as it likes) before a capsule could meet a box."""
+    reach = 0.0
+    for i in range(segments.shape[0]):
+        for e in range(2):
+            r = math.hypot(segments[i, e, 0], segments[i, e, 1]) + radii[i]
+            reach = max(reach, r)
+    nearest = math.inf
+    for j in range(extent.shape[0]):
+        dx = max(extent[j, 0] - x, 0.0, x - extent[j, 2])
+        dy = max(extent[j, 1] - y, 0.0, y - extent[j, 3])
+        nearest = min(nearest, math.hypot(dx, dy))
+    return nearest - reach
+
+
 class PrismSet:
     """Obstacle prisms packed for the arm test; :meth:`capsule_contacts` runs every step."""
 
@@ -346,6 +362,15 @@ class PrismSet:
             out,
             previous,
         )
+
+    def clear_radius(self, segments: np.ndarray, radii: np.ndarray, x: float, y: float) -> float:
+        """How far [m] the base at (x, y) can move, turning freely, with its arm as it is
+        (``segments`` in the base frame), before any capsule could reach a prism's x-y box.
+
+        Negative when one might already. A conservative bound: every link point stays
+        within its reach of the base origin however the base turns.
+        """
+        return _clear_radius(segments, radii, x, y, self.extent)
 
 
 def arm_contacts(
