@@ -131,6 +131,7 @@ def test_skipping_arm_tests_in_the_clear_changes_no_result(name: str, monkeypatc
     spec = sample_spec(objects=(), start_pose=(2.5, 4.8, math.pi / 2))  # heading for the shelf
     skipping = script(make_backend(name, spec))
     monkeypatch.setattr(PrismSet, "clear_radius", lambda *args: -1.0)
+    monkeypatch.setattr(PrismSet, "nearest_box", lambda *args: 0.0)
     testing_always = script(make_backend(name, spec))
     assert skipping == testing_always
     assert skipping[0][-1][0] > 0  # the arm did hit the shelf on the way

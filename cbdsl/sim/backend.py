@@ -19,10 +19,11 @@ One physics step of ``dt`` [s] runs, in this order:
 5. the arm's capsules are tested against every obstacle prism at the base's
    new pose whenever the arm or the base moved (so a link the *base* carries
    into a shelf is caught too), and collisions are reported as they begin
-   and end. While the arm is still, a test that finds it clear also bounds how
-   far the base can go (turning freely) before any link could reach any
-   obstacle's box; inside that circle the test is skipped, which changes no
-   result.
+   and end. Tests that cannot find anything are skipped, which changes no
+   result: all of them while every obstacle's box is beyond the arm's
+   ``reach`` (a bound over all joint angles, when the spec gives one), and,
+   while the arm is still, those inside the circle its last clear test allows
+   (how far the base can go, turning freely, before a link could reach a box).
 
 The state is read after the last step of :meth:`advance`; measured ``q`` gets
 sensor noise then, one draw per reading. Nothing depends on wall-clock time or
@@ -171,6 +172,8 @@ class SimBackend(ABC):
         self._arm_collisions = 0
         self._checked_pose: Pose | None = None
         self._clear: tuple[float, float, float] | None = None
+        self._far: tuple[float, float, float] | None = None
+        self._reach = spec.arm.reach if spec.arm is not None else None
         self._pose_now: Pose = spec.start_pose
         if spec.base is not None:
             self._reset_base()
@@ -308,18 +311,26 @@ class SimBackend(ABC):
                 self._set_payload(payload)
 
     def _check_arm(self, force: bool) -> None:
-        """Test the arm's capsules at the current pose (if it or the base moved, or ``force``)."""
+        """Test the arm's capsules at the current pose (if it or the base moved, or ``force``).
+
+        Two tests are skipped because they cannot find anything: all of them while
+        every obstacle is beyond the arm's ``reach`` (whatever the joints do), and,
+        while the arm is still, those inside the circle its last clear test allows.
+        """
         if self._arm is None or not self._obstacle_names:
             return
         pose = self._pose_now
         if force:
             self._clear = None  # the arm moved: its reach changed
-        elif pose == self._checked_pose:
+        if not self._arm_hits.any() and self._beyond_reach(pose):
             return
-        elif self._clear is not None:
-            cx, cy, radius = self._clear
-            if math.hypot(pose[0] - cx, pose[1] - cy) < radius:
-                return  # the base has not left the zone where nothing can be hit
+        if not force:
+            if pose == self._checked_pose:
+                return
+            if self._clear is not None:
+                cx, cy, radius = self._clear
+                if math.hypot(pose[0] - cx, pose[1] - cy) < radius:
+                    return  # the base has not left the circle where nothing can be hit
         self._checked_pose = pose
         segments = self._arm.segments()
         hits = self._arm_scratch
@@ -343,6 +354,18 @@ class SimBackend(ABC):
         self._colliding_names = tuple(
             n for j, n in enumerate(self._obstacle_names) if hits[:, j].any()
         )
+
+    def _beyond_reach(self, pose: Pose) -> bool:
+        """Whether every obstacle is farther from the base than the arm can ever reach."""
+        reach = self._reach
+        if reach is None:
+            return False
+        far = self._far
+        if far is not None and math.hypot(pose[0] - far[0], pose[1] - far[1]) < far[2]:
+            return True
+        margin = self._prisms.nearest_box(pose[0], pose[1]) - reach
+        self._far = (pose[0], pose[1], margin) if margin > 0 else None
+        return margin > 0
 
     def _strike(self, fault: Perturbation, time: float) -> None:
         if isinstance(fault, BaseImpulse):

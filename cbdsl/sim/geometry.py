@@ -298,6 +298,17 @@ def _arm_contacts(segments, radii, x, y, th, verts, offsets, extent, out, prev):
 
 
 @njit(cache=True)
+def _nearest_box(x, y, extent):
+    """Distance from (x, y) to the nearest prism's x-y bounding box (0 inside one)."""
+    nearest = math.inf
+    for j in range(extent.shape[0]):
+        dx = max(extent[j, 0] - x, 0.0, x - extent[j, 2])
+        dy = max(extent[j, 1] - y, 0.0, y - extent[j, 3])
+        nearest = min(nearest, math.hypot(dx, dy))
+    return nearest
+
+
+@njit(cache=True)
 def _clear_radius(segments, radii, x, y, extent):
     """How far the base origin can move (turning as it likes) before a capsule could meet a box."""
     reach = 0.0
@@ -305,12 +316,7 @@ def _clear_radius(segments, radii, x, y, extent):
         for e in range(2):
             r = math.hypot(segments[i, e, 0], segments[i, e, 1]) + radii[i]
             reach = max(reach, r)
-    nearest = math.inf
-    for j in range(extent.shape[0]):
-        dx = max(extent[j, 0] - x, 0.0, x - extent[j, 2])
-        dy = max(extent[j, 1] - y, 0.0, y - extent[j, 3])
-        nearest = min(nearest, math.hypot(dx, dy))
-    return nearest - reach
+    return _nearest_box(x, y, extent) - reach
 
 
 class PrismSet:
@@ -371,6 +377,10 @@ class PrismSet:
         within its reach of the base origin however the base turns.
         """
         return _clear_radius(segments, radii, x, y, self.extent)
+
+    def nearest_box(self, x: float, y: float) -> float:
+        """Distance [m] from (x, y) to the nearest prism's x-y bounding box (0 inside one)."""
+        return _nearest_box(x, y, self.extent)
 
 
 def arm_contacts(

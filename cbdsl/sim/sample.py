@@ -104,6 +104,7 @@ def five_joint_arm(velocity_limit: float = 1.0) -> ArmSpec:
         upper=(math.pi,) * 5,
         velocity_limits=(velocity_limit,) * 5,
         link_radii=_RADII,
+        reach=ARM_MOUNT[0] + sum(ARM_LINKS[1:]) + max(_RADII),
         link_segments=_segments,
         ee_position=_ee,
     )

@@ -227,6 +227,10 @@ class ArmSpec(BaseModel):
     """Joint rate limits [rad/s]."""
     link_radii: tuple[Positive, ...] = Field(min_length=1)
     """Radius of each link's capsule [m]."""
+    reach: Positive | None = None
+    """An upper bound [m] on the horizontal distance from the base origin of any point of any
+    capsule (radius included), over *all* joint angles. While every obstacle is farther than
+    that, backends skip the arm's geometry even as it moves. ``None``: never skip."""
     link_segments: SegmentsFn
     ee_position: PointFn
 
@@ -253,6 +257,14 @@ class ArmSpec(BaseModel):
                 f"link_segments must return finite points of shape ({len(self.link_radii)}, 2, 3)"
                 f" (one segment per link radius), not {segments.shape}"
             )
+        if self.reach is not None:
+            radii = np.array(self.link_radii)[:, None]
+            extent = np.hypot(segments[..., 0], segments[..., 1]) + radii
+            if extent.max() > self.reach:
+                raise ValueError(
+                    f"reach ({self.reach} m) is not a bound: a link reaches {extent.max():.3f} m"
+                    " from the base origin at mid-range"
+                )
         ee = np.asarray(self.ee_position(q, pose), dtype=float)
         if ee.shape != (3,) or not np.all(np.isfinite(ee)):
             raise ValueError(f"ee_position must return 3 finite coordinates, not {ee.shape}")
