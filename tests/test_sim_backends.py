@@ -135,3 +135,29 @@ def test_skipping_arm_tests_in_the_clear_changes_no_result(name: str, monkeypatc
     testing_always = script(make_backend(name, spec))
     assert skipping == testing_always
     assert skipping[0][-1][0] > 0  # the arm did hit the shelf on the way
+
+
+def test_pymunk_fast_body_calls_change_nothing(monkeypatch) -> None:
+    from cbdsl.sim import pymunk_backend
+
+    def trajectory():
+        spec = sample_spec(objects=(), start_pose=(1.0, 4.0, 0.3))
+        backend = PymunkBackend(spec)
+        rows = []
+        for k in range(80):
+            backend.apply(Command(base_velocity=(-0.6, 0.4 * math.sin(0.1 * k), 0.0)))
+            s = backend.advance(PERIOD)
+            rows.append(np.concatenate([s.q_true, s.qd]))
+        return np.array(rows), backend.events()
+
+    def uses_fast_calls() -> bool:
+        io = PymunkBackend(sample_spec())._io
+        return io.pose.__func__ is pymunk_backend._BodyIO._pose_fast
+
+    assert uses_fast_calls()
+    fast = trajectory()
+    monkeypatch.setattr(pymunk_backend, "FAST_BODY_IO", False)
+    assert not uses_fast_calls()
+    slow = trajectory()
+    assert np.array_equal(fast[0], slow[0]) and fast[1] == slow[1]
+    assert any(e.kind is EventKind.CONTACT_BEGIN for e in fast[1])  # it hit the west wall

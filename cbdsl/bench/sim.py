@@ -6,14 +6,18 @@ robot of :mod:`cbdsl.sim.sample` (Pioneer2-like base, five-joint arm, gripper)
 among the sample world's obstacles, at dt = 5 ms:
 
 * ``sim.<backend>.period_50ms``: one ``apply`` + ``advance(0.05)`` (10 physics
-  steps) with the base driving a circle and every arm joint moving (so the
-  arm's kinematics and collision test run every step); median and p95 [µs],
-  and the fraction of the 250 µs tick.
+  steps) with the base driving a circle on the open floor and every arm joint
+  moving; median and p95 [µs], and the fraction of the 250 µs tick. No
+  obstacle is within the arm's reach, so its geometry is skipped.
+* ``…period_50ms_near_obstacles``: the same circle passing under the shelf:
+  the arm's kinematics and capsule test run every step (the worst case).
 * ``…period_50ms_arm_still``: the same with the arm still (its geometry cached).
 * ``…period_20ms``: a 20 ms control period (4 steps).
 * ``…period_50ms_dt10ms``: a 50 ms period at dt = 10 ms (5 steps).
 * ``…in_contact``: the base pushing into a wall (contacts being resolved).
 * ``…realtime``: simulated seconds per wall-clock second.
+* ``sim.sample_arm_fk``: one call of the sample arm's ``link_segments``, the
+  robot model's share of every step near obstacles.
 
 The reference, measured in the same run, is bare pymunk: ten ``space.step``
 calls on a space holding the same base, servo joints and walls, with nothing
@@ -48,12 +52,18 @@ def _circle_commands(n: int, period: float, arm: bool) -> list:
     return out
 
 
-def _period_samples(name: str, period: float, n: int, arm: bool, dt: float = 0.005) -> list[float]:
+#: Where the circle starts: on the open floor, or passing under the shelf (x 2–3, y 7.6–8).
+_OPEN, _NEAR = (2.0, 2.0, 0.0), (2.5, 7.0, 0.0)
+
+
+def _period_samples(
+    name: str, period: float, n: int, arm: bool, dt: float = 0.005, start: tuple = _OPEN
+) -> list[float]:
     """Wall-clock seconds of each of ``n`` control periods (apply + advance)."""
     from cbdsl.sim import make_backend
     from cbdsl.sim.sample import sample_spec
 
-    backend = make_backend(name, sample_spec(start_pose=(2.0, 2.0, 0.0), dt=dt))
+    backend = make_backend(name, sample_spec(start_pose=start, dt=dt))
     commands = iter(_circle_commands(n + 5, period, arm))
 
     def one() -> None:
@@ -119,6 +129,7 @@ def run(quick: bool) -> list[BenchRecord]:
     ref = "bare pymunk steps"
     for name in ("pymunk", "kinematic"):
         median, p95 = _us(_period_samples(name, 0.05, n, True))
+        near, near95 = _us(_period_samples(name, 0.05, n, True, start=_NEAR))
         still, _ = _us(_period_samples(name, 0.05, n, False))
         short, _ = _us(_period_samples(name, 0.02, n, True))
         coarse, _ = _us(_period_samples(name, 0.05, n, True, dt=0.01))
@@ -134,6 +145,15 @@ def run(quick: bool) -> list[BenchRecord]:
                 reference_value=bare50,
             ),
             BenchRecord.compare(f"{prefix}.period_50ms_p95", p95, "µs"),
+            BenchRecord.compare(
+                f"{prefix}.period_50ms_near_obstacles",
+                near,
+                "µs",
+                target=target,
+                reference=ref,
+                reference_value=bare50,
+            ),
+            BenchRecord.compare(f"{prefix}.period_50ms_near_obstacles_p95", near95, "µs"),
             BenchRecord.compare(
                 f"{prefix}.tick_fraction_50ms", median / TICK_BUDGET_US, "of tick", target=_SHARE
             ),
@@ -158,7 +178,19 @@ def run(quick: bool) -> list[BenchRecord]:
             BenchRecord.compare(f"{prefix}.realtime", 0.05 / (median * 1e-6), "sim s per s"),
         ]
     records.append(_wall_clock_run())
+    records.append(BenchRecord.compare("sim.sample_arm_fk", _fk_call_us(n), "µs"))
     return records
+
+
+def _fk_call_us(n: int) -> float:
+    """One call of the sample arm's ``link_segments`` [µs]: the robot's share of a step."""
+    import numpy as np
+
+    from cbdsl.sim.sample import five_joint_arm
+
+    arm = five_joint_arm()
+    q, pose = np.array(arm.middle), np.zeros(3)
+    return statistics.median(time_calls(lambda: arm.link_segments(q, pose), repeats=n)) * 1e6
 
 
 def _wall_clock_run() -> BenchRecord:

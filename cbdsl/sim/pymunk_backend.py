@@ -38,7 +38,7 @@ import pymunk
 from cbdsl.sim.backend import Pose, SimBackend
 from cbdsl.sim.drive import Twist
 
-__all__ = ["COLLISION_SLOP", "PymunkBackend", "SURFACE_FRICTION"]
+__all__ = ["COLLISION_SLOP", "FAST_BODY_IO", "PymunkBackend", "SURFACE_FRICTION"]
 
 #: Overlap pymunk tolerates between touching shapes [m].
 COLLISION_SLOP = 2e-4
@@ -46,6 +46,9 @@ COLLISION_SLOP = 2e-4
 SURFACE_FRICTION = 0.5
 
 _BASE, _OBSTACLE = 1, 2
+
+#: Whether the per-step body calls may bypass pymunk's property wrappers (see ``_BodyIO``).
+FAST_BODY_IO = True
 
 
 class PymunkBackend(SimBackend):
@@ -92,6 +95,7 @@ class PymunkBackend(SimBackend):
             _BASE, _OBSTACLE, begin=self._begin, separate=self._separate, data=self._generation
         )
         self._space, self._body, self._servo = space, body, servo
+        self._io = _BodyIO(body, servo)
         self._own_mass, self._own_moment = base.mass, base.moment
 
     def _add_static(self, space: pymunk.Space, vertices: Any, name: str) -> None:
@@ -115,15 +119,11 @@ class PymunkBackend(SimBackend):
             self._contact(self._name(arbiter), -1)
 
     def _step_base(self, target: Twist, dt: float) -> None:
-        servo = self._servo
-        servo.velocity = (target[0], target[1])
-        servo.angular_velocity = target[2]
+        self._io.set_servo(target)
         self._space.step(dt)
 
     def _base_pose(self) -> Pose:
-        body = self._body
-        x, y = body.position
-        return (x, y, body.angle)
+        return self._io.pose()
 
     def _base_twist(self) -> Twist:
         body = self._body
@@ -139,3 +139,47 @@ class PymunkBackend(SimBackend):
         total = self._own_mass + mass
         self._body.mass = total
         self._body.moment = self._own_moment * total / self._own_mass
+
+
+class _BodyIO:
+    """The two per-step calls on the bodies: set the servo's twist, read the base's pose.
+
+    They run every physics step, and pymunk's property wrappers (a Python
+    ``__setattr__``, an assert, a ``Vec2d``) cost three times the C call under
+    them. So when the bodies expose their Chipmunk pointer (pymunk 6 and 7 do)
+    the setters and getters are called on it directly; otherwise, or with
+    :data:`FAST_BODY_IO` off, the public properties are used. Both give
+    bit-identical results (``tests/test_sim_backends.py``).
+    """
+
+    def __init__(self, body: pymunk.Body, servo: pymunk.Body) -> None:
+        self._body, self._servo = body, servo
+        lib = getattr(getattr(pymunk, "_chipmunk", None), "lib", None)
+        needed = ("cpBodySetVelocity", "cpBodySetAngularVelocity", "cpBodyGetPosition")
+        fast = (
+            FAST_BODY_IO
+            and lib is not None
+            and all(hasattr(lib, f) for f in (*needed, "cpBodyGetAngle"))
+            and hasattr(body, "_body")
+            and hasattr(servo, "_body")
+        )
+        if fast:
+            self.set_servo = self._set_fast  # type: ignore[method-assign]
+            self.pose = self._pose_fast  # type: ignore[method-assign]
+            self._lib, self._cbody, self._cservo = lib, body._body, servo._body
+
+    def set_servo(self, twist: Twist) -> None:
+        self._servo.velocity = (twist[0], twist[1])
+        self._servo.angular_velocity = twist[2]
+
+    def pose(self) -> Pose:
+        x, y = self._body.position
+        return (x, y, self._body.angle)
+
+    def _set_fast(self, twist: Twist) -> None:
+        self._lib.cpBodySetVelocity(self._cservo, (twist[0], twist[1]))
+        self._lib.cpBodySetAngularVelocity(self._cservo, twist[2])
+
+    def _pose_fast(self) -> Pose:
+        p = self._lib.cpBodyGetPosition(self._cbody)
+        return (p.x, p.y, self._lib.cpBodyGetAngle(self._cbody))
