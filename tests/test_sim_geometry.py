@@ -161,7 +161,7 @@ def test_polygon_footprint_clearances() -> None:
     world.clearances((1.5, 1.5, 0.0))  # corner to corner: (1.2, 1.3) is nearest (1, 1)
     assert world.table[1, 0] == pytest.approx(math.hypot(0.2, 0.3))
     np.testing.assert_allclose(world.table[1, 1:], np.array([0.2, 0.3]) / math.hypot(0.2, 0.3))
-    assert world.clearances((1.25, 0.5, 0.0)) < 0  # overlapping
+    assert world.clearances((1.25, 0.5, 0.0)) == pytest.approx(-0.05)  # 5 cm in
     assert world.clearances((0.5, 0.5, 0.0)) < 0  # the footprint inside the square
     pebble = ((0.0, 0.0), (0.05, 0.0), (0.05, 0.05), (0.0, 0.05))
     assert FootprintWorld(0.0, rect, [pebble]).clearances((0, 0, 0.3)) < 0

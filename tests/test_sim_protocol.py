@@ -31,6 +31,7 @@ from cbdsl.sim import (
     State,
     make_backend,
 )
+from cbdsl.sim.geometry import FootprintWorld
 from cbdsl.sim.sample import five_joint_points, pioneer_base, sample_spec
 
 BACKENDS = ["pymunk", "kinematic"]
@@ -224,6 +225,20 @@ def test_base_stops_against_a_wall_and_counts_the_contact(backend_name: str, tar
     assert last.base_contacts >= 1 and target in last.touching
     begins = [e for e in backend.events() if e.kind is EventKind.CONTACT_BEGIN]
     assert begins and begins[0].subject == target
+
+
+def test_a_polygonal_base_turning_into_a_wall_never_overlaps_it(backend_name: str) -> None:
+    square = ((-0.25, -0.2), (0.25, -0.2), (0.25, 0.2), (-0.25, 0.2))
+    base = pioneer_base(footprint_radius=None, footprint_polygon=square)
+    spec = sample_spec(base=base, objects=(), start_pose=(5.0, 2.3, 0.0))  # the crate at x = 6
+    backend = make_backend(backend_name, spec)
+    walls = FootprintWorld.of(base, [p for _, p in spec.base_walls])
+    states = []
+    for k in range(80):  # weaving towards the crate, so the square turns as it arrives
+        backend.apply(Command(base_velocity=(0.6, 0.5 * math.sin(0.3 * k), 0.0)))
+        states.append(backend.advance(PERIOD))
+    assert min(walls.clearances(tuple(s.q_true[:3])) for s in states) > -2e-3
+    assert "crate" in states[-1].touching and states[-1].base_contacts >= 1
 
 
 def test_base_slides_along_a_wall_it_is_driven_into(backend_name: str) -> None:

@@ -449,14 +449,16 @@ def _footprint_clearances(x, y, th, radius, foot, verts, offsets, out):
                 verts[start, 0], verts[start, 1], world, 0, k
             )
         if overlap:
-            depth = 1e-12
+            depth = 1e-12  # how deep the deepest footprint vertex is inside the polygon
             for f in range(k):
                 if _inside(world[f, 0], world[f, 1], verts, start, end):
+                    to_edge = math.inf
                     for e in range(n):
                         ax, ay = verts[start + e, 0], verts[start + e, 1]
                         bx, by = verts[start + (e + 1) % n, 0], verts[start + (e + 1) % n, 1]
                         d2, _ = _point_segment(world[f, 0], world[f, 1], ax, ay, bx, by)
-                        depth = max(depth, math.sqrt(d2))
+                        to_edge = min(to_edge, d2)
+                    depth = max(depth, math.sqrt(to_edge))
             out[j, 0], out[j, 1], out[j, 2] = -depth, 0.0, 0.0
             least = min(least, -depth)
             continue

@@ -23,6 +23,8 @@ shared with the pymunk backend. So that the two stay comparable:
   stops at walls and slides along them, but nothing pushes back.
 * **Contacts.** The base touches an obstacle while its clearance is at most
   :data:`CONTACT_TOLERANCE`; contacts begin and end as events, like pymunk's.
+  After a clearance c is found, poses that no footprint point can have moved
+  more than c − tolerance from are known clear without testing them.
 """
 
 from __future__ import annotations
@@ -59,6 +61,8 @@ class KinematicBackend(SimBackend):
         self._any_touching = False
         self._table_pose: Pose | None = None
         self._table_least = 0.0
+        self._open: tuple[Pose, float] | None = None
+        self._turn_reach = 0.0 if base.footprint_radius is not None else base.bounding_radius
         self._longest_move = 0.5 * base.min_width
         self._mass, self._moment = base.mass, base.moment
         self._own_mass, self._own_moment = base.mass, base.moment
@@ -140,12 +144,27 @@ class KinematicBackend(SimBackend):
     def _least_clearance(self, pose: Pose) -> float:
         """The least clearance at ``pose`` [m], leaving the full table in ``self._world.table``."""
         if pose != self._table_pose:
-            self._table_least = self._world.clearances(pose)
-            self._table_pose = pose
+            least = self._world.clearances(pose)
+            self._table_least, self._table_pose = least, pose
+            if least > CONTACT_TOLERANCE:
+                self._open = (pose, least - CONTACT_TOLERANCE)
         return self._table_least
 
+    def _in_the_open(self, pose: Pose) -> bool:
+        """Whether ``pose`` is so near the last pose found clear that it is clear too.
+
+        No footprint point moves farther than ``|Δxy| + R·|Δθ|`` (R the footprint's
+        bounding radius; 0 for a circle, which turns in place), so within the last
+        clearance (less the contact tolerance) nothing can be touched.
+        """
+        if self._open is None:
+            return False
+        (x, y, th), room = self._open
+        moved = math.hypot(pose[0] - x, pose[1] - y) + self._turn_reach * abs(pose[2] - th)
+        return moved < room
+
     def _free(self, pose: Pose) -> bool:
-        return self._least_clearance(pose) >= 0.0
+        return self._in_the_open(pose) or self._least_clearance(pose) >= 0.0
 
     def _slide(self, pose: Pose, move: Twist) -> tuple[Pose, bool]:
         """Where ``move`` (dx, dy [m], dθ [rad]) takes the base; whether it was blocked."""
@@ -187,6 +206,8 @@ class KinematicBackend(SimBackend):
         return lo
 
     def _update_contacts(self) -> None:
+        if not self._any_touching and self._in_the_open(self._pose):
+            return
         least = self._least_clearance(self._pose)
         if least > CONTACT_TOLERANCE and not self._any_touching:
             return
