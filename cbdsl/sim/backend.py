@@ -322,7 +322,7 @@ class SimBackend(ABC):
         pose = self._pose_now
         if force:
             self._clear = None  # the arm moved: its reach changed
-        if not self._arm_hits.any() and self._beyond_reach(pose):
+        if not self._colliding_names and self._beyond_reach(pose):
             return
         if not force:
             if pose == self._checked_pose:
@@ -337,7 +337,7 @@ class SimBackend(ABC):
         changed = self._prisms.capsule_contacts(
             segments, self._arm.radii, pose, hits, self._arm_hits
         )
-        if not force and not self._arm_hits.any() and not changed:
+        if not force and not self._colliding_names and not changed:
             # the arm is still and clear: find how far the base may go before testing again
             radius = self._prisms.clear_radius(segments, self._arm.radii, pose[0], pose[1])
             self._clear = (pose[0], pose[1], radius) if radius > 0 else None
