@@ -157,9 +157,16 @@ def test_fmt_keeps_going_after_a_file_that_does_not_parse(
 
 
 def test_check_is_quiet_on_good_policies(capsys) -> None:
-    policies = sorted(str(p) for p in (ROOT / "policies").glob("*.cb"))
+    policies = sorted(str(p) for p in (ROOT / "policies").glob("*.cb") if p.stem != "hierarchy")
     code, out, err = run(capsys, "check", *policies)
     assert (code, out, err) == (0, "", "")
+
+
+def test_the_thesis_hierarchy_warns_of_shared_actuators(capsys) -> None:
+    """4.1.3.1 runs H and M on the manipulator concurrently: legal, but their steps add."""
+    code, out, err = run(capsys, "check", str(ROOT / "policies" / "hierarchy.cb"))
+    assert code == 0 and out == ""
+    assert err.count("warning:") == 1 and "write the same actuators" in err
 
 
 def test_check_reports_every_problem_in_every_file(capsys, tmp_path: Path) -> None:
@@ -182,7 +189,11 @@ def test_check_reports_every_problem_in_every_file(capsys, tmp_path: Path) -> No
 
 def test_check_warnings_alone_do_not_fail(capsys, tmp_path: Path) -> None:
     f = tmp_path / "w.cb"
-    f.write_text("robot r\nworld w\nunused = G^<Gripper>φ\nmain = G^<Gripper>φ\n", encoding="utf-8")
+    f.write_text(
+        "robot pioneer2_edubot\nworld experiment2\nunused = G^<Gripper>φ(open)\n"
+        "main = G^<Gripper>φ(close)\n",
+        encoding="utf-8",
+    )
     code, _, err = run(capsys, "check", str(f))
     assert code == 0 and "warning: definition 'unused' is never used by main" in err
 
@@ -202,7 +213,7 @@ def test_check_and_fmt_import_neither_pinocchio_nor_numba() -> None:
         f"codes = [main(['check', {str(EXPERIMENT2)!r}]),"
         f" main(['fmt', '--check', {str(EXPERIMENT2)!r}]),"
         f" main(['parse', '--json', {str(EXPERIMENT1)!r}])]\n"
-        "heavy = ('pinocchio', 'numba', 'pymunk', 'matplotlib', 'numpy', 'scipy')\n"
+        "heavy = ('pinocchio', 'numba', 'pymunk', 'matplotlib', 'scipy')\n"
         "print(codes, sorted({m.split('.')[0] for m in sys.modules} & set(heavy)))\n"
     )
     env = {

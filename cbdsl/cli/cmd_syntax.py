@@ -163,8 +163,9 @@ def _write(path: str, text: str) -> None:
 
 
 def run_check(args: argparse.Namespace) -> int:
+    from cbdsl.binding.checks import check_with_binding
     from cbdsl.errors import CbdslError, CbdslSyntaxError, Severity
-    from cbdsl.syntax import check_expression, check_policy, parse_expression, parse_policy
+    from cbdsl.syntax import check_expression, parse_expression, parse_policy
 
     _source(args.files, args.expr, "check")
     sources = (
@@ -183,7 +184,7 @@ def run_check(args: argparse.Namespace) -> int:
             if given is not None:
                 diagnostics = check_expression(parse_expression(text, file=name), file=name)
             else:
-                diagnostics = check_policy(parse_policy(text, file=name))
+                diagnostics = check_with_binding(parse_policy(text, file=name))
         except CbdslSyntaxError as exc:
             diagnostics = list(exc.diagnostics)
         _report(diagnostics, text)

@@ -12,11 +12,14 @@ from __future__ import annotations
 import os
 from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cbdsl.errors import CbdslIOError, UsageError
 from cbdsl.paths import data_dir
-from cbdsl.robot.model import RobotModel
 from cbdsl.robot.suggest import choices_for
+
+if TYPE_CHECKING:  # the model needs Pinocchio; finding files must not
+    from cbdsl.robot.model import RobotModel
 
 __all__ = ["load_robot", "robot_names", "robot_path"]
 
@@ -50,6 +53,8 @@ def robot_path(name: str) -> Path:
 
 @lru_cache(maxsize=16)
 def _load(path: str, mtime_ns: int) -> RobotModel:
+    from cbdsl.robot.model import RobotModel
+
     return RobotModel.from_file(path)
 
 

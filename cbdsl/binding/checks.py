@@ -1,0 +1,584 @@
+"""Binding checks that need only the robot's and the world's *files*: no Pinocchio, no numba.
+
+``cbdsl check`` runs these after the language's own passes (syntax, names,
+arity, recursion): every resource against the robot file, every goal against
+the world, every σ/τ symbol against the bound resources' declared spaces, the
+options, and the shape of the composition (a sequence may not nest inside ◁ or
+;). It also warns about concurrent controllers writing the same actuators, a ◁
+whose subordinate has no actuator dimensions left by its dominants, and a grid
+over the memory budget.
+
+What needs kinematics (whether a Cartesian goal is reachable at all, whether a
+frame named by ``hold=`` exists in the URDF) is checked when the policy is
+bound for a run (:mod:`cbdsl.binding.binder`), also before the first tick.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from cbdsl.composition.tree import Mode
+from cbdsl.errors import CbdslError, Diagnostic, Severity
+from cbdsl.robot.description import DEFAULT_SYMBOLS, DescriptionFile, ResourceSpec
+from cbdsl.source import Span
+from cbdsl.syntax.ast import (
+    Concurrent,
+    Controller,
+    Expr,
+    Keyword,
+    Name,
+    Number,
+    OptionDecl,
+    Policy,
+    RobotDecl,
+    Sequence,
+    String,
+    SubjectTo,
+    Value,
+    WorldDecl,
+)
+from cbdsl.syntax.checker import check_policy, errors_only
+from cbdsl.syntax.expand import expand
+from cbdsl.world.world import World
+
+__all__ = [
+    "BindingContext",
+    "OPTIONS",
+    "PolicyOptions",
+    "binding_diagnostics",
+    "check_with_binding",
+    "load_context",
+    "resource_coordinates",
+    "top_level_steps",
+]
+
+#: Options a policy may set, with what each takes.
+OPTIONS = {
+    "subject_to": "projection, search or nullspace",
+    "timeout": "a positive number of seconds per step",
+    "retries": "a whole number ≥ 0 of retries per ⇌ link",
+}
+
+#: Default memory budget for one controller's grid arrays [bytes] (2 GiB).
+GRID_BUDGET = 2 * 1024**3
+#: Bytes per grid cell: the relaxed field (float64), its previous sweep and masks.
+BYTES_PER_CELL = 8 + 8 + 2
+
+
+@dataclass(frozen=True)
+class PolicyOptions:
+    mode: Mode = Mode.PROJECTION
+    timeout: float | None = None
+    retries: int = 3
+
+
+@dataclass(frozen=True)
+class BindingContext:
+    """A policy with its robot file and world, as named in its header."""
+
+    policy: Policy
+    robot_name: str
+    robot: DescriptionFile
+    world: World
+    main: Expr
+    options: PolicyOptions
+
+
+def _diag(message: str, span: Span | None, severity=Severity.ERROR, **kw) -> Diagnostic:
+    return Diagnostic(severity=severity, message=message, span=span, **kw)
+
+
+def _relative(ref: Name | String, policy: Policy) -> str:
+    if isinstance(ref, Name):
+        return ref.text
+    path = Path(ref.value)
+    if not path.is_absolute() and policy.file:
+        path = Path(policy.file).parent / path
+    return str(path)
+
+
+def _decl(policy: Policy, kind: type) -> RobotDecl | WorldDecl | None:
+    return next((s for s in policy.statements if isinstance(s, kind)), None)
+
+
+def load_context(policy: Policy) -> tuple[BindingContext | None, list[Diagnostic]]:
+    """Resolve the header's robot and world files and the options; errors point at the header."""
+    from cbdsl.robot.catalog import robot_path
+    from cbdsl.robot.description import load_description
+    from cbdsl.world.load import load_world
+
+    diags: list[Diagnostic] = []
+    robot_decl, world_decl = _decl(policy, RobotDecl), _decl(policy, WorldDecl)
+    robot = world = None
+    robot_name = ""
+    if robot_decl is not None:
+        try:
+            ref = _relative(robot_decl.target, policy)
+            robot = load_description(robot_path(ref))
+            robot_name = Path(robot.path).stem
+        except CbdslError as exc:
+            diags.extend(_at(exc, robot_decl.target.span))
+    if world_decl is not None:
+        try:
+            world = load_world(_relative(world_decl.target, policy), span=world_decl.target.span)
+        except CbdslError as exc:
+            diags.extend(_at(exc, world_decl.target.span))
+    options, option_diags = _options(policy)
+    diags.extend(option_diags)
+    if robot is None or world is None or diags:
+        return None, diags
+    return BindingContext(policy, robot_name, robot, world, expand(policy), options), diags
+
+
+def _at(exc: CbdslError, span: Span) -> list[Diagnostic]:
+    """The error's diagnostics; those without a position are placed at ``span``."""
+    return [
+        d if d.span is not None else d.model_copy(update={"span": span}) for d in exc.diagnostics
+    ]
+
+
+def _options(policy: Policy) -> tuple[PolicyOptions, list[Diagnostic]]:
+    values: dict[str, object] = {}
+    diags = []
+    for s in policy.statements:
+        if not isinstance(s, OptionDecl):
+            continue
+        key, v = s.key.text, s.value
+        if key not in OPTIONS:
+            diags.append(_diag(f"unknown option {key!r}", s.key.span, choices=tuple(OPTIONS)))
+            continue
+        if key == "subject_to":
+            modes = tuple(m.value for m in Mode)
+            if not isinstance(v, Name) or v.text not in modes:
+                diags.append(
+                    _diag("subject_to takes projection, search or nullspace", v.span, choices=modes)
+                )
+                continue
+            values["mode"] = Mode(v.text)
+        elif key == "timeout":
+            if not isinstance(v, Number) or not v.value > 0:
+                diags.append(_diag(f"timeout takes {OPTIONS['timeout']}", v.span))
+                continue
+            values["timeout"] = float(v.value)
+        elif key == "retries":
+            if not isinstance(v, Number) or not isinstance(v.value, int) or v.value < 0:
+                diags.append(_diag(f"retries takes {OPTIONS['retries']}", v.span))
+                continue
+            values["retries"] = int(v.value)
+    return PolicyOptions(**values), diags
+
+
+# --------------------------------------------------------------------------- the tree
+
+
+def top_level_steps(main: Expr) -> list[Expr]:
+    """The steps of the top-level sequence (one step when ``main`` is not a sequence)."""
+    return list(main.steps) if isinstance(main, Sequence) else [main]
+
+
+def _nested_sequences(expr: Expr, inside: bool = False) -> Iterator[Sequence]:
+    if isinstance(expr, Sequence):
+        if inside:
+            yield expr
+        for s in expr.steps:
+            yield from _nested_sequences(s, inside)
+    elif isinstance(expr, SubjectTo):
+        yield from _nested_sequences(expr.subordinate, True)
+        yield from _nested_sequences(expr.dominant, True)
+    elif isinstance(expr, Concurrent):
+        for m in expr.members:
+            yield from _nested_sequences(m, True)
+
+
+def _atoms(expr: Expr) -> Iterator[Controller]:
+    if isinstance(expr, Controller):
+        yield expr
+    elif isinstance(expr, SubjectTo):
+        yield from _atoms(expr.dominant)
+        yield from _atoms(expr.subordinate)
+    elif isinstance(expr, Concurrent):
+        for m in expr.members:
+            yield from _atoms(m)
+    elif isinstance(expr, Sequence):
+        for s in expr.steps:
+            yield from _atoms(s)
+
+
+# --------------------------------------------------------------------------- resources
+
+
+def _resource_table(robot: DescriptionFile) -> dict[str, tuple[str, ResourceSpec]]:
+    table = {}
+    for name, spec in robot.description.resources.items():
+        for alias in (name, *spec.aliases):
+            table[alias] = (name, spec)
+    return table
+
+
+def resource_coordinates(robot: DescriptionFile, name: str) -> frozenset[str]:
+    """Names of the control coordinates a resource actuates (from the file alone)."""
+    spec = robot.description.resources[name]
+    if spec.kind == "base":
+        return frozenset({"x", "y", "theta"})
+    if spec.kind == "gripper":
+        return frozenset({"opening"})
+    if spec.joints:
+        return frozenset(spec.joints)
+    return frozenset(f"{name}.{i}" for i in range(len(spec.grid.cells) if spec.grid else 1))
+
+
+def _symbols(spec: ResourceSpec) -> tuple[str, str]:
+    sensor, actuator = DEFAULT_SYMBOLS[spec.kind]
+    return (spec.sensor or sensor, spec.actuator or actuator)
+
+
+@dataclass(frozen=True)
+class _Atom:
+    """What the checks learn about one controller atom."""
+
+    node: Controller
+    resources: tuple[str, ...]
+    outputs: frozenset[str]
+    task_dims: int
+    task_coords: frozenset[str]
+
+
+def _value_text(v: Value) -> str:
+    return v.text if isinstance(v, Name) else repr(v.value)
+
+
+def _kwargs(atom: Controller) -> dict[str, Keyword]:
+    return {k.name.text: k for k in atom.kwargs}
+
+
+def _check_atom(atom: Controller, ctx: BindingContext, diags: list[Diagnostic]) -> _Atom | None:
+    table = _resource_table(ctx.robot)
+    canonical = tuple(ctx.robot.description.resources)
+    names: list[str] = []
+    for r in atom.resources:
+        hit = table.get(r.text)
+        if hit is None:
+            diags.append(
+                _diag(
+                    f"unknown resource {r.text!r}; "
+                    f"robot {ctx.robot_name} has: {', '.join(canonical)}",
+                    r.span,
+                    choices=canonical,
+                )
+            )
+            return None
+        names.append(hit[0])
+    specs = [ctx.robot.description.resources[n] for n in names]
+    kinds = [s.kind for s in specs]
+    kind_of = dict(zip(names, kinds, strict=True))
+    typ = atom.type.text
+    label = f"{typ}^<{','.join(r.text for r in atom.resources)}>"
+    outputs = frozenset().union(*(resource_coordinates(ctx.robot, n) for n in names))
+    task_dims, task_coords = 1, outputs
+    if typ == "H":
+        if len(names) != 1:
+            diags.append(
+                _diag(
+                    f"{label}: a harmonic controller binds one resource with a "
+                    f"C-space grid, not {len(names)}",
+                    atom.span,
+                )
+            )
+            return None
+        spec = specs[0]
+        if spec.kind == "gripper":
+            diags.append(
+                _diag(
+                    f"{label}: the gripper has no C-space grid",
+                    atom.resources[0].span,
+                    hint="bind H to Base or Manip; the gripper takes G",
+                )
+            )
+            return None
+        task_dims, task_coords = _check_h_goal(atom, label, spec.kind, outputs, ctx, diags)
+        kw = _kwargs(atom)
+        for key, k in kw.items():
+            if key == "hold":
+                if spec.kind != "base":
+                    diags.append(
+                        _diag(
+                            f"{label}: hold= redirects a base controller's output "
+                            "through the arm; it applies to H^<Base>",
+                            k.span,
+                        )
+                    )
+                elif not isinstance(k.value, Name):
+                    diags.append(_diag("hold= takes a frame name, e.g. hold=ee", k.value.span))
+            elif key == "tolerance":
+                if not isinstance(k.value, Number) or not k.value.value > 0:
+                    diags.append(_diag("tolerance= takes a positive distance [m]", k.value.span))
+            else:
+                diags.append(
+                    _diag(
+                        f"{label}: unknown keyword {key!r}",
+                        k.name.span,
+                        choices=("hold", "tolerance"),
+                    )
+                )
+    elif typ == "M":
+        if "arm" not in kinds:
+            what = "the base alone" if kinds == ["base"] else "it"
+            diags.append(
+                _diag(
+                    f"{label}: {what} has no articulated Jacobian; M needs an arm "
+                    "resource (e.g. M^<Manip>φ or M^<Base,Manip>φ)",
+                    atom.span,
+                )
+            )
+            return None
+        if "gripper" in kinds:
+            diags.append(_diag(f"{label}: the gripper has no Jacobian to condition", atom.span))
+            return None
+        for v in atom.args:
+            diags.append(_diag(f"{label}: M takes no goal", v.span))
+        for key, k in _kwargs(atom).items():
+            if key != "frame" or not isinstance(k.value, Name):
+                diags.append(
+                    _diag(f"{label}: unknown keyword {key!r}", k.name.span, choices=("frame",))
+                )
+    elif typ == "G":
+        if kinds != ["gripper"]:
+            diags.append(
+                _diag(
+                    f"{label}: a gripper controller binds the gripper",
+                    atom.span,
+                    choices=tuple(n for n, k in kind_of.items() if k == "gripper"),
+                )
+            )
+            return None
+        actions = ("open", "close")
+        if (
+            len(atom.args) != 1
+            or not isinstance(atom.args[0], Name)
+            or (atom.args[0].text not in actions)
+        ):
+            where = atom.args[0].span if atom.args else atom.span
+            diags.append(
+                _diag(f"{label}: G takes one action, open or close", where, choices=actions)
+            )
+        for key, k in _kwargs(atom).items():
+            if key == "width":
+                lo, hi = specs[0].opening or (0.0, math.inf)
+                if not isinstance(k.value, Number) or not lo <= k.value.value <= hi:
+                    diags.append(
+                        _diag(f"width= takes an opening within [{lo:g}, {hi:g}] m", k.value.span)
+                    )
+            elif key == "expect":
+                if not isinstance(k.value, Name) or k.value.text not in ("object", "none"):
+                    diags.append(
+                        _diag(
+                            "expect= takes object or none", k.value.span, choices=("object", "none")
+                        )
+                    )
+            else:
+                diags.append(
+                    _diag(
+                        f"{label}: unknown keyword {key!r}",
+                        k.name.span,
+                        choices=("width", "expect"),
+                    )
+                )
+    _check_signature(atom, specs, label, diags)
+    return _Atom(atom, tuple(names), outputs, task_dims, task_coords)
+
+
+def _check_h_goal(atom, label, kind, outputs, ctx: BindingContext, diags):
+    """The goal argument of an H atom; returns the task's (dimension, coordinates)."""
+    from cbdsl.world.targets import BaseTarget, LineTarget, PointTarget, PostureTarget
+
+    if len(atom.args) > 1:
+        diags.append(_diag(f"{label}: H takes at most one goal", atom.args[1].span))
+    if not atom.args:
+        return len(outputs), outputs  # no goal: keeps clear of obstacles in its own space
+    goal = atom.args[0]
+    if not isinstance(goal, Name):
+        diags.append(
+            _diag(
+                f"{label}: the goal is a target named in the world, not {_value_text(goal)}",
+                goal.span,
+                choices=ctx.world.names,
+            )
+        )
+        return 1, outputs
+    try:
+        target = ctx.world.target(goal.text, span=goal.span)
+    except CbdslError as exc:
+        diags.extend(_at(exc, goal.span))
+        return 1, outputs
+    base_names = tuple(
+        n for n in ctx.world.names if isinstance(_target_or_none(ctx, n), BaseTarget)
+    )
+    arm_names = tuple(
+        n
+        for n in ctx.world.names
+        if not isinstance(_target_or_none(ctx, n), (BaseTarget, type(None)))
+    )
+    if kind == "base":
+        if not isinstance(target, BaseTarget):
+            diags.append(
+                _diag(
+                    f"{label}: target {goal.text!r} is not a base position; H^<Base> needs one",
+                    goal.span,
+                    choices=base_names,
+                )
+            )
+        return 2, frozenset({"x", "y"})
+    if isinstance(target, BaseTarget):
+        diags.append(
+            _diag(
+                f"{label}: target {goal.text!r} is a base position; an arm "
+                "controller needs an end-effector target or a posture",
+                goal.span,
+                choices=arm_names,
+            )
+        )
+        return 1, outputs
+    if isinstance(target, PostureTarget):
+        return len(outputs), outputs
+    coords = outputs | {"x", "y", "theta"}
+    if isinstance(target, LineTarget):
+        return 2, coords
+    if isinstance(target, PointTarget):
+        return 3, coords
+    return 0, coords  # a region holds nothing until the hand leaves it
+
+
+def _target_or_none(ctx: BindingContext, name: str):
+    try:
+        return ctx.world.target(name)
+    except CbdslError:
+        return None
+
+
+def _check_signature(atom: Controller, specs, label: str, diags: list[Diagnostic]) -> None:
+    """σ/τ symbols must belong to the bound resources.
+
+    The thesis itself writes a resource's sensor symbol in τ position (the gripper's
+    ``θg/θg`` in 4.1.3.2, ``θi/θi`` in 4.1.3.1) and an actuator symbol in σ
+    position (``θi, Xj`` in 5.2.2), so either of a bound resource's symbols is
+    accepted on either side; a symbol of a resource the atom does not bind is not.
+    """
+    if atom.signature is None:
+        return
+    valid = tuple(dict.fromkeys(sym for s in specs for sym in _symbols(s)))
+    for side, symbols in (("σ", atom.signature.sigma), ("τ", atom.signature.tau)):
+        for sym in symbols:
+            if sym.name not in valid:
+                diags.append(
+                    _diag(
+                        f"{label}: {side} symbol {sym.name!r} belongs to no resource "
+                        "this controller binds",
+                        sym.span,
+                        choices=valid,
+                    )
+                )
+
+
+# --------------------------------------------------------------------------- warnings
+
+
+def _structure_warnings(
+    expr: Expr, atoms: dict[int, _Atom], diags: list[Diagnostic]
+) -> list[_Atom]:
+    """Warnings about one ◁/; tree; returns its atoms."""
+    if isinstance(expr, Controller):
+        a = atoms.get(id(expr))
+        return [a] if a else []
+    if isinstance(expr, Concurrent):
+        groups = [_structure_warnings(m, atoms, diags) for m in expr.members]
+        seen: set[str] = set()
+        for group in groups:
+            mine = frozenset().union(*(a.outputs for a in group)) if group else frozenset()
+            shared = sorted(c for c in mine if c in seen)
+            if shared:
+                diags.append(
+                    _diag(
+                        f"concurrent controllers write the same actuators ({', '.join(shared)}); "
+                        "their steps add",
+                        expr.span,
+                        Severity.WARNING,
+                    )
+                )
+                break
+            seen |= mine
+        return [a for g in groups for a in g]
+    if isinstance(expr, SubjectTo):
+        dom = _structure_warnings(expr.dominant, atoms, diags)
+        sub = _structure_warnings(expr.subordinate, atoms, diags)
+        for s in sub:
+            used = sum(d.task_dims for d in dom if d.task_coords & s.outputs)
+            if used >= len(s.outputs):
+                diags.append(
+                    _diag(
+                        f"{s.node.type.text}^<{','.join(s.resources)}> has no actuator dimensions "
+                        f"left by its dominants ({used} task dimensions over its {len(s.outputs)} "
+                        "outputs): in nullspace mode it can never move",
+                        s.node.span,
+                        Severity.WARNING,
+                    )
+                )
+        return dom + sub
+    return []
+
+
+def _grid_warnings(ctx: BindingContext, atoms: list[_Atom], diags: list[Diagnostic]) -> None:
+    for a in atoms:
+        if a.node.type.text != "H":
+            continue
+        spec = ctx.robot.description.resources[a.resources[0]]
+        if spec.grid is None:
+            continue
+        cells = math.prod(spec.grid.cells)
+        need = cells * BYTES_PER_CELL
+        if need > GRID_BUDGET:
+            diags.append(
+                _diag(
+                    f"the {a.resources[0]} grid {'×'.join(map(str, spec.grid.cells))} needs about "
+                    f"{need / 2**20:,.0f} MiB, over the {GRID_BUDGET / 2**20:,.0f} MiB budget",
+                    a.node.span,
+                    Severity.WARNING,
+                )
+            )
+
+
+# --------------------------------------------------------------------------- the pass
+
+
+def binding_diagnostics(policy: Policy) -> list[Diagnostic]:
+    """Everything wrong with binding ``policy`` to its robot and world file (see module)."""
+    ctx, diags = load_context(policy)
+    if ctx is None:
+        return diags
+    for seq in _nested_sequences(ctx.main):
+        diags.append(
+            _diag(
+                "a sequence (→, ⇌) cannot stand inside ◁ or ;: it would have no defined meaning",
+                seq.span,
+                hint="lift the sequence to the top level of main, or into its own step",
+            )
+        )
+    atoms: dict[int, _Atom] = {}
+    for node in _atoms(ctx.main):
+        bound = _check_atom(node, ctx, diags)
+        if bound is not None:
+            atoms[id(node)] = bound
+    for step in top_level_steps(ctx.main):
+        _structure_warnings(step, atoms, diags)
+    _grid_warnings(ctx, list(atoms.values()), diags)
+    return diags
+
+
+def check_with_binding(policy: Policy) -> list[Diagnostic]:
+    """The language's checks, then (when they found no error) the binding checks."""
+    diags = check_policy(policy)
+    if errors_only(diags):
+        return diags
+    return diags + binding_diagnostics(policy)

@@ -1,0 +1,207 @@
+"""The scheduler: fixed-rate ticks of a bound policy against a backend.
+
+Each tick reads the backend's state, evaluates the active step's ◁/; tree once
+(one consistent composite command), scales the command into the actuator
+limits, commands the backend and lets it run one control period. It logs the
+active step, each controller's potential and status and the accepted command,
+and feeds the step's outcome to the →/⇌ state machine; events (converged,
+failed, retry, timeout, and the backend's contacts and grasps) go into the
+event log.
+
+The default control rate is 20 Hz (``period = 0.05`` s): the Pioneer2's own
+controller cycles at 10 Hz and the Edubot's servos take commands at about 50 Hz;
+20 Hz leaves the physics four 5 ms steps a tick and keeps a tick's work well
+below its period.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from cbdsl.binding.bound import BoundPolicy
+from cbdsl.composition.sequence import SequenceMachine, SequenceState, StepOutcome, Transition
+from cbdsl.composition.tree import CompositeResult, evaluate_tree
+from cbdsl.controllers.controller import Observation, Status
+from cbdsl.report.log import Event, MemberRecord, RunLog, TickRecord
+from cbdsl.sim.protocol import Backend, Command, State
+
+__all__ = ["Scheduler", "SchedulerSettings", "StepMonitor"]
+
+
+class SchedulerSettings(BaseModel):
+    """Timing and convergence settings of a run."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    period: float = Field(0.05, gt=0.0, le=1.0, description="control period [s]")
+    max_time: float = Field(600.0, gt=0.0, description="simulated time limit of the run [s]")
+    tolerance: float = Field(
+        1e-4, ge=0.0, description="potential decrease per second below which a member is settled"
+    )
+    stall_time: float = Field(
+        3.0, gt=0.0, description="a goal seeker settled away from its goal this long fails [s]"
+    )
+    patience: float = Field(
+        60.0,
+        gt=0.0,
+        description="a goal seeker whose best potential has not improved this long fails [s]",
+    )
+
+
+@dataclass
+class StepMonitor:
+    """Detects the failures a single tick cannot see: a stalled or a non-improving goal seeker."""
+
+    stall_time: float
+    patience: float
+    _settled_since: dict[str, float] = field(default_factory=dict)
+    _best: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    def reset(self) -> None:
+        self._settled_since.clear()
+        self._best.clear()
+
+    def outcome(self, result: CompositeResult, now: float) -> tuple[StepOutcome, str | None]:
+        if result.status is Status.FAILED:
+            return StepOutcome.FAILED, result.reason
+        if result.status is Status.CONVERGED:
+            return StepOutcome.CONVERGED, None
+        for m in result.members:
+            if not m.controller.seeks_goal or m.evaluation.status is not Status.RUNNING:
+                continue
+            label = m.controller.label
+            if m.stalled:
+                since = self._settled_since.setdefault(label, now)
+                if now - since >= self.stall_time:
+                    return StepOutcome.FAILED, f"{label}: no legal move while away from the goal"
+                continue
+            self._settled_since.pop(label, None)
+            if m.at_equilibrium:
+                continue
+            best, at = self._best.get(label, (np.inf, now))
+            if m.evaluation.potential < best - 1e-9 * max(1.0, abs(best)):
+                self._best[label] = (m.evaluation.potential, now)
+            elif now - at >= self.patience:
+                return StepOutcome.FAILED, (
+                    f"{label}: potential has not decreased for {self.patience:g} s"
+                )
+        return StepOutcome.RUNNING, None
+
+
+class Scheduler:
+    """Runs a :class:`BoundPolicy` on a :class:`Backend` and records a :class:`RunLog`."""
+
+    def __init__(
+        self, policy: BoundPolicy, backend: Backend, settings: SchedulerSettings | None = None
+    ) -> None:
+        self.policy = policy
+        self.backend = backend
+        self.settings = settings or SchedulerSettings()
+        self.monitor = StepMonitor(self.settings.stall_time, self.settings.patience)
+
+    # --------------------------------------------------------------- one tick
+
+    def command_for(self, result: CompositeResult, state: State) -> tuple[Command, float]:
+        """The backend command for a composite result, and the saturation scale applied."""
+        act = self.policy.actuation
+        scale = act.saturation(result.command)
+        u = result.command * scale
+        gripper = None
+        if act.gripper is not None and any(
+            act.gripper in m.controller.outputs for m in result.members
+        ):
+            gripper = float(state.q[act.gripper] + u[act.gripper] * self.settings.period)
+        return (
+            Command(
+                base_velocity=None if act.base is None else tuple(u[act.base]),
+                arm_velocity=None if act.arm is None else u[act.arm],
+                gripper=gripper,
+            ),
+            scale,
+        )
+
+    def _observe(self, state: State) -> Observation:
+        return Observation(
+            q=np.asarray(state.q, dtype=float),
+            time=state.time,
+            holding=state.holding,
+            closed_on_nothing=state.closed_on_nothing,
+        )
+
+    def _switch(self, t: Transition | None, obs: Observation, log: RunLog) -> None:
+        if t is None:
+            return
+        if t.halt is not None:
+            for c in self.policy.steps[t.halt].controllers:
+                c.halt()
+        if t.activate is not None:
+            self.monitor.reset()
+            for c in self.policy.steps[t.activate].controllers:
+                c.activate(obs)
+        step = t.activate if t.activate is not None else t.halt
+        label = self.policy.steps[step].label if step is not None else None
+        log.events.append(Event(obs.time, t.event, step=step, detail=t.reason or label))
+
+    # --------------------------------------------------------------- the run
+
+    def run(self, seed: int | None = None) -> RunLog:
+        """Run until the policy converges or fails, or ``max_time`` passes."""
+        pol, cfg = self.policy, self.settings
+        log = RunLog(coordinates=pol.actuation.coordinates)
+        machine = SequenceMachine(
+            links=pol.links, timeouts=[s.timeout for s in pol.steps], retries=pol.retries
+        )
+        state = self.backend.reset(seed)
+        obs = self._observe(state)
+        self._switch(machine.start(state.time), obs, log)
+        while machine.state is SequenceState.RUNNING and state.time < cfg.max_time - 1e-9:
+            step = machine.active
+            result = evaluate_tree(
+                pol.steps[step].tree, obs, pol.mode, dt=cfg.period, tolerance=cfg.tolerance
+            )
+            command, scale = self.command_for(result, state)
+            log.ticks.append(
+                TickRecord(
+                    time=state.time,
+                    step=step,
+                    q=obs.q,
+                    command=result.command * scale,
+                    scale=scale,
+                    members=tuple(
+                        MemberRecord(
+                            m.controller.label,
+                            m.evaluation.potential,
+                            m.evaluation.status.value,
+                            m.improvement,
+                        )
+                        for m in result.members
+                    ),
+                    ee=None if pol.ee_position is None else pol.ee_position(state.q_true),
+                )
+            )
+            outcome, reason = self.monitor.outcome(result, state.time)
+            if outcome is StepOutcome.RUNNING:
+                self.backend.apply(command)
+                state = self.backend.advance(cfg.period)
+                for e in self.backend.events():
+                    log.events.append(
+                        Event(
+                            e.time,
+                            e.kind.value,
+                            step=step,
+                            detail=e.detail,
+                            data={"subject": e.subject},
+                        )
+                    )
+                obs = self._observe(state)
+            self._switch(machine.tick(outcome, state.time, reason), obs, log)
+        if machine.state is SequenceState.RUNNING:
+            log.outcome, log.reason = "timeout", f"the run exceeded {cfg.max_time:g} s"
+        else:
+            log.outcome = machine.state.value
+            log.reason = "; ".join(machine.reasons) if machine.reasons else None
+        self.backend.apply(Command())
+        return log

@@ -1,0 +1,142 @@
+"""Binding checks against robot and world files, with positions and choices (issue 5)."""
+
+from __future__ import annotations
+
+import glob
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cbdsl.binding.checks import check_with_binding
+from cbdsl.errors import Severity
+from cbdsl.syntax import parse_policy
+
+
+def diags_for(main: str, *, robot: str = "pioneer2_edubot", world: str = "experiment2", extra=""):
+    text = f"robot {robot}\nworld {world}\n{extra}main = {main}\n"
+    return check_with_binding(parse_policy(text, file="t.cb")), text
+
+
+def errors(main: str, **kw):
+    ds, text = diags_for(main, **kw)
+    return [d for d in ds if d.severity is Severity.ERROR], text
+
+
+def only_error(main: str, **kw):
+    errs, text = errors(main, **kw)
+    assert len(errs) == 1, [d.message for d in errs]
+    d = errs[0]
+    assert d.span is not None and d.span.file == "t.cb"
+    return d, text
+
+
+def spanned(d, text) -> str:
+    line = text.splitlines()[d.span.line - 1]
+    return line[d.span.column - 1 : d.span.end_column - 1]
+
+
+@pytest.mark.parametrize("path", sorted(glob.glob("policies/*.cb")))
+def test_shipped_policies_bind_cleanly(path: str) -> None:
+    text = Path(path).read_text(encoding="utf-8")
+    errs = [
+        d for d in check_with_binding(parse_policy(text, file=path)) if d.severity is Severity.ERROR
+    ]
+    assert errs == []
+
+
+def test_unknown_resource_names_the_robots_resources() -> None:
+    d, text = only_error("H^<Arm>φ(grasp)")
+    assert d.message == "unknown resource 'Arm'; robot pioneer2_edubot has: Base, Manip, Gripper"
+    assert d.choices == ("Base", "Manip", "Gripper") and spanned(d, text) == "Arm"
+
+
+def test_aliases_bind() -> None:
+    assert errors("H^<Manipulator>φ(grasp)")[0] == []
+
+
+def test_gripper_has_no_grid() -> None:
+    d, text = only_error("H^<Gripper>φ")
+    assert "the gripper has no C-space grid" in d.message and spanned(d, text) == "Gripper"
+
+
+def test_base_alone_has_no_articulated_jacobian() -> None:
+    d, _ = only_error("M^<Base>φ")
+    assert "the base alone has no articulated Jacobian" in d.message
+
+
+def test_unknown_target_lists_the_world_names() -> None:
+    d, text = only_error("H^<Base>φ(kitchen)")
+    assert "kitchen" in d.message and "pickup" in d.choices and spanned(d, text) == "kitchen"
+
+
+@pytest.mark.parametrize(
+    ("main", "needle", "choice"),
+    [
+        ("H^<Base>φ(grasp)", "is not a base position", "pickup"),
+        ("H^<Manip>φ(pickup)", "is a base position", "grasp"),
+    ],
+)
+def test_goal_kind_must_suit_the_resource(main, needle, choice) -> None:
+    d, _ = only_error(main)
+    assert needle in d.message and choice in d.choices
+
+
+@pytest.mark.parametrize(
+    ("main", "needle"),
+    [
+        ("G^<Gripper>φ(squeeze)", "G takes one action, open or close"),
+        ("G^<Gripper>φ(close, width=0.5)", "width= takes an opening within"),
+        ("G^<Manip>φ(close)", "a gripper controller binds the gripper"),
+        ("H^<Manip>φ(grasp, hold=ee)", "applies to H^<Base>"),
+        ("H^<Base>φ(pickup, speed=2)", "unknown keyword 'speed'"),
+        ("H^<Base>φ[θ/X](pickup)", "σ symbol 'θ' belongs to no resource"),
+        ("M^<Manip>φ(grasp)", "M takes no goal"),
+    ],
+)
+def test_atom_errors(main: str, needle: str) -> None:
+    d, _ = only_error(main)
+    assert needle in d.message
+
+
+def test_options_are_validated() -> None:
+    d, text = only_error("H^<Base>φ(pickup)", extra="option subject_to = magic\n")
+    assert d.choices == ("projection", "search", "nullspace") and spanned(d, text) == "magic"
+    d, _ = only_error("H^<Base>φ(pickup)", extra="option retries = -1\n")
+    assert "retries" in d.message
+    d, _ = only_error("H^<Base>φ(pickup)", extra="option colour = 3\n")
+    assert d.choices == ("subject_to", "timeout", "retries")
+
+
+def test_a_sequence_inside_subject_to_is_rejected() -> None:
+    d, text = only_error("H^<Base>φ(pickup) ◁ (H^<Manip>φ(stow) → H^<Manip>φ(carry))")
+    assert "cannot stand inside ◁ or ;" in d.message
+    assert spanned(d, text).lstrip("(").startswith("H^<Manip>φ(stow) →")
+
+
+def test_unknown_robot_and_world_in_the_header() -> None:
+    errs, _ = errors("H^<Base>φ(pickup)", robot="r2d2", world="mars")
+    msgs = " | ".join(d.message for d in errs)
+    assert "unknown robot 'r2d2'" in msgs and "no world named 'mars'" in msgs
+    assert all(d.span is not None and d.span.line in (1, 2) for d in errs)
+
+
+def test_warnings_for_shared_actuators_and_no_free_dimensions() -> None:
+    ds, _ = diags_for("H^<Base>φ(pickup) ◁ (H^<Manip>φ(stow) ; M^<Manip>φ)")
+    warns = [d.message for d in ds if d.severity is Severity.WARNING]
+    assert any("write the same actuators" in m for m in warns)
+    ds, _ = diags_for("H^<Manip>φ(grasp) ◁ H^<Manip>φ(stow)")
+    warns = [d.message for d in ds if d.severity is Severity.WARNING]
+    assert any("no actuator dimensions left" in m for m in warns)
+    assert [d for d in ds if d.severity is Severity.ERROR] == []
+
+
+def test_check_cli_reports_binding_errors(tmp_path) -> None:
+    p = tmp_path / "bad.cb"
+    p.write_text("robot pioneer2_edubot\nworld experiment1\nmain = H^<Arm>φ(B)\n", encoding="utf-8")
+    out = subprocess.run(
+        [sys.executable, "-m", "cbdsl", "check", str(p)], capture_output=True, text=True
+    )
+    assert out.returncode == 1 and "Traceback" not in out.stderr
+    assert f"{p}:3:11: error: unknown resource 'Arm'" in out.stderr
