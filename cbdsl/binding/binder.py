@@ -1,0 +1,144 @@
+"""Binding: a checked policy, its robot and its world → a :class:`BoundPolicy`.
+
+:func:`bind` runs every static check first (the language's and the file-level
+binding checks of :mod:`cbdsl.binding.checks`) and refuses a policy with any
+error, so a policy that ``cbdsl check`` rejects never runs, and one it accepts
+fails here only for what needs the robot's kinematics or the fields (a
+Cartesian goal no arm configuration reaches, a goal cut off by obstacles),
+reported at the atom's span before the first tick.
+
+Each top-level step of ``main`` becomes a composition tree of controller
+instances; every atom is built by the factory its type names
+(:mod:`cbdsl.binding.factories`), knowing the atoms that dominate it (so that
+``hold=ee`` can find the goal manifold it holds). Atoms that are written the
+same way in several steps share their expensive parts (fields, lookup tables)
+through the environment's cache.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from cbdsl.binding.bound import Actuation, BoundPolicy, BoundStep
+from cbdsl.binding.checks import check_with_binding, load_context, top_level_steps
+from cbdsl.binding.factories import BindEnv, factory_for
+from cbdsl.composition.sequence import Link
+from cbdsl.composition.tree import Concurrent, Leaf, Mode, Node, SubjectTo
+from cbdsl.errors import BindingError, CbdslError, CheckError, Severity
+from cbdsl.syntax import ast
+from cbdsl.syntax.formatter import format_expression
+
+__all__ = ["actuation_of", "bind", "bind_file"]
+
+
+def _atoms(expr: ast.Expr) -> list[ast.Controller]:
+    if isinstance(expr, ast.Controller):
+        return [expr]
+    if isinstance(expr, ast.SubjectTo):
+        return _atoms(expr.dominant) + _atoms(expr.subordinate)
+    if isinstance(expr, ast.Concurrent):
+        return [a for m in expr.members for a in _atoms(m)]
+    return []
+
+
+def _node(expr: ast.Expr, env: BindEnv, dominants: tuple[ast.Controller, ...]) -> Node:
+    if isinstance(expr, ast.Controller):
+        local = BindEnv(env.robot, env.world, env.options, dominants, env.cache)
+        return Leaf(factory_for(expr)(expr, local))
+    if isinstance(expr, ast.SubjectTo):
+        dom = _node(expr.dominant, env, dominants)
+        sub = _node(expr.subordinate, env, dominants + tuple(_atoms(expr.dominant)))
+        return SubjectTo(sub, dom)
+    if isinstance(expr, ast.Concurrent):
+        return Concurrent(tuple(_node(m, env, dominants) for m in expr.members))
+    raise BindingError("a sequence cannot stand inside ◁ or ;", span=expr.span)
+
+
+def actuation_of(robot) -> Actuation:
+    """Where base, arm and gripper sit in the robot's control coordinates, with limits."""
+    base = robot.base_resource
+    manip = robot.find_resource("Manip")
+    grip = robot.gripper
+
+    def block(r) -> slice | None:
+        if r is None:
+            return None
+        idx = list(r.indices)
+        return slice(idx[0], idx[-1] + 1)
+
+    limits = np.asarray(robot.velocity, dtype=float).copy()
+    speed = None
+    if base is not None and robot.base is not None:
+        speed = robot.base.max_linear_velocity
+        limits[list(base.indices)] = [speed, speed, robot.base.max_angular_velocity]
+    return Actuation(
+        coordinates=tuple(robot.coordinate_names),
+        base=block(base),
+        arm=block(manip),
+        gripper=int(grip.indices[0]) if grip is not None else None,
+        velocity_limits=limits,
+        base_speed=speed,
+    )
+
+
+def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
+    """Bind a parsed policy; :class:`CheckError` with every diagnostic if a check fails.
+
+    ``mode`` overrides the policy's ``option subject_to``.
+    """
+    from cbdsl.robot.catalog import load_robot
+
+    errors = [d for d in check_with_binding(policy) if d.severity is Severity.ERROR]
+    if errors:
+        raise CheckError.from_diagnostics(errors)
+    ctx, _ = load_context(policy)
+    assert ctx is not None  # the checks above passed
+    try:
+        robot = load_robot(str(ctx.robot.path))
+    except CbdslError as exc:
+        decl = next(s for s in policy.statements if isinstance(s, ast.RobotDecl))
+        raise BindingError.from_diagnostics(
+            [d if d.span else d.model_copy(update={"span": decl.span}) for d in exc.diagnostics]
+        ) from None
+    options = ctx.options
+    env = BindEnv(robot, ctx.world, options)
+    steps = []
+    for expr in top_level_steps(ctx.main):
+        steps.append(
+            BoundStep(
+                tree=_node(expr, env, ()),
+                label=format_expression(expr),
+                span=expr.span,
+                timeout=options.timeout,
+            )
+        )
+    links = [Link.THEN]
+    if isinstance(ctx.main, ast.Sequence):
+        links += [Link.RETRY if lk.op is ast.SeqOp.RETRY else Link.THEN for lk in ctx.main.links]
+    manip = robot.find_resource("Manip")
+    ee = manip.ee if manip is not None else None
+    return BoundPolicy(
+        steps=tuple(steps),
+        links=tuple(links),
+        mode=mode or options.mode,
+        retries=options.retries,
+        actuation=actuation_of(robot),
+        robot=robot.name,
+        world=ctx.world.name,
+        ee_position=(lambda q: robot.frame_position(q, ee)) if ee else None,
+    )
+
+
+def bind_file(path: str | Path, mode: Mode | None = None) -> BoundPolicy:
+    """Read, parse and bind a policy file."""
+    from cbdsl.errors import CbdslIOError
+    from cbdsl.syntax import parse_policy
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise CbdslIOError(f"cannot read {path}: {exc.strerror or exc}") from None
+    return bind(parse_policy(text, file=str(path)), mode=mode)

@@ -1,0 +1,69 @@
+"""The scheduler runs bound policies on a backend: sequences, retries, logs (issue 5)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cbdsl.binding.binder import bind
+from cbdsl.errors import CheckError
+from cbdsl.robot import load_robot
+from cbdsl.scheduler import Scheduler, SchedulerSettings
+from cbdsl.sim import KinematicBackend
+from cbdsl.sim.adapter import spec_from
+from cbdsl.syntax import parse_policy
+from cbdsl.world import load_world
+
+
+def run(main: str, world: str = "experiment2", extra: str = "", **settings):
+    text = f"robot pioneer2_edubot\nworld {world}\n{extra}main = {main}\n"
+    policy = bind(parse_policy(text, file="t.cb"))
+    backend = KinematicBackend(spec_from(load_robot("pioneer2_edubot"), load_world(world)))
+    sched = Scheduler(policy, backend, SchedulerSettings(max_time=30.0, **settings))
+    return sched.run(seed=1), policy
+
+
+def test_a_sequence_of_gripper_and_conditioning_steps_converges() -> None:
+    log, policy = run("G^<Gripper>φ(open) → M^<Manip>φ → G^<Gripper>φ(close, expect=none)")
+    assert log.outcome == "converged", log.reason
+    kinds = [e.kind for e in log.events if e.kind in ("start", "advance", "converged")]
+    assert kinds == ["start", "advance", "advance", "converged"]
+    steps = [t.step for t in log.ticks]
+    assert steps == sorted(steps) and set(steps) == {0, 1, 2}
+    w = [-t.members[0].potential for t in log.ticks if t.step == 1]
+    assert w[-1] > w[0]
+    assert log.ticks[-1].q[policy.actuation.gripper] < 1e-3
+    # one consistent command per tick, within every limit
+    for t in log.ticks:
+        assert np.all(np.abs(t.command) <= policy.actuation.velocity_limits + 1e-12)
+
+
+def test_retry_reruns_the_previous_step_and_gives_up_with_reasons() -> None:
+    log, _ = run("M^<Manip>φ ⇌ G^<Gripper>φ(close)", extra="option retries = 2\n")
+    assert log.outcome == "failed"
+    assert [e.kind for e in log.events].count("retry") == 2
+    assert log.reason.count("closed on nothing") == 3
+    assert "gave up on step 1 after 2 retries" in log.reason
+
+
+def test_a_halted_step_never_commands_in_the_tick_its_successor_starts() -> None:
+    log, policy = run("G^<Gripper>φ(open) → M^<Manip>φ")
+    g = policy.actuation.gripper
+    for t in log.ticks:
+        if t.step == 1:
+            assert t.command[g] == 0.0  # only M acts in step 1
+
+
+def test_step_timeout_fails_the_policy() -> None:
+    log, _ = run("M^<Manip>φ → G^<Gripper>φ(close, expect=none)", extra="option timeout = 0.2\n")
+    assert log.outcome == "failed" and "timed out after 0.2 s" in log.reason
+
+
+def test_bind_refuses_what_check_rejects() -> None:
+    with pytest.raises(CheckError) as info:
+        bind(
+            parse_policy(
+                "robot pioneer2_edubot\nworld experiment2\nmain = M^<Base>φ\n", file="t.cb"
+            )
+        )
+    assert "no articulated Jacobian" in info.value.render()
