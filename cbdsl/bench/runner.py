@@ -11,7 +11,7 @@ from cbdsl.bench.record import BenchRecord
 __all__ = ["SUITES", "machine_summary", "run_suites"]
 
 #: Suite modules, each with ``run(quick: bool) -> list[BenchRecord]``.
-SUITES: tuple[str, ...] = ()
+SUITES: tuple[str, ...] = ("cbdsl.bench.fields",)
 
 
 def run_suites(quick: bool = False, only: Sequence[str] = ()) -> list[BenchRecord]:

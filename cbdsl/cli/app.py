@@ -20,7 +20,7 @@ from collections.abc import Sequence
 __all__ = ["COMMAND_MODULES", "build_parser", "main"]
 
 #: The modules that register subcommands, in the order ``cbdsl --help`` lists them.
-COMMAND_MODULES: tuple[str, ...] = ("cbdsl.cli.cmd_bench",)
+COMMAND_MODULES: tuple[str, ...] = ("cbdsl.cli.cmd_bench", "cbdsl.cli.cmd_fields")
 
 INTERNAL_ERROR = 70
 

@@ -6,6 +6,10 @@ world into 49 × 49 cells of 0.204082 m, the arm's five joints (0–180°) into
 value lives at its centre, ``lower + (i + ½)·h`` with ``h = (upper − lower)/n``.
 
 Units are those of the dimension: metres for base position, radians for joints.
+
+A grid that is empty or degenerate (no dimension, more than seven, fewer than two
+cells in a dimension, an empty or non-finite range) is refused at construction
+with a :class:`~cbdsl.errors.ParameterError`.
 """
 
 from __future__ import annotations
@@ -13,7 +17,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
+
+from cbdsl.fields.validated import ValidatedModel
 
 __all__ = ["GridSpec", "MAX_DIMENSIONS"]
 
@@ -21,10 +27,8 @@ __all__ = ["GridSpec", "MAX_DIMENSIONS"]
 MAX_DIMENSIONS = 7
 
 
-class GridSpec(BaseModel):
+class GridSpec(ValidatedModel):
     """Cells per dimension and the range each dimension covers ([m] or [rad])."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
 
     cells: tuple[int, ...] = Field(min_length=1, max_length=MAX_DIMENSIONS)
     lower: tuple[float, ...]
@@ -55,6 +59,19 @@ class GridSpec(BaseModel):
         return math.prod(self.cells)
 
     @property
+    def shape(self) -> tuple[int, ...]:
+        """The numpy shape of an array over the grid (``cells``)."""
+        return tuple(self.cells)
+
+    @property
+    def strides(self) -> tuple[int, ...]:
+        """Flat-index step of one cell along each dimension (C order)."""
+        out = [1] * self.ndim
+        for d in range(self.ndim - 2, -1, -1):
+            out[d] = out[d + 1] * self.cells[d + 1]
+        return tuple(out)
+
+    @property
     def spacing(self) -> np.ndarray:
         """Cell size per dimension, ``(upper − lower)/cells`` [m] or [rad]."""
         return (np.array(self.upper) - np.array(self.lower)) / np.array(self.cells)
@@ -63,6 +80,10 @@ class GridSpec(BaseModel):
         """The configuration at the centre of cell ``index`` (or of each row of an index array)."""
         idx = np.asarray(index, dtype=float)
         return np.array(self.lower) + (idx + 0.5) * self.spacing
+
+    def continuous_index(self, x: np.ndarray) -> np.ndarray:
+        """``(x − lower)/h − ½``: cell centres sit at whole numbers (vectorised over rows)."""
+        return (np.asarray(x, dtype=float) - np.array(self.lower)) / self.spacing - 0.5
 
     def cell_of(self, x: np.ndarray) -> tuple[int, ...]:
         """The cell holding configuration ``x``, clamped to the grid."""

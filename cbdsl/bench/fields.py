@@ -1,0 +1,297 @@
+"""Benchmark suite ``fields``: relaxing harmonic fields, against CG and pyamg.
+
+Figures (medians over repeated calls on one process; the machine is shared):
+
+* the thesis base grid (49 × 49) with box obstacles, cold, until complete — and
+  scipy's conjugate gradient and pyamg's classical AMG on the *same* linear
+  system (the Dirichlet problem on the reachable cells), in the same run;
+* the 49 × 49 spiral maze (values down to 10⁻⁷¹³; no float64 reference can
+  represent it, so there is no ratio);
+* the thesis arm grid (32 × 16 × 16 × 16 × 8), cold until complete, with its
+  sweeps and time per sweep, against CG and pyamg;
+* the arm field warm-started after its goal and obstacles shift by one cell
+  (emulating a base move), against a cold relaxation of the same masks;
+* the peak memory of relaxing the arm field;
+* (full run only) a 7-joint grid at 10 cells per joint, 10⁷ cells.
+
+Times include setting the masks (classification) and the relaxation, as an H
+controller pays them; the references' times include their setup.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+
+from cbdsl.bench.record import BenchRecord, median_time, time_calls
+from cbdsl.fields.field import HarmonicField
+from cbdsl.fields.scenarios import Scenario, arm_boxes, base_boxes, spiral_maze, tiago_boxes
+from cbdsl.fields.settings import RelaxSettings
+
+__all__ = ["dirichlet_system", "peak_rss_delta", "run"]
+
+_MIB = 1024**2
+
+
+def dirichlet_system(field: HarmonicField):  # -> (scipy.sparse.csr_matrix, np.ndarray)
+    """``A v = b`` of the Dirichlet problem on the field's reachable cells.
+
+    ``A = 2n·I − (adjacency among reachable cells)``, ``b`` = number of goal
+    neighbours: symmetric positive definite, the system SOR relaxes (row-scaled).
+    """
+    import scipy.sparse as sp
+
+    status = np.asarray(field.status).ravel()
+    grid = field.grid
+    n = grid.ndim
+    free = np.flatnonzero(status == 2)
+    index = np.full(status.size, -1, np.int64)
+    index[free] = np.arange(free.size)
+    coords = np.unravel_index(free, grid.shape)
+    rows, cols = [], []
+    b = np.zeros(free.size)
+    for k, stride in enumerate(grid.strides):
+        for side in (-1, 1):
+            ck = coords[k] + side
+            ok = (ck >= 0) & (ck < grid.cells[k])
+            nbr = free[ok] + side * stride
+            st = status[nbr]
+            src = np.flatnonzero(ok)
+            is_free = st == 2
+            rows.append(src[is_free])
+            cols.append(index[nbr[is_free]])
+            np.add.at(b, src[st == 1], 1.0)
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    a = sp.csr_matrix((-np.ones(r.size), (r, c)), shape=(free.size, free.size))
+    a = a + sp.identity(free.size, format="csr") * (2 * n)
+    return a.tocsr(), b
+
+
+_PEAK_SCRIPT = """
+import sys
+from cbdsl.fields.field import HarmonicField
+from cbdsl.fields.scenarios import SCENARIOS, base_boxes
+
+def status(key):
+    with open('/proc/self/status', encoding='utf-8') as f:
+        for line in f:
+            if line.startswith(key):
+                return int(line.split()[1]) * 1024
+    raise OSError(key)
+
+warm = base_boxes()  # load the compiled kernels first, so only the field's arrays count
+f = HarmonicField(warm.grid)
+f.set_masks(warm.obstacles, warm.goals)
+f.relax()
+sc = SCENARIOS[sys.argv[1]]()
+try:
+    with open('/proc/self/clear_refs', 'w') as f:
+        f.write('5')  # reset the high-water mark to the current resident size
+except OSError:
+    pass
+before = status('VmRSS')
+field = HarmonicField(sc.grid)
+field.set_masks(sc.obstacles, sc.goals)
+field.relax(warm=False)
+print(status('VmHWM'))
+print(before)
+"""
+
+
+def peak_rss_delta(scenario: str) -> float | None:
+    """Peak resident memory a cold relaxation of ``scenario`` adds [bytes] (Linux only).
+
+    Measured in a fresh interpreter (``VmHWM`` after the relaxation minus the
+    resident size before it), so that memory an earlier field freed to the
+    allocator does not hide the cost. ``None`` where ``/proc`` is missing.
+    """
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    if not Path("/proc/self/status").exists():
+        return None
+    root = str(Path(__file__).resolve().parents[2])
+    out = subprocess.run(
+        [sys.executable, "-c", _PEAK_SCRIPT, scenario],
+        capture_output=True,
+        text=True,
+        env={**__import__("os").environ, "PYTHONPATH": root},
+        check=False,
+    )
+    if out.returncode != 0:
+        return None
+    hwm, before = (int(v) for v in out.stdout.split())
+    return float(hwm - before)
+
+
+def _cold(scenario: Scenario, settings: RelaxSettings | None = None):
+    field = HarmonicField(scenario.grid, settings)
+
+    def go() -> None:
+        field.set_masks(scenario.obstacles, scenario.goals)
+        report = field.relax(warm=False)
+        if not (report.converged and report.complete):
+            raise RuntimeError(f"{scenario.name}: {report.reason}")
+
+    return field, go
+
+
+def _references(
+    field: HarmonicField, tol: float, repeats: int, amg: bool = True
+) -> dict[str, float]:
+    """Median seconds of scipy CG and pyamg (setup + solve) on the field's system."""
+    import pyamg
+    import scipy.sparse.linalg as spla
+
+    a, b = dirichlet_system(field)
+    out = {}
+
+    def cg() -> None:
+        _, info = spla.cg(a, b, rtol=tol, maxiter=100_000)
+        if info != 0:
+            raise RuntimeError("scipy CG did not converge")
+
+    def rs_amg() -> None:
+        ml = pyamg.ruge_stuben_solver(a)
+        ml.solve(b, tol=tol, maxiter=500)
+
+    out["scipy CG"] = median_time(cg, repeats)
+    if amg:
+        out["pyamg"] = median_time(rs_amg, max(1, repeats // 2), warmup=0)
+    return out
+
+
+def _compared(name: str, seconds: float, target: float | None, refs: dict[str, float]):
+    ms = seconds * 1e3
+    recs = [BenchRecord.compare(name, ms, "ms", target=target)]
+    for ref, t in refs.items():
+        recs.append(
+            BenchRecord.compare(
+                f"{name} vs {ref}", ms, "ms", reference=ref, reference_value=t * 1e3
+            )
+        )
+    return recs
+
+
+def _warm(scenario: Scenario, repeats: int) -> tuple[float, float, int, int]:
+    """Median warm and cold seconds after one-cell shifts, and the sweeps of each."""
+    moved = scenario.shifted(axis=0, by=1)
+    field = HarmonicField(scenario.grid)
+    field.set_masks(scenario.obstacles, scenario.goals)
+    field.relax(warm=False)
+    states = [moved, scenario]
+    warm_times, warm_sweeps = [], []
+    for i in range(repeats + 1):
+        s = states[i % 2]
+        t0 = time.perf_counter()
+        field.set_masks(s.obstacles, s.goals)
+        rep = field.relax(warm=True)
+        dt = time.perf_counter() - t0
+        if not (rep.converged and rep.complete):
+            raise RuntimeError(f"warm relax: {rep.reason}")
+        if i:  # the first shift warms the caches
+            warm_times.append(dt)
+            warm_sweeps.append(rep.sweeps)
+    cold_field, cold = _cold(moved)
+    cold_t = median_time(cold, repeats)
+    cold_sweeps = cold_field.relax(warm=False).sweeps
+    return statistics.median(warm_times), cold_t, int(statistics.median(warm_sweeps)), cold_sweeps
+
+
+def run(quick: bool) -> list[BenchRecord]:
+    repeats = 3 if quick else 9
+    records: list[BenchRecord] = []
+
+    base = base_boxes()
+    field, go = _cold(base)
+    t = median_time(go, repeats * 5)
+    refs = _references(field, 1e-8, repeats * 3)
+    records += _compared("fields.base_49x49.cold_until_complete", t, 2.0, refs)
+    records.append(
+        BenchRecord.compare("fields.base_49x49.sweeps", field.relax(False).sweeps, "sweeps")
+    )
+
+    maze = spiral_maze(49)
+    field, go = _cold(maze)
+    records.append(
+        BenchRecord.compare(
+            "fields.maze_49x49.cold_until_complete", median_time(go, repeats * 5) * 1e3, "ms"
+        )
+    )
+
+    arm = arm_boxes()
+    field, go = _cold(arm)
+    times = time_calls(go, repeats)
+    t = statistics.median(times)
+    report = field.relax(warm=False)
+    refs = _references(field, 1e-8, 1 if quick else 3, amg=not quick)
+    records += _compared("fields.arm_5d.cold_until_complete", t, 150.0, refs)
+    records.append(BenchRecord.compare("fields.arm_5d.sweeps", report.sweeps, "sweeps"))
+    per_sweep = _sweep_time(field, arm, repeats)
+    records.append(
+        BenchRecord.compare("fields.arm_5d.per_sweep", per_sweep * 1e3, "ms", target=0.5)
+    )
+
+    warm_t, cold_t, warm_sweeps, cold_sweeps = _warm(arm, repeats)
+    records.append(
+        BenchRecord.compare(
+            "fields.arm_5d.warm_after_1_cell_shift",
+            warm_t * 1e3,
+            "ms",
+            target=30.0,
+            reference="cold relax of the same masks",
+            reference_value=cold_t * 1e3,
+        )
+    )
+    records.append(
+        BenchRecord.compare(
+            "fields.arm_5d.warm_sweeps",
+            warm_sweeps,
+            "sweeps",
+            reference="cold sweeps",
+            reference_value=cold_sweeps,
+        )
+    )
+
+    peak = peak_rss_delta("arm")
+    if peak is not None:
+        records.append(
+            BenchRecord.compare("fields.arm_5d.peak_memory", peak / _MIB, "MiB", target=1024.0)
+        )
+    records.append(BenchRecord.compare("fields.arm_5d.held_arrays", field.nbytes / _MIB, "MiB"))
+
+    if not quick:
+        tiago = tiago_boxes()
+        tfield, tgo = _cold(tiago)
+        records.append(
+            BenchRecord.compare(
+                "fields.tiago_7d_1e7.cold_until_complete", median_time(tgo, 2, warmup=1) * 1e3, "ms"
+            )
+        )
+        records.append(
+            BenchRecord.compare("fields.tiago_7d_1e7.sweeps", tfield.relax(False).sweeps, "sweeps")
+        )
+    return records
+
+
+def _sweep_time(field: HarmonicField, scenario: Scenario, repeats: int) -> float:
+    """Seconds per red-black sweep on the field's grid (a fixed 20-sweep run)."""
+    from cbdsl.fields import redblack
+
+    geom = field._geom
+    layout = geom.layout
+    status = np.asarray(field.status).ravel()
+    cnt = (status == 2).astype(np.uint8) * (2 * scenario.grid.ndim)
+    vals, counts = redblack.pack(layout, np.asarray(field.values).ravel().copy(), cnt)
+    chunks = 32 * __import__("numba").get_num_threads()
+    inv = 1.0 / (2 * scenario.grid.ndim)
+
+    def twenty() -> None:
+        for _ in range(20):
+            redblack.sweep(layout, vals, counts, 1.6, 1e-6, inv, False, True, chunks)
+
+    return median_time(twenty, repeats) / 20

@@ -1,0 +1,438 @@
+"""A harmonic potential field on one grid: masks in, a complete relaxed potential out.
+
+:class:`HarmonicField` is what an H controller holds. Give it obstacle and goal
+masks (:meth:`~HarmonicField.set_masks`), relax it (:meth:`~HarmonicField.relax`,
+warm-started from the previous solution after the masks change), and ask it
+for the potential, its gradient, the ranked candidate moves or whether a goal
+can be reached from a configuration.
+
+Three representations of the same field, named everywhere they appear:
+
+* ``U`` — the thesis's potential: goals 0, obstacles and the artificial
+  boundary 1, harmonic in between (:attr:`~HarmonicField.u_values`). Far from
+  the goal it is within rounding of 1, so it is for display only.
+* ``V = 1 − U`` — what is stored and relaxed: goals 1, obstacles 0. Small
+  values keep full relative precision (:attr:`~HarmonicField.values`,
+  :attr:`~HarmonicField.log_values`).
+* ``φ = −ln V`` — the controller potential: 0 at goals, ``+∞`` at obstacles, a
+  strictly increasing function of ``U`` (same descent directions and critical
+  points), with gradients that do not vanish far from the goal
+  (:meth:`~HarmonicField.potential`, :meth:`~HarmonicField.gradient`,
+  :attr:`~HarmonicField.phi_values`).
+
+The boundary condition is the blend ``U = k·U_D + (1 − k)·U_N`` of thesis
+3.1.5.1 (``RelaxSettings.boundary_k``); both problems are solved and blended in
+``V``. A relaxation stops when the relative residual is below ``tol`` *and*
+the field is complete (:mod:`cbdsl.fields.completeness`); otherwise it keeps
+sweeping at a tighter tolerance, within ``max_sweeps``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from cbdsl.errors import ParameterError
+from cbdsl.fields import extended
+from cbdsl.fields.completeness import stuck_cells
+from cbdsl.fields.grid import GridSpec
+from cbdsl.fields.interpolate import node_gradient, potential_and_gradient
+from cbdsl.fields.memory import check_budget
+from cbdsl.fields.moves import CandidateMove, candidate_moves
+from cbdsl.fields.relax import (
+    Classification,
+    Geometry,
+    Solution,
+    max_relative_residual,
+    solve,
+)
+from cbdsl.fields.settings import RelaxSettings
+from cbdsl.fields.topology import CellStatus, anchored, classify
+
+__all__ = ["HarmonicField", "Reachability", "RelaxReport"]
+
+#: How often a relaxation that is settled but not complete tightens its tolerance.
+REFINEMENTS = 6
+_TOL_FLOOR = 1e-14
+
+
+class RelaxReport(BaseModel):
+    """What one relaxation did and whether the field it left is complete."""
+
+    model_config = ConfigDict(frozen=True)
+
+    #: sweeps over the grid, summed over both boundary problems of a blend
+    sweeps: int
+    #: largest relative residual ``|GS(V) − V| / GS(V)`` over relaxed cells at the end
+    residual: float
+    #: wall-clock time of the relaxation [s]
+    seconds: float
+    #: the relative residual reached ``tol`` within ``max_sweeps``
+    converged: bool
+    #: a goal exists and every reachable cell has a strictly descending neighbour
+    complete: bool
+    #: why the field is not converged and complete (``None`` when it is both)
+    reason: str | None = None
+    #: "red-black", "distance-order" (the wide-range path), or both for a blend
+    method: str
+    #: whether values are held with per-cell exponents (beyond float64's range)
+    extended: bool
+    #: whether the previous solution was the starting point
+    warm: bool
+    #: reachable cells whose only descending neighbours are diagonal
+    saddles: int = 0
+    #: reachable cells with no descending neighbour at all
+    stuck: int = 0
+
+
+class Reachability(BaseModel):
+    """Whether a goal can be reached from a configuration, and if not, why."""
+
+    model_config = ConfigDict(frozen=True)
+
+    reachable: bool
+    reason: str | None
+    cell: tuple[int, ...] | None
+    status: CellStatus | None
+
+
+def _as_mask(name: str, mask: np.ndarray, grid: GridSpec) -> np.ndarray:
+    arr = np.asarray(mask)
+    if arr.shape != grid.shape:
+        raise ParameterError(
+            f"the {name} mask has shape {arr.shape}, but the grid is {grid.shape}",
+            expected=(f"a boolean array of shape {grid.shape}",),
+        )
+    if arr.dtype != np.bool_:
+        raise ParameterError(
+            f"the {name} mask must be a boolean array, not {arr.dtype}",
+            expected=("a numpy array of dtype bool",),
+        )
+    return np.ascontiguousarray(arr).ravel()
+
+
+class HarmonicField:
+    """A harmonic potential over ``grid``, relaxed by SOR with ``settings``.
+
+    Raises :class:`~cbdsl.errors.ParameterError` when the grid's arrays would not
+    fit the settings' memory budget.
+    """
+
+    def __init__(self, grid: GridSpec, settings: RelaxSettings | None = None) -> None:
+        self.settings = settings if settings is not None else RelaxSettings()
+        self.grid = grid
+        self.estimated_bytes = check_budget(grid, self.settings)
+        self._geom = Geometry(grid)
+        self._cls: Classification | None = None
+        self._solutions: dict[bool, Solution] = {}
+        self._m: np.ndarray | None = None
+        self._e: np.ndarray | None = None
+        self._goals_blocked = 0
+
+    # ----------------------------------------------------------------- masks
+
+    def set_masks(self, obstacles: np.ndarray, goals: np.ndarray) -> None:
+        """Set the obstacle and goal cells (boolean arrays of the grid's shape).
+
+        A cell in both masks is an obstacle. The previous solution is kept for a
+        warm start; cells whose status changed are reset when relaxing.
+        """
+        obst = _as_mask("obstacle", obstacles, self.grid)
+        goal = _as_mask("goal", goals, self.grid)
+        self._goals_blocked = int(np.count_nonzero(goal & obst))
+        status, dist, dmax = classify(obst, goal, self._geom.bits, self._geom.strides)
+        need_anchor = self.settings.boundary_k < 1.0
+        anch = anchored(status, self._geom.bits, self._geom.strides) if need_anchor else None
+        self._cls = Classification(status=status, dist=dist, dmax=dmax, anchored=anch)
+        self._m = None
+        self._e = None
+
+    # ----------------------------------------------------------------- relax
+
+    def relax(self, warm: bool = True) -> RelaxReport:
+        """Relax until the relative residual is below ``tol`` and the field is complete."""
+        if self._cls is None:
+            raise ParameterError("set the obstacle and goal masks before relaxing the field")
+        t0 = time.perf_counter()
+        cls = self._cls
+        s = self.settings
+        problems = self._problems()
+        was_warm = warm and all(p in self._solutions for p in problems)
+        if not warm:
+            self._solutions = {}
+        goals = int(np.count_nonzero(cls.status == CellStatus.GOAL))
+        if goals == 0:
+            self._m, self._e = np.zeros(cls.status.size), None
+            reason = "the goal set is empty"
+            if self._goals_blocked:
+                reason = f"every goal cell ({self._goals_blocked}) lies inside an obstacle"
+            return RelaxReport(
+                sweeps=0,
+                residual=0.0,
+                seconds=time.perf_counter() - t0,
+                converged=True,
+                complete=False,
+                reason=reason,
+                method="none",
+                extended=False,
+                warm=was_warm,
+            )
+        tol = s.tol
+        sweeps = 0
+        saddles = stuck = 0
+        settled = True
+        for _ in range(REFINEMENTS + 1):
+            settled = True
+            for neumann in problems:
+                sol = solve(
+                    self._geom,
+                    cls,
+                    neumann=neumann,
+                    omega=s.omega,
+                    tol=tol,
+                    max_sweeps=max(s.max_sweeps - sweeps, 1),
+                    warm=self._solutions.get(neumann),
+                )
+                self._solutions[neumann] = sol
+                sweeps += sol.sweeps
+                settled &= sol.settled
+            self._blend()
+            saddles, stuck = stuck_cells(
+                self._m,
+                self._e,
+                cls.status,
+                self._geom.bits,
+                self._geom.shape,
+                self._geom.strides,
+            )
+            if stuck == 0 or not settled or sweeps >= s.max_sweeps or tol <= _TOL_FLOOR:
+                break
+            tol = max(tol / 100.0, _TOL_FLOOR)
+        residual = max(
+            max_relative_residual(self._geom, cls, self._solutions[p], p) for p in problems
+        )
+        reason = self._reason(settled, stuck, residual)
+        methods = sorted({self._solutions[p].method for p in problems})
+        return RelaxReport(
+            sweeps=sweeps,
+            residual=residual,
+            seconds=time.perf_counter() - t0,
+            converged=settled,
+            complete=stuck == 0 and not self._walled_flat(),
+            reason=reason,
+            method=" + ".join(methods),
+            extended=self._e is not None,
+            warm=was_warm,
+            saddles=saddles,
+            stuck=stuck,
+        )
+
+    def _problems(self) -> tuple[bool, ...]:
+        """The boundary problems to solve: ``False`` Dirichlet, ``True`` Neumann."""
+        k = self.settings.boundary_k
+        return tuple(p for p, w in ((False, k), (True, 1.0 - k)) if w > 0.0)
+
+    def _blend(self) -> None:
+        k = self.settings.boundary_k
+        problems = self._problems()
+        if len(problems) == 1:
+            sol = self._solutions[problems[0]]
+            self._m, self._e = sol.m, sol.e
+            return
+        d, n = self._solutions[False], self._solutions[True]
+        self._m, self._e = extended.blend(k, (d.m, d.e), (n.m, n.e))
+
+    def _walled_flat(self) -> int:
+        """Reachable cells where a pure Neumann field is flat (walled-in components)."""
+        assert self._cls is not None
+        if self.settings.boundary_k != 0.0 or self._cls.anchored is None:
+            return 0
+        return int(np.count_nonzero((self._cls.status == CellStatus.FREE) & ~self._cls.anchored))
+
+    def _reason(self, settled: bool, stuck: int, residual: float) -> str | None:
+        walled = self._walled_flat()
+        if walled:
+            return (
+                f"pure Neumann (boundary_k = 0): {walled} reachable cells lie in regions "
+                "walled in by obstacles, where the Neumann potential is flat at the goal "
+                "value; use boundary_k > 0"
+            )
+        if not settled:
+            return (
+                f"not settled within max_sweeps = {self.settings.max_sweeps} sweeps "
+                f"(relative residual {residual:.2e} > tol {self.settings.tol:g})"
+            )
+        if stuck:
+            return f"{stuck} reachable cells have no strictly descending neighbour"
+        return None
+
+    # ------------------------------------------------------------ the values
+
+    def _require(self) -> tuple[np.ndarray, np.ndarray | None]:
+        if self._m is None:
+            raise ParameterError("the field has not been relaxed since its masks were set")
+        return self._m, self._e
+
+    def _completeness_inputs(
+        self,
+    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, Geometry]:
+        m, e = self._require()
+        assert self._cls is not None
+        return m, e, self._cls.status, self._geom
+
+    @staticmethod
+    def _readonly(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+        out = a.reshape(shape).view()
+        out.flags.writeable = False
+        return out
+
+    @property
+    def status(self) -> np.ndarray:
+        """:class:`CellStatus` of every cell (read-only ``uint8`` array of the grid's shape)."""
+        if self._cls is None:
+            raise ParameterError("the field has no masks yet")
+        return self._readonly(self._cls.status, self.grid.shape)
+
+    @property
+    def values(self) -> np.ndarray:
+        """``V = 1 − U`` per cell (read-only float64; 0 where it is below float64's range)."""
+        m, e = self._require()
+        return self._readonly(extended.to_float(m, e), self.grid.shape)
+
+    @property
+    def log_values(self) -> np.ndarray:
+        """``ln V`` per cell, exact even where ``V`` underflows (``−inf`` at obstacles)."""
+        m, e = self._require()
+        return self._readonly(extended.log_values(m, e), self.grid.shape)
+
+    @property
+    def phi_values(self) -> np.ndarray:
+        """The controller potential ``φ = −ln V`` per cell (``+inf`` at obstacles)."""
+        return self._readonly(-self.log_values, self.grid.shape)
+
+    @property
+    def u_values(self) -> np.ndarray:
+        """The thesis's ``U = 1 − V`` per cell (rounds to 1 far from the goal)."""
+        return self._readonly(1.0 - self.values, self.grid.shape)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the arrays the field holds now."""
+        total = self._geom.nbytes
+        if self._cls is not None:
+            total += self._cls.status.nbytes + self._cls.dist.nbytes
+            if self._cls.anchored is not None:
+                total += self._cls.anchored.nbytes
+        seen = set()
+        for arr in [self._m, self._e] + [
+            a for s in self._solutions.values() for a in (s.m, s.e, s.status)
+        ]:
+            if arr is not None and id(arr) not in seen:
+                seen.add(id(arr))
+                total += arr.nbytes
+        return int(total)
+
+    # ---------------------------------------------------------- the queries
+
+    def _points(self, x: np.ndarray) -> tuple[np.ndarray, bool]:
+        arr = np.asarray(x, dtype=float)
+        single = arr.ndim == 1
+        pts = arr.reshape(1, -1) if single else arr
+        if pts.ndim != 2 or pts.shape[1] != self.grid.ndim:
+            raise ParameterError(
+                f"a configuration on this grid has {self.grid.ndim} coordinates; got an array "
+                f"of shape {arr.shape}"
+            )
+        return pts, single
+
+    def potential_and_gradient(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``φ(x)`` and ``∇φ(x)`` (see :meth:`potential`), one row of ``x`` per point."""
+        m, e = self._require()
+        pts, single = self._points(x)
+        phi, grad = potential_and_gradient(
+            m,
+            e,
+            self._geom.shape,
+            self._geom.strides,
+            np.asarray(self.grid.lower),
+            self.grid.spacing,
+            pts,
+        )
+        if single:
+            return phi[0], grad[0]
+        return phi, grad
+
+    def potential(self, x: np.ndarray) -> float | np.ndarray:
+        """The controller potential ``φ = −ln V`` at ``x`` (grid units; rows for many points).
+
+        ``V`` is the multilinear interpolation of the cell values; ``+inf`` where it
+        is 0 (inside obstacles) and off the grid.
+        """
+        phi, _ = self.potential_and_gradient(x)
+        return float(phi) if np.ndim(phi) == 0 else phi
+
+    def gradient(self, x: np.ndarray) -> np.ndarray:
+        """``∇φ`` at ``x`` [1/m or 1/rad]; a controller descends along ``−∇φ``.
+
+        The exact gradient of the interpolated potential; 0 where ``φ`` is infinite.
+        """
+        _, grad = self.potential_and_gradient(x)
+        return grad
+
+    def node_gradient(self, cell: tuple[int, ...]) -> np.ndarray:
+        """Thesis 4.2.5's central-difference ``∇φ`` at a cell centre (one-sided at walls)."""
+        return node_gradient(np.asarray(self.phi_values), self._cell(cell), self.grid.spacing)
+
+    def candidate_moves(
+        self, cell: tuple[int, ...], diagonal: bool = False
+    ) -> tuple[CandidateMove, ...]:
+        """The moves from ``cell`` to its neighbours with their exact ``Δφ``, best first."""
+        return candidate_moves(
+            np.asarray(self.phi_values), self._cell(cell), self.grid.spacing, diagonal
+        )
+
+    def candidate_moves_at(
+        self, x: np.ndarray, diagonal: bool = False
+    ) -> tuple[CandidateMove, ...]:
+        """:meth:`candidate_moves` from the cell holding configuration ``x``."""
+        return self.candidate_moves(self.grid.cell_of(x), diagonal)
+
+    def _cell(self, cell: tuple[int, ...]) -> tuple[int, ...]:
+        idx = tuple(int(i) for i in cell)
+        if len(idx) != self.grid.ndim or any(
+            not 0 <= i < n for i, n in zip(idx, self.grid.cells, strict=False)
+        ):
+            raise ParameterError(f"cell {idx} is not on the {self.grid.shape} grid")
+        return idx
+
+    def cell_status(self, x: np.ndarray) -> CellStatus:
+        """The status of the cell holding configuration ``x`` (clamped to the grid)."""
+        return CellStatus(int(self.status[self.grid.cell_of(x)]))
+
+    def reachability(self, x: np.ndarray) -> Reachability:
+        """Whether a goal can be reached from ``x``, with the reason when it cannot."""
+        if self._cls is None:
+            raise ParameterError("the field has no masks yet")
+        x = np.asarray(x, dtype=float)
+        if not self.grid.contains(x):
+            return Reachability(
+                reachable=False, reason="the configuration is off the grid", cell=None, status=None
+            )
+        cell = self.grid.cell_of(x)
+        st = CellStatus(int(self.status[cell]))
+        if not np.any(self._cls.status == CellStatus.GOAL):
+            reason: str | None = "the goal set is empty"
+        elif st == CellStatus.OBSTACLE:
+            reason = "the configuration is inside an obstacle"
+        elif st == CellStatus.UNREACHABLE:
+            reason = "no goal can be reached: the free region holding this cell has no goal"
+        else:
+            reason = None
+        return Reachability(reachable=reason is None, reason=reason, cell=cell, status=st)
+
+    def __repr__(self) -> str:
+        cells = "×".join(str(c) for c in self.grid.cells)
+        state = "relaxed" if self._m is not None else "unrelaxed"
+        return f"HarmonicField({cells}, k={self.settings.boundary_k:g}, {state})"

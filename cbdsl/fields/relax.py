@@ -1,0 +1,432 @@
+"""Relaxing one boundary problem (Dirichlet or Neumann) to a relative tolerance.
+
+:func:`solve` takes the cell classification of a field and returns ``V = 1 − U``
+for one boundary condition, cold or warm-started from a previous solution:
+
+1. Cells held fixed: goals at 1; obstacles, the artificial boundary and cells
+   cut off from every goal at 0; in the Neumann problem also the cells of a
+   component walled in by obstacles, whose exact Neumann potential is flat at
+   the goal value 1.
+2. Initial guess for every relaxed cell: ``ρⁿ^d`` with ``d`` its distance to the
+   goal and ``ρₙ = n − √(n² − 1)`` the decay per cell along a corridor one cell
+   wide, so early iterates already descend toward the goal. A warm start keeps
+   the previous values and resets only the cells whose status changed.
+3. The method: the vectorised red-black sweep (:mod:`cbdsl.fields.redblack`),
+   unless the guess says values would fall below about ``2⁻³⁰⁰`` — then, and
+   whenever the fast path does not settle within its budget or its values leave
+   float64's comfortable range, the distance-ordered sweep with per-cell
+   exponents (:mod:`cbdsl.fields.levels`).
+
+Every loop is bounded by the sweep budget of :class:`~cbdsl.fields.settings.RelaxSettings`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+
+from cbdsl.fields import extended, levels, redblack
+from cbdsl.fields.grid import GridSpec
+from cbdsl.fields.settings import optimal_omega
+from cbdsl.fields.topology import CellStatus, neighbour_bits
+
+_FREE = np.uint8(CellStatus.FREE)
+_GOAL = np.uint8(CellStatus.GOAL)
+_OBSTACLE = np.uint8(CellStatus.OBSTACLE)
+
+__all__ = [
+    "LEVELS_OMEGA",
+    "OMEGA_SCALE",
+    "WIDE_RANGE_BITS",
+    "Classification",
+    "Geometry",
+    "Solution",
+    "corridor_decay",
+    "default_omega",
+    "max_relative_residual",
+    "solve",
+]
+
+#: Guessed ranges beyond ``2^-WIDE_RANGE_BITS`` take the distance-ordered wide-range path.
+WIDE_RANGE_BITS = 300
+
+#: ω of the distance-ordered sweep when the settings leave it automatic (measured).
+LEVELS_OMEGA = 1.5
+
+#: Measured correction of Young's optimal ω for the red-black sweep (see ``default_omega``).
+OMEGA_SCALE = 0.92
+
+# values below this leave the fast path (subnormals lose relative precision)
+_FLOAT_FLOOR = 2.0**-960
+
+
+def corridor_decay(n: int) -> float:
+    """``ρₙ = n − √(n² − 1)``: the discrete harmonic decay per cell along a 1-cell corridor."""
+    return n - math.sqrt(n * n - 1.0)
+
+
+@dataclass
+class Geometry:
+    """The neighbour structure of one grid, shared by every mask set on it."""
+
+    grid: GridSpec
+    shape: np.ndarray = field(init=False)
+    strides: np.ndarray = field(init=False)
+    bits: np.ndarray = field(init=False)
+    _layout: redblack.RedBlackLayout | None = field(init=False, default=None)
+
+    def __post_init__(self) -> None:
+        self.shape = np.asarray(self.grid.cells, np.int64)
+        self.strides = np.asarray(self.grid.strides, np.int64)
+        self.bits = neighbour_bits(self.shape)
+
+    @property
+    def ndim(self) -> int:
+        return self.grid.ndim
+
+    @property
+    def layout(self) -> redblack.RedBlackLayout:
+        """The red-black layout, built on first use."""
+        if self._layout is None:
+            self._layout = redblack.build_layout(self.grid.shape)
+        return self._layout
+
+    @property
+    def parallel(self) -> bool:
+        return self.grid.size >= redblack.PARALLEL_MIN_CELLS
+
+    @property
+    def nbytes(self) -> int:
+        lay = self._layout.nbytes if self._layout is not None else 0
+        return int(self.bits.nbytes + lay)
+
+
+@dataclass
+class Classification:
+    """The status of every cell (flat, natural order) and its distance to a goal."""
+
+    status: np.ndarray
+    dist: np.ndarray
+    dmax: int
+    #: for the Neumann problem: reachable cells whose component touches the grid edge
+    anchored: np.ndarray | None = None
+
+
+@dataclass
+class Solution:
+    """``V = M·2^E`` in natural order (``E`` is ``None`` on the fast path)."""
+
+    m: np.ndarray
+    e: np.ndarray | None
+    sweeps: int
+    method: str
+    settled: bool
+    #: the status array the solution was computed for (for warm starts)
+    status: np.ndarray
+    #: per cell: 0 if held fixed, else the number of terms of its average
+    cnt: np.ndarray
+
+
+@nb.njit(cache=True)
+def _prepare_range(
+    status,
+    anchored,
+    use_anchor,
+    neumann,
+    bits,
+    strides,
+    dist,
+    table,
+    warm_m,
+    warm_status,
+    has_warm,
+    m,
+    cnt,
+    lo,
+    hi,
+):
+    n = strides.size
+    for cc in range(lo, hi):
+        st = status[cc]
+        if st == _FREE and (not use_anchor or anchored[cc]):
+            k = 2 * n
+            if neumann:
+                c = np.uint64(cc)
+                b = bits[c]
+                for d in range(n):
+                    sd = np.uint64(strides[d])
+                    if b & (1 << (2 * d)) and status[c - sd] == _OBSTACLE:
+                        k -= 1
+                    if b & (1 << (2 * d + 1)) and status[c + sd] == _OBSTACLE:
+                        k -= 1
+            cnt[cc] = k
+            if has_warm and warm_status[cc] == st and warm_m[cc] > 0.0:
+                m[cc] = warm_m[cc]
+            else:
+                m[cc] = table[dist[cc]]
+        else:
+            cnt[cc] = 0
+            # goals, and the cells of a walled-in Neumann component, sit at the goal value
+            m[cc] = 1.0 if (st == _GOAL or st == _FREE) else 0.0  # noqa: SIM109
+
+
+@nb.njit(cache=True, parallel=True)
+def _prepare_parallel(
+    status,
+    anchored,
+    use_anchor,
+    neumann,
+    bits,
+    strides,
+    dist,
+    table,
+    warm_m,
+    warm_status,
+    has_warm,
+    m,
+    cnt,
+    chunks,
+):
+    size = status.size
+    for t in nb.prange(chunks):
+        _prepare_range(
+            status,
+            anchored,
+            use_anchor,
+            neumann,
+            bits,
+            strides,
+            dist,
+            table,
+            warm_m,
+            warm_status,
+            has_warm,
+            m,
+            cnt,
+            size * t // chunks,
+            size * (t + 1) // chunks,
+        )
+
+
+@nb.njit(cache=True)
+def _min_relaxed(m, cnt):
+    low = math.inf
+    for c in range(m.size):
+        if cnt[c] != 0 and not m[c] >= low:
+            low = m[c]
+    return low
+
+
+def _prepare(
+    geom: Geometry,
+    cls: Classification,
+    neumann: bool,
+    warm: Solution | None,
+    wide: bool,
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """``(M, E, cnt)``: starting values (warm where still valid, else the guess) and counts.
+
+    ``cnt`` is 0 for cells held fixed, else the number of terms of the cell's
+    average (see :func:`cbdsl.fields.redblack.relax_counts`).
+    """
+    size = cls.status.size
+    use_anchor = neumann and cls.anchored is not None
+    anchored_arr = cls.anchored if cls.anchored is not None else np.zeros(1, np.bool_)
+    rho = corridor_decay(geom.ndim)
+    table = np.ones(cls.dmax + 1) if wide else rho ** np.arange(cls.dmax + 1, dtype=np.float64)
+    has_warm = warm is not None and not wide
+    warm_m = warm.m if has_warm else np.zeros(1)
+    warm_status = warm.status if has_warm else np.zeros(1, np.uint8)
+    m = np.empty(size)
+    cnt = np.empty(size, np.uint8)
+    args = (
+        cls.status,
+        anchored_arr,
+        use_anchor,
+        neumann,
+        geom.bits,
+        geom.strides,
+        cls.dist,
+        table,
+        warm_m,
+        warm_status,
+        has_warm,
+        m,
+        cnt,
+    )
+    if geom.parallel:
+        _prepare_parallel(*args, _chunks())
+    else:
+        _prepare_range(*args, 0, size)
+    if not wide:
+        return m, None, cnt
+    relaxed = cnt != 0
+    m, e = extended.normalise(m)
+    log2_guess = cls.dist[relaxed].astype(np.float64) * math.log2(rho)
+    m[relaxed], e[relaxed] = extended.from_log2(log2_guess)
+    if warm is not None:
+        keep = relaxed & (warm.status == cls.status) & (warm.m > 0)
+        wm, we = (warm.m, warm.e) if warm.e is not None else extended.normalise(warm.m)
+        m[keep], e[keep] = wm[keep], we[keep]
+    return m, e, cnt
+
+
+def _chunks() -> int:
+    """Work items per parallel loop: many more than threads, so a busy core delays little."""
+    return 32 * nb.get_num_threads()
+
+
+def _rb_budget(grid: GridSpec, dmax: int, max_sweeps: int) -> int:
+    """Sweeps the fast path gets before the wide-range path takes over."""
+    return min(max_sweeps, 200 + 20 * max(*grid.cells, dmax))
+
+
+def _solve_redblack(
+    geom: Geometry,
+    m: np.ndarray,
+    cnt: np.ndarray,
+    omega: float,
+    tol: float,
+    neumann: bool,
+    limit: bool,
+    budget: int,
+) -> tuple[int, bool]:
+    layout = geom.layout
+    vals, counts = redblack.pack(layout, m, cnt)
+    inv = 1.0 / (2 * geom.ndim)
+    if geom.parallel:
+        chunks = _chunks()
+        sweeps, settled = budget, False
+        for k in range(1, budget + 1):
+            if redblack.sweep(layout, vals, counts, omega, tol, inv, neumann, limit, chunks) == 0:
+                sweeps, settled = k, True
+                break
+    else:
+        sweeps, settled = redblack.sweep_loop(
+            layout, vals, counts, omega, tol, inv, neumann, limit, budget
+        )
+    redblack.unpack(layout, vals, m)
+    return sweeps, settled
+
+
+def _fast_attempts(neumann: bool) -> tuple[bool, ...]:
+    """Drift limiter settings the fast path tries, in order.
+
+    Dirichlet: limited (narrow corridors decay exponentially). Neumann: first
+    unlimited — corridors between reflecting walls carry a linear potential,
+    where the limiter would needlessly fall back to Gauss–Seidel near the
+    boundary — then limited, for corridors along the grid's edge, which decay.
+    """
+    return (False, True) if neumann else (True,)
+
+
+def solve(
+    geom: Geometry,
+    cls: Classification,
+    *,
+    neumann: bool,
+    omega: float | None,
+    tol: float,
+    max_sweeps: int,
+    warm: Solution | None = None,
+) -> Solution:
+    """Relax ``V`` for one boundary condition until settled or out of sweeps."""
+    guess_bits = cls.dmax * -math.log2(corridor_decay(geom.ndim))
+    wide = (not neumann and guess_bits > WIDE_RANGE_BITS) or (
+        warm is not None and warm.e is not None
+    )
+    sweeps = 0
+    if not wide:
+        rb_omega = omega if omega is not None else default_omega(geom.grid)
+        for limit in _fast_attempts(neumann):
+            m, _, cnt = _prepare(geom, cls, neumann, warm, wide=False)
+            budget = _rb_budget(geom.grid, cls.dmax, max_sweeps - sweeps)
+            k, settled = _solve_redblack(geom, m, cnt, rb_omega, tol, neumann, limit, budget)
+            sweeps += k
+            in_range = _min_relaxed(m, cnt) > _FLOAT_FLOOR
+            if settled and in_range:
+                return Solution(m, None, sweeps, "red-black", True, cls.status, cnt)
+            if sweeps >= max_sweeps:
+                return Solution(m, None, sweeps, "red-black", False, cls.status, cnt)
+        warm = None  # restart on the wide-range path from the guess
+    m, e, cnt = _prepare(geom, cls, neumann, warm, wide=True)
+    assert e is not None
+    order = levels.distance_order(cls.dist, cnt != 0, cls.dmax)
+    k, settled = levels.sweep_loop(
+        m,
+        e,
+        geom.bits,
+        geom.strides,
+        order,
+        cnt,
+        omega if omega is not None else LEVELS_OMEGA,
+        tol,
+        1.0 / (2 * geom.ndim),
+        neumann,
+        True,
+        max(max_sweeps - sweeps, 1),
+    )
+    return Solution(m, e, sweeps + k, "distance-order", settled, cls.status, cnt)
+
+
+def default_omega(grid: GridSpec) -> float:
+    """ω of the red-black sweep when the settings leave it automatic.
+
+    Young's optimum for the empty box (:func:`~cbdsl.fields.settings.optimal_omega`)
+    overshoots once obstacles and goals shorten the domain; scaling its excess over
+    1 by :data:`OMEGA_SCALE` lands near the measured optimum of both thesis grids
+    (``docs/fields.md``: base 1.81 against a measured 1.75–1.8, arm 1.60 against
+    1.60). The Neumann problem uses the same ω.
+    """
+    return 1.0 + OMEGA_SCALE * (optimal_omega(grid.cells) - 1.0)
+
+
+@nb.njit(cache=True)
+def _residual_range(M, E, ext, cnt, bits, strides, inv, neumann, lo, hi):
+    n = strides.size
+    worst = 0.0
+    for cc in range(lo, hi):
+        if cnt[cc] == 0:
+            continue
+        c = np.uint64(cc)
+        m = bits[c]
+        s = 0.0
+        for k in range(n):
+            st = np.uint64(strides[k])
+            for side in range(2):
+                if m & (1 << (2 * k + side)):
+                    j = c + st if side else c - st
+                    a = M[j]
+                    if ext and a != 0.0:
+                        a = math.ldexp(a, max(min(E[j] - E[c], 1000), -1100))
+                    s += a
+        gs = s / cnt[c] if neumann else s * inv
+        r = abs(gs - M[c]) / gs if gs > 0.0 else math.inf
+        worst = r if r > worst else worst
+    return worst
+
+
+@nb.njit(cache=True, parallel=True)
+def _residual_parallel(M, E, ext, cnt, bits, strides, inv, neumann, chunks):
+    size = M.size
+    part = np.zeros(chunks)
+    for t in nb.prange(chunks):
+        lo = size * t // chunks
+        hi = size * (t + 1) // chunks
+        part[t] = _residual_range(M, E, ext, cnt, bits, strides, inv, neumann, lo, hi)
+    return part.max()
+
+
+def max_relative_residual(
+    geom: Geometry, cls: Classification, sol: Solution, neumann: bool
+) -> float:
+    """``max |GS(V)ᵢ − Vᵢ| / GS(V)ᵢ`` over the relaxed cells of a solution (0 if none)."""
+    cnt = sol.cnt
+    E = sol.e if sol.e is not None else np.zeros(1, np.int32)
+    args = (sol.m, E, sol.e is not None, cnt, geom.bits, geom.strides, 1.0 / (2 * geom.ndim))
+    if geom.parallel:
+        return float(_residual_parallel(*args, neumann, _chunks()))
+    return float(_residual_range(*args, neumann, 0, sol.m.size))

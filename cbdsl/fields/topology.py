@@ -1,0 +1,181 @@
+"""Which cells are obstacles, goals, free or cut off, and how far each is from a goal.
+
+Everything here works on the flat (C-order) index of a cell. The neighbours of a
+cell are its ``2n`` axis neighbours; one that would lie outside the grid is the
+*artificial boundary* of thesis section 5.1.1.1, held at the obstacle value. A
+per-cell bit mask (:func:`neighbour_bits`) records which axis neighbours exist,
+so that no kernel ever divides a flat index to find a coordinate.
+
+:func:`classify` is a breadth-first search from the goal cells through the
+non-obstacle cells. It marks free cells that no goal can be reached from as
+:attr:`CellStatus.UNREACHABLE` (they keep the obstacle value and are never
+relaxed) and returns each reachable cell's distance to the nearest goal in
+axis steps, which seeds the initial guess and orders the wide-range relaxation.
+
+:func:`anchored` finds, for the Neumann boundary condition, the reachable cells
+whose component touches the artificial boundary. A component walled in by
+obstacles has no cell held at the obstacle value in the Neumann problem, so its
+exact Neumann potential is flat at the goal value.
+
+Kernels index with unsigned integers: numba then emits no negative-index
+wrap-around code, which otherwise blocks vectorisation and costs a factor of 4.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numba as nb
+import numpy as np
+
+__all__ = ["CellStatus", "anchored", "classify", "neighbour_bits"]
+
+
+class CellStatus(IntEnum):
+    """What a cell is, as stored in a field's ``status`` array (``uint8``)."""
+
+    OBSTACLE = 0
+    GOAL = 1
+    FREE = 2
+    UNREACHABLE = 3
+
+
+_OBSTACLE = np.uint8(CellStatus.OBSTACLE)
+_GOAL = np.uint8(CellStatus.GOAL)
+_FREE = np.uint8(CellStatus.FREE)
+_UNREACHABLE = np.uint8(CellStatus.UNREACHABLE)
+
+
+@nb.njit(cache=True)
+def neighbour_bits(shape: np.ndarray) -> np.ndarray:
+    """Per cell, bit ``2k`` set if the cell below along dimension ``k`` exists, ``2k+1`` above."""
+    n = shape.size
+    size = 1
+    for s in shape:
+        size *= s
+    out = np.empty(size, np.uint16)
+    coord = np.zeros(n, np.int64)
+    for c in range(size):
+        m = 0
+        for k in range(n):
+            if coord[k] > 0:
+                m |= 1 << (2 * k)
+            if coord[k] < shape[k] - 1:
+                m |= 1 << (2 * k + 1)
+        out[c] = m
+        k = n - 1
+        while k >= 0:
+            coord[k] += 1
+            if coord[k] < shape[k]:
+                break
+            coord[k] = 0
+            k -= 1
+    return out
+
+
+_REACHED = np.uint8(4)  # transient mark of a free cell the search has queued
+
+
+@nb.njit(cache=True)
+def _bfs(status: np.ndarray, bits: np.ndarray, strides: np.ndarray, dist: np.ndarray) -> int:
+    """Multi-source BFS from the goals through free cells; returns the largest distance.
+
+    ``status`` holds OBSTACLE, GOAL and FREE on entry; free cells the search does
+    not reach become UNREACHABLE. ``dist`` gets the distance in axis steps (−1
+    for obstacles and unreachable cells).
+    """
+    n = strides.size
+    size = status.size
+    queue = np.empty(size, np.int64)
+    tail = 0
+    for c in range(size):
+        dist[c] = -1
+        if status[c] == _GOAL:
+            dist[c] = 0
+            queue[tail] = c
+            tail += 1
+    head = 0
+    dmax = 0
+    while head < tail:
+        c = np.uint64(queue[head])
+        head += 1
+        m = bits[c]
+        d = dist[c] + 1
+        for k in range(n):
+            st = np.uint64(strides[k])
+            if m & (1 << (2 * k)):
+                j = c - st
+                if status[j] == _FREE:
+                    status[j] = _REACHED
+                    dist[j] = d
+                    queue[tail] = j
+                    tail += 1
+            if m & (1 << (2 * k + 1)):
+                j = c + st
+                if status[j] == _FREE:
+                    status[j] = _REACHED
+                    dist[j] = d
+                    queue[tail] = j
+                    tail += 1
+        if d - 1 > dmax:
+            dmax = d - 1
+    for c in range(size):
+        s = status[c]
+        if s == _REACHED:
+            status[c] = _FREE
+        elif s == _FREE:
+            status[c] = _UNREACHABLE
+    return dmax
+
+
+def classify(
+    obstacles: np.ndarray, goals: np.ndarray, bits: np.ndarray, strides: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """``(status, dist, dmax)`` for flat boolean masks; an obstacle cell is never a goal."""
+    status = np.full(obstacles.size, _FREE, np.uint8)
+    status[goals] = _GOAL
+    status[obstacles] = _OBSTACLE
+    dist = np.empty(obstacles.size, np.int32)
+    dmax = _bfs(status, bits, strides, dist)
+    return status, dist, int(dmax)
+
+
+@nb.njit(cache=True)
+def _anchored(status: np.ndarray, bits: np.ndarray, strides: np.ndarray) -> np.ndarray:
+    n = strides.size
+    size = status.size
+    full = np.uint16((1 << (2 * n)) - 1)
+    out = np.zeros(size, np.bool_)
+    queue = np.empty(size, np.int64)
+    tail = 0
+    for c in range(size):
+        s = status[c]
+        if (s == _GOAL or s == _FREE) and bits[c] != full:  # noqa: SIM109
+            out[c] = True
+            queue[tail] = c
+            tail += 1
+    head = 0
+    while head < tail:
+        c = np.uint64(queue[head])
+        head += 1
+        m = bits[c]
+        for k in range(n):
+            st = np.uint64(strides[k])
+            if m & (1 << (2 * k)):
+                j = c - st
+                if not out[j] and (status[j] == _FREE or status[j] == _GOAL):
+                    out[j] = True
+                    queue[tail] = j
+                    tail += 1
+            if m & (1 << (2 * k + 1)):
+                j = c + st
+                if not out[j] and (status[j] == _FREE or status[j] == _GOAL):
+                    out[j] = True
+                    queue[tail] = j
+                    tail += 1
+    return out
+
+
+def anchored(status: np.ndarray, bits: np.ndarray, strides: np.ndarray) -> np.ndarray:
+    """Goal and free cells connected to a cell on the grid's edge (flat boolean mask)."""
+    return _anchored(status, bits, strides)
