@@ -15,6 +15,7 @@ SUITES: tuple[str, ...] = (
     "cbdsl.bench.syntax",
     "cbdsl.bench.robot",
     "cbdsl.bench.worlds",
+    "cbdsl.bench.fields",
     "cbdsl.bench.sim",
 )
 
