@@ -14,12 +14,12 @@ from typing import Any
 from cbdsl.fields.grid import MAX_DIMENSIONS, GridSpec
 
 __all__ = [
-    "MAX_DIMENSIONS",
     "CandidateMove",
     "CellStatus",
     "CompletenessReport",
     "GridSpec",
     "HarmonicField",
+    "MAX_DIMENSIONS",
     "Reachability",
     "RelaxReport",
     "RelaxSettings",
