@@ -1,0 +1,200 @@
+"""H: harmonic-function motion control (thesis 3.1.5, 4.2.1–4.2.5, 5.1.1.1).
+
+An H controller holds one :class:`~cbdsl.fields.field.HarmonicField` over its
+resource's C-space grid and a :class:`CSpaceMap` that says how the robot's
+control coordinates ``q`` relate to that grid: which coordinates are the grid's
+(σ), the obstacle and goal cells at the current configuration (the arm's move
+with the base), and the goal's exact *terminal* residual.
+
+Two regimes, one potential:
+
+- **Far** (outside the goal's zone): ``Φ = φ(σ) + ½`` with ``φ = −ln V`` the
+  relaxed harmonic potential (``docs/fields.md``: strictly monotone in the
+  thesis's ``U``, so the same descent directions and no local minima). The step
+  descends ``−∇φ`` at the resource's nominal speed; where the interpolated
+  gradient vanishes (a saddle) the best ranked neighbour move is taken (5.1.2).
+- **Near** (within the zone the goal cells stand for: the goal tolerance plus
+  half a cell): the coarse grid cannot place the robot precisely (11.25° of
+  joint 2 is 3 cm at the wrist), so the exact residual takes over:
+  ``Φ = ½ (‖r‖/zone)²`` with ``r`` the offset from the goal manifold (the hand's
+  offset from its line, the base's from its point), and the step is the damped
+  resolved-rate ``−k J_r⁺ r``. ``Φ ≤ ½`` near and ``≥ ½`` far, so the potential
+  never rises on the way in. At ``‖r‖ ≤ tolerance`` the controller has
+  converged and *holds*: its task Jacobian ``J_r`` is what its subordinates must
+  leave alone (docs/semantics.md).
+
+Without a goal (``H^<Manip>φ`` in Experiment 2) the goal set is the *safe
+region* (``cbdsl.fields.safe``): the potential is flat (neutral) there and rises
+towards obstacles; the controller never seeks, it only keeps its resource clear.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from cbdsl.controllers.constrained import damped_pinv
+from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
+from cbdsl.fields.field import HarmonicField
+from cbdsl.fields.grid import GridSpec
+
+__all__ = ["CSpaceMap", "HarmonicController", "Terminal"]
+
+#: Gain of the near-goal resolved-rate step [1/s].
+NEAR_GAIN = 2.0
+#: Far-regime gradients shorter than this are saddles: take the best neighbour move.
+FLAT = 1e-9
+
+
+@dataclass(frozen=True)
+class Terminal:
+    """The exact goal residual at ``q``: offset ``r`` (k,), its Jacobian over all of q (k × n).
+
+    ``tolerance``: ``‖r‖`` at which the goal is reached; ``zone``: ``‖r‖`` within
+    which the near regime applies (the region the goal cells stand for).
+    """
+
+    r: np.ndarray
+    jacobian: np.ndarray
+    tolerance: float
+    zone: float
+
+
+class CSpaceMap(Protocol):
+    """How one resource's grid relates to the robot (see the module docstring)."""
+
+    grid: GridSpec
+    coords: np.ndarray  # indices of q that are the grid's coordinates (σ)
+
+    def masks(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Obstacle and goal cells at configuration ``q``."""
+
+    def stale(self, q: np.ndarray) -> bool:
+        """Whether the masks last given no longer hold at ``q`` (the base has moved)."""
+
+    def terminal(self, q: np.ndarray) -> Terminal | None:
+        """The exact goal residual, or ``None`` for a goal-free controller."""
+
+    def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:
+        """∇_q Φ over every coordinate, from ∇_σ φ (the arm's adds base columns)."""
+
+
+class HarmonicController(Controller):
+    """Descend a relaxed harmonic field, then converge on the goal exactly (see module)."""
+
+    def __init__(
+        self,
+        label: str,
+        cspace: CSpaceMap,
+        field: HarmonicField,
+        outputs: np.ndarray,
+        speed: np.ndarray,
+        n: int,
+        seeks_goal: bool = True,
+    ) -> None:
+        """``speed`` [units/s] per output coordinate: the far regime's nominal rates."""
+        self.label = label
+        self.cspace = cspace
+        self.field = field
+        self.outputs = np.asarray(outputs)
+        self.speed = np.asarray(speed, dtype=float)
+        self.seeks_goal = seeks_goal
+        self._n = n
+        self._mapped = False
+        self.last_report = None
+        sel = np.zeros((len(cspace.coords), n))
+        sel[np.arange(len(cspace.coords)), cspace.coords] = 1.0
+        self._selection = sel
+
+    # ------------------------------------------------------------- the field
+
+    def refresh(self, q: np.ndarray) -> None:
+        """Re-map and warm-relax the field when the masks no longer hold at ``q``."""
+        if self._mapped and not self.cspace.stale(q):
+            return
+        obstacles, goals = self.cspace.masks(q)
+        self.field.set_masks(obstacles, goals)
+        self.last_report = self.field.relax(warm=True)
+        self._mapped = True
+
+    def activate(self, obs: Observation) -> None:
+        self.refresh(np.asarray(obs.q, dtype=float))
+
+    # ------------------------------------------------------------- potential
+
+    def _far(self, q: np.ndarray) -> tuple[float, np.ndarray]:
+        sigma = q[self.cspace.coords]
+        phi, grad = self.field.potential_and_gradient(sigma)
+        return float(phi) + 0.5, np.asarray(grad, dtype=float)
+
+    def potential_at(self, q: np.ndarray) -> float:
+        term = self.cspace.terminal(q)
+        if term is not None and np.linalg.norm(term.r) <= term.zone:
+            return 0.5 * float(term.r @ term.r) / term.zone**2
+        return self._far(q)[0]
+
+    # ------------------------------------------------------------- one tick
+
+    def _near(self, q: np.ndarray, term: Terminal) -> Evaluation:
+        z2 = term.zone**2
+        dist = float(np.linalg.norm(term.r))
+        potential = 0.5 * dist**2 / z2
+        gradient = term.jacobian.T @ term.r / z2
+        done = dist <= term.tolerance
+        step = np.zeros(self._n)
+        if not done:
+            J = term.jacobian[:, self.outputs]
+            rate = -NEAR_GAIN * (damped_pinv(J) @ term.r)
+            over = np.max(np.abs(rate) / self.speed, initial=0.0)
+            step[self.outputs] = rate / over if over > 1.0 else rate
+        return Evaluation(
+            potential=potential,
+            gradient=gradient,
+            step=step,
+            status=Status.CONVERGED if done else Status.RUNNING,
+            task_jacobian=term.jacobian,
+            holding=done,
+        )
+
+    def _far_step(self, q: np.ndarray, grad: np.ndarray) -> np.ndarray:
+        step = np.zeros(self._n)
+        norm = float(np.linalg.norm(grad))
+        if norm > FLAT:
+            direction = -grad / norm
+        else:
+            moves = self.field.candidate_moves_at(q[self.cspace.coords])
+            if not moves or moves[0].delta >= 0:
+                return step
+            direction = np.asarray(moves[0].direction, dtype=float)
+            direction /= np.linalg.norm(direction)
+        # σ coordinates are outputs for both base and arm fields
+        pos = np.searchsorted(self.outputs, self.cspace.coords)
+        step[self.cspace.coords] = direction * self.speed[pos]
+        return step
+
+    def evaluate(self, obs: Observation) -> Evaluation:
+        q = np.asarray(obs.q, dtype=float)
+        self.refresh(q)
+        reach = self.field.reachability(q[self.cspace.coords])
+        term = self.cspace.terminal(q)
+        if term is not None and np.linalg.norm(term.r) <= term.zone:
+            return self._near(q, term)
+        if not reach.reachable:
+            zero = np.zeros(self._n)
+            return Evaluation(1.0, zero, zero, Status.FAILED, f"goal unreachable: {reach.reason}",
+                              task_jacobian=self._selection)
+        potential, grad_sigma = self._far(q)
+        gradient = self.cspace.coupling(q, grad_sigma)
+        if not self.seeks_goal and potential <= 0.5:
+            zero = np.zeros(self._n)
+            return Evaluation(potential, gradient, zero, Status.CONVERGED,
+                              task_jacobian=self._selection)
+        return Evaluation(
+            potential=potential,
+            gradient=gradient,
+            step=self._far_step(q, grad_sigma),
+            status=Status.RUNNING,
+            task_jacobian=self._selection,
+        )

@@ -1,0 +1,173 @@
+"""C-space maps for H: how the base's and the arm's grids relate to the robot and its world.
+
+- :class:`BaseCSpace`: the base's 49 × 49 grid over the world's (x, y). The
+  obstacles (grown by the footprint) and the goal cell do not depend on the
+  robot's configuration, so the field is relaxed once.
+- :class:`ArmCSpace`: the arm's joint grid (32 × 16 × 16 × 16 × 8 for the thesis
+  arm). Its obstacle and goal cells come from the lookup tables
+  (:mod:`cbdsl.cspace.arm`) *at the current base pose*, so they are re-mapped and
+  the field warm-relaxed whenever the base has moved more than a threshold. Its
+  potential couples to the base the way thesis 5.2.7 does it: a base move ``Δx``
+  moves the hand by ``J_x Δx``, as the joint change ``J_θ⁺ J_x Δx`` would, so
+  ``∂Φ/∂x = J_xᵀ (J_θ⁺)ᵀ ∇_θ φ``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cbdsl.controllers.constrained import damped_pinv
+from cbdsl.controllers.harmonic import Terminal
+from cbdsl.cspace.arm import ArmLookup, arm_masks
+from cbdsl.cspace.base import BaseMap
+from cbdsl.cspace.distance import goal_distance
+from cbdsl.fields.safe import safe_region
+from cbdsl.robot.model import RobotModel
+from cbdsl.world.targets import BaseTarget, LineTarget, PostureTarget
+from cbdsl.world.world import World
+
+__all__ = [
+    "BASE_TOLERANCE",
+    "HAND_TOLERANCE",
+    "POSTURE_TOLERANCE",
+    "ArmCSpace",
+    "BaseCSpace",
+    "line_projector",
+]
+
+#: Default goal tolerances: the base [m], the hand [m], a joint posture [rad].
+BASE_TOLERANCE = 0.05
+HAND_TOLERANCE = 0.01
+POSTURE_TOLERANCE = math.radians(2.0)
+#: The arm's masks are re-mapped when the base has moved this far [m] or turned this much [rad].
+REMAP_DISTANCE = 0.05
+REMAP_ANGLE = math.radians(3.0)
+#: A goal-free arm field's safe region: cells at least this many cells from any obstacle.
+SAFE_CLEARANCE = 2
+
+
+def line_projector(target: LineTarget):
+    """``p ↦ I − ddᵀ``: the directions across ``target``'s line (a hand may slide along it)."""
+    d = np.asarray(target.end, dtype=float) - np.asarray(target.start, dtype=float)
+    d /= np.linalg.norm(d)
+    P = np.eye(3) - np.outer(d, d)
+    return lambda p: P
+
+
+class BaseCSpace:
+    """The base's planar grid; see the module docstring."""
+
+    def __init__(self, robot: RobotModel, base_map: BaseMap, target: BaseTarget, tolerance=None):
+        self.grid = base_map.grid
+        self.coords = robot.dofs("Base")[:2]
+        self.target = target
+        self.goal_xy = np.asarray(target.base, dtype=float)
+        self.tolerance = float(tolerance or target.tolerance or BASE_TOLERANCE)
+        self.zone = max(self.tolerance, 0.5 * float(np.linalg.norm(self.grid.spacing)))
+        self._obstacles = np.asarray(base_map.obstacles)
+        self._goals = base_map.goal_mask(target, self.tolerance)
+        n = robot.nq
+        J = np.zeros((2, n))
+        J[0, self.coords[0]] = J[1, self.coords[1]] = 1.0
+        self._jacobian = J
+        self._n = n
+
+    def masks(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self._obstacles, self._goals
+
+    def stale(self, q: np.ndarray) -> bool:
+        return False
+
+    def terminal(self, q: np.ndarray) -> Terminal:
+        return Terminal(q[self.coords] - self.goal_xy, self._jacobian, self.tolerance, self.zone)
+
+    def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:
+        out = np.zeros(self._n)
+        out[self.coords] = grad_sigma
+        return out
+
+
+class ArmCSpace:
+    """The arm's joint grid seen from the current base pose; see the module docstring."""
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        world: World,
+        lookup: ArmLookup,
+        target,
+        tolerance: float | None = None,
+    ) -> None:
+        self.robot = robot
+        self.world = world
+        self.lookup = lookup
+        self.grid = lookup.grid
+        self.target = target
+        self.coords = robot.dofs("Manip")
+        base = robot.base_resource
+        self.base = np.asarray(base.indices) if base is not None else None
+        self.ee = robot.manip.ee
+        self._n = robot.nq
+        self._pose: np.ndarray | None = None
+        if isinstance(target, PostureTarget):
+            self.posture = np.asarray(target.joints(robot.name), dtype=float)
+            self.tolerance = float(tolerance or POSTURE_TOLERANCE)
+            self.zone = max(self.tolerance, 0.5 * float(np.linalg.norm(self.grid.spacing)))
+            sel = np.zeros((len(self.coords), self._n))
+            sel[np.arange(len(self.coords)), self.coords] = 1.0
+            self._selection = sel
+        elif target is not None:
+            self.tolerance = float(tolerance or target.tolerance or HAND_TOLERANCE)
+            self._project = (
+                line_projector(target)(None) if isinstance(target, LineTarget) else np.eye(3)
+            )
+
+    def base_pose(self, q: np.ndarray) -> np.ndarray:
+        return q[self.base] if self.base is not None else np.zeros(3)
+
+    # -- masks ---------------------------------------------------------------------
+
+    def masks(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pose = self.base_pose(q)
+        m = arm_masks(self.lookup, self.world, pose, self.target)
+        self._pose = pose.copy()
+        goals = m.goals
+        if self.target is None:
+            goals = safe_region(m.obstacles, SAFE_CLEARANCE)
+        return m.obstacles, goals
+
+    def stale(self, q: np.ndarray) -> bool:
+        if self._pose is None or self.base is None:
+            return self._pose is None
+        pose = self.base_pose(q)
+        moved = float(np.hypot(*(pose[:2] - self._pose[:2])))
+        turned = abs(math.remainder(float(pose[2] - self._pose[2]), math.tau))
+        return moved > REMAP_DISTANCE or turned > REMAP_ANGLE
+
+    # -- the exact goal ------------------------------------------------------------
+
+    def _cell_reach(self, q: np.ndarray) -> float:
+        cell = self.grid.cell_of(q[self.coords])
+        return float(self.lookup.cell_reach[self.lookup.flat_index(cell)])
+
+    def terminal(self, q: np.ndarray) -> Terminal | None:
+        if self.target is None:
+            return None
+        if isinstance(self.target, PostureTarget):
+            return Terminal(q[self.coords] - self.posture, self._selection, self.tolerance, self.zone)
+        p = self.robot.frame_position(q, self.ee)
+        _, closest = goal_distance(self.target, p)
+        J = self._project @ self.robot.jacobian(q, self.ee)[:3]
+        r = self._project @ (p - closest)
+        return Terminal(r, J, self.tolerance, self.tolerance + self._cell_reach(q))
+
+    def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:
+        out = np.zeros(self._n)
+        out[self.coords] = grad_sigma
+        if self.base is not None:
+            J = self.robot.jacobian(q, self.ee)[:3]
+            Jx, Jt = J[:, self.base], J[:, self.coords]
+            out[self.base] = Jx.T @ (damped_pinv(Jt).T @ grad_sigma)
+        return out
