@@ -4,8 +4,10 @@
   inflated by the footprint, and goal cells (:func:`map_base`).
 * :mod:`cbdsl.cspace.voxels`: the Cartesian side of the arm's mapping: obstacle
   and goal voxels in the manipulator-base frame at a base pose
-  (:func:`obstacle_voxels`, :func:`goal_voxels`). The joint side (lookup tables
-  from forward kinematics) builds on these masks.
+  (:func:`obstacle_voxels`, :func:`goal_voxels`).
+* :mod:`cbdsl.cspace.arm`: the joint side: lookup tables from every arm cell
+  to its link points and end-effector voxel (:class:`ArmLookup`, cached on
+  disk), and the arm's obstacle and goal cells at a base pose (:func:`arm_masks`).
 * :mod:`cbdsl.cspace.frames`: world ↔ base ↔ manipulator-base transforms.
 * :mod:`cbdsl.cspace.distance`: exact distances to targets (:func:`goal_distance`).
 
@@ -13,6 +15,7 @@ Importing this package does not compile anything; the numba kernels compile
 (or load from their cache) on first use.
 """
 
+from cbdsl.cspace.arm import ArmLookup, ArmMasks, arm_masks, arm_mount
 from cbdsl.cspace.base import BaseMap, base_grid, base_obstacles, footprint_radius, map_base
 from cbdsl.cspace.distance import goal_distance
 from cbdsl.cspace.frames import (
@@ -25,8 +28,12 @@ from cbdsl.cspace.frames import (
 from cbdsl.cspace.voxels import VoxelGrid, goal_voxels, obstacle_voxels
 
 __all__ = [
+    "ArmLookup",
+    "ArmMasks",
     "BaseMap",
     "VoxelGrid",
+    "arm_masks",
+    "arm_mount",
     "base_grid",
     "base_obstacles",
     "base_pose_matrix",
