@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Developer entry point; needs nothing but python3.
 
-    python3 tasks.py demo     # Experiment 1 with its plot (until then: check the policies)
+    python3 tasks.py demo     # Experiment 1 with its plot (out/experiment1/)
     python3 tasks.py test     # the full test suite (what CI runs)
     python3 tasks.py lint     # ruff check + ruff format --check
     python3 tasks.py bench    # cbdsl bench (pass --quick, --json …)
@@ -65,9 +65,28 @@ def task_bench(args: list[str]) -> int:
 
 
 def task_demo(args: list[str]) -> int:
-    policies = sorted(str(p) for p in (ROOT / "policies").glob("*.cb"))
+    """Experiment 1 (thesis 5.2.1): the hand holds a line while the base drives A → B.
+
+    Runs the composition and, for comparison, the base controller alone (the
+    thesis's "base without composition"); writes the logs and the figure to
+    ``out/experiment1/``.
+    """
+    out = ROOT / "out" / "experiment1"
     cbdsl = str(BIN / "cbdsl")
-    return run(cbdsl, "check", *policies) or run(cbdsl, "fmt", "--check", *policies)
+    return run(
+        cbdsl,
+        "run",
+        str(ROOT / "policies" / "experiment1.cb"),
+        "--max-time",
+        "40",
+        "--out",
+        str(out),
+        "--plot",
+        str(out / "experiment1.png"),
+        "--compare",
+        "H^<Base>φ(B)",
+        *args,
+    )
 
 
 TASKS = {"demo": task_demo, "test": task_test, "lint": task_lint, "bench": task_bench}

@@ -25,12 +25,24 @@ from cbdsl.binding.bound import Actuation, BoundPolicy, BoundStep
 from cbdsl.binding.checks import check_with_binding, load_context, top_level_steps
 from cbdsl.binding.factories import BindEnv, factory_for
 from cbdsl.composition.sequence import Link
-from cbdsl.composition.tree import Concurrent, Leaf, Mode, Node, SubjectTo
+from cbdsl.composition.tree import (
+    Concurrent,
+    Leaf,
+    Mode,
+    Node,
+    NoSideslip,
+    PositionLimits,
+    SubjectTo,
+)
 from cbdsl.errors import BindingError, CbdslError, CheckError, Severity
 from cbdsl.syntax import ast
 from cbdsl.syntax.formatter import format_expression
 
-__all__ = ["actuation_of", "bind", "bind_file"]
+__all__ = ["LIMIT_MARGIN", "actuation_of", "bind", "bind_file"]
+
+#: Within this of a position limit [rad or m] (and at most 2 % of the range), no step may
+#: push further out: about one control period at a joint's nominal rate.
+LIMIT_MARGIN = 0.02
 
 
 def _atoms(expr: ast.Expr) -> list[ast.Controller]:
@@ -70,10 +82,16 @@ def actuation_of(robot) -> Actuation:
 
     limits = np.asarray(robot.velocity, dtype=float).copy()
     speed = None
+    sideslip, lookahead = None, 0.0
     if base is not None and robot.base is not None:
         speed = robot.base.max_linear_velocity
         limits[list(base.indices)] = [speed, speed, robot.base.max_angular_velocity]
+        if robot.base.type == "differential":
+            sideslip = NoSideslip(*(int(i) for i in base.indices))
+            lookahead = robot.base.lookahead
     return Actuation(
+        sideslip=sideslip,
+        lookahead=lookahead,
         coordinates=tuple(robot.coordinate_names),
         base=block(base),
         arm=block(manip),
@@ -81,6 +99,14 @@ def actuation_of(robot) -> Actuation:
         velocity_limits=limits,
         base_speed=speed,
     )
+
+
+def _limits(robot) -> PositionLimits:
+    """The robot's position limits, each with a margin of at most 2 % of its range."""
+    lower, upper = np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float)
+    with np.errstate(invalid="ignore"):
+        span = np.where(np.isfinite(upper - lower), upper - lower, np.inf)
+    return PositionLimits(lower, upper, np.minimum(LIMIT_MARGIN, 0.02 * span))
 
 
 def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
@@ -128,6 +154,9 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
         robot=robot.name,
         world=ctx.world.name,
         ee_position=(lambda q: robot.frame_position(q, ee)) if ee else None,
+        limits=_limits(robot),
+        robot_model=robot,
+        world_model=ctx.world,
     )
 
 

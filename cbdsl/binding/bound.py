@@ -11,11 +11,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from cbdsl.composition.sequence import Link
-from cbdsl.composition.tree import Mode, Node, leaves
+from cbdsl.composition.tree import Mode, Node, NoSideslip, PositionLimits, leaves
 from cbdsl.controllers.controller import Controller
 from cbdsl.source import Span
 
@@ -50,6 +51,25 @@ class Actuation:
     gripper: int | None
     velocity_limits: np.ndarray
     base_speed: float | None = None
+    #: a differential base's no-sideways-motion constraint, and its look-ahead [m]
+    sideslip: NoSideslip | None = None
+    lookahead: float = 0.0
+
+    def base_command(self, q: np.ndarray, u: np.ndarray) -> tuple[float, float, float] | None:
+        """The backend's base command for the base motion ``u[base]`` at ``q``.
+
+        A differential base is commanded by the velocity of its look-ahead point,
+        ``(ẋ − d θ̇ sin θ, ẏ + d θ̇ cos θ)``, which its tracking law turns back into
+        exactly this motion; a holonomic base takes ``(ẋ, ẏ, θ̇)`` as it is.
+        """
+        if self.base is None:
+            return None
+        vx, vy, w = (float(v) for v in u[self.base])
+        if self.sideslip is None:
+            return (vx, vy, w)
+        th = float(q[self.sideslip.theta])
+        d = self.lookahead
+        return (vx - d * w * np.sin(th), vy + d * w * np.cos(th), w)
 
     def saturation(self, command: np.ndarray) -> float:
         """The largest factor in ``(0, 1]`` that brings ``command`` within every limit.
@@ -72,6 +92,7 @@ class BoundPolicy:
     """Everything a run needs: steps, links, options, actuation, and the frame to record.
 
     ``links[i]`` joins step ``i`` to step ``i − 1`` (``links[0]`` is ``→``).
+    ``limits`` are the robot's position limits, the most dominant constraint.
     ``ee_position`` maps a configuration to the end effector's world position
     [m], for the run log; ``None`` when the robot has no arm.
     """
@@ -84,3 +105,7 @@ class BoundPolicy:
     robot: str
     world: str
     ee_position: Callable[[np.ndarray], np.ndarray] | None = None
+    limits: PositionLimits | None = None
+    #: the RobotModel and World bound to (what a backend for this policy is built from)
+    robot_model: Any = None
+    world_model: Any = None

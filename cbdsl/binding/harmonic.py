@@ -24,7 +24,7 @@ from cbdsl.world.targets import BaseTarget, LineTarget, PointTarget, PostureTarg
 __all__ = ["BASE_SPEED_FRACTION", "build_harmonic", "hold_projector"]
 
 #: The far regime's nominal speed as a fraction of the resource's velocity limits.
-BASE_SPEED_FRACTION = 0.8
+BASE_SPEED_FRACTION = 0.4
 ARM_SPEED_FRACTION = 0.5
 
 

@@ -44,6 +44,7 @@ __all__ = [
     "Leaf",
     "MemberResult",
     "Mode",
+    "NoSideslip",
     "Node",
     "PositionLimits",
     "SubjectTo",
@@ -144,6 +145,7 @@ class _Tick:
     evaluations: dict[int, Evaluation]
     members: list[MemberResult]
     limit_rows: np.ndarray
+    equality_rows: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -157,7 +159,7 @@ class PositionLimits:
 
     lower: np.ndarray
     upper: np.ndarray
-    margin: float = 1e-3
+    margin: float | np.ndarray = 1e-3
 
     def rows(self, q: np.ndarray) -> np.ndarray:
         n = len(q)
@@ -169,9 +171,42 @@ class PositionLimits:
         return rows
 
 
+@dataclass(frozen=True)
+class NoSideslip:
+    """A differential base cannot move sideways: ``−sin θ ẋ + cos θ ẏ = 0``.
+
+    An equality every step must satisfy, like the position limits, so that the
+    command the composition guarantees things about is one the wheels can do.
+    """
+
+    x: int
+    y: int
+    theta: int
+
+    def rows(self, q: np.ndarray) -> np.ndarray:
+        row = np.zeros((1, len(q)))
+        row[0, self.x] = -np.sin(q[self.theta])
+        row[0, self.y] = np.cos(q[self.theta])
+        return row
+
+
+def _project(u: np.ndarray, equalities: np.ndarray, inequalities: np.ndarray) -> np.ndarray:
+    """The step nearest ``u`` with ``E u = 0`` and ``G u ≤ 0`` (rows of ``E`` and ``G``)."""
+    if len(equalities):
+        _, s, vt = np.linalg.svd(np.atleast_2d(equalities))
+        rank = int(np.sum(s > 1e-10 * max(s.max(initial=0.0), 1.0)))
+        N = vt[rank:].T  # orthonormal basis of null(E)
+        if N.shape[1] == 0:
+            return np.zeros_like(u)
+        if len(inequalities) == 0:
+            return N @ (N.T @ u)
+        return N @ project_to_cone(N.T @ u, inequalities @ N)
+    return project_to_cone(u, inequalities) if len(inequalities) else u.copy()
+
+
 def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], tick: _Tick):
     u = ev.step
-    limits = tick.limit_rows
+    limits, hard = tick.limit_rows, tick.equality_rows
     if doms and tick.mode is Mode.SEARCH:
         changes = [
             (
@@ -182,6 +217,7 @@ def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], ti
             for d in doms
         ]
         changes += [lambda s, r=r: float(r @ s) for r in limits]
+        changes += [lambda s, r=r: abs(float(r @ s)) for r in hard]
         ranked = ctrl.candidates(tick.q, ev)
         pick = first_admissible(ranked, changes, tolerance=tick.tolerance * tick.dt)
         return np.zeros_like(u) if pick is None else np.array(ranked[pick], dtype=float)
@@ -190,27 +226,18 @@ def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], ti
             u, [d.evaluation.task_jacobian for d in doms if d.evaluation.task_jacobian is not None]
         )
     if tick.mode is not Mode.PROJECTION or not doms:
-        return project_to_cone(u, limits) if len(limits) else u.copy()
+        return _project(u, hard, limits)
     # projection: holding dominants pin their task (null space); the others are half-spaces
     held = [
-        d.evaluation.task_jacobian
+        np.atleast_2d(d.evaluation.task_jacobian)
         for d in doms
         if d.evaluation.holding and d.evaluation.task_jacobian is not None
     ]
+    n = len(u)
     gradients = np.array([d.evaluation.gradient for d in doms if not d.evaluation.holding])
-    if len(limits):
-        gradients = np.vstack([gradients.reshape(-1, len(u)), limits])
-    if not held:
-        return project_to_cone(u, gradients)
-    J = np.vstack([np.atleast_2d(j) for j in held])
-    _, s, vt = np.linalg.svd(J)
-    rank = int(np.sum(s > 1e-10 * max(s.max(initial=0.0), 1.0)))
-    N = vt[rank:].T  # orthonormal basis of null(J)
-    if N.shape[1] == 0:
-        return np.zeros_like(u)
-    if len(gradients) == 0:
-        return N @ (N.T @ u)
-    return N @ project_to_cone(N.T @ u, gradients @ N)
+    inequalities = np.vstack([gradients.reshape(-1, n), limits.reshape(-1, n)])
+    equalities = np.vstack([*held, hard.reshape(-1, n)]) if held else hard
+    return _project(u, equalities, inequalities)
 
 
 def _visit(node: Node, doms: tuple[int, ...], tick: _Tick) -> tuple[int, ...]:
@@ -243,13 +270,15 @@ def evaluate_tree(
     dt: float = 0.05,
     tolerance: float = 1e-6,
     limits: PositionLimits | None = None,
+    sideslip: NoSideslip | None = None,
 ) -> CompositeResult:
     """One tick of a concurrent composition for the observation ``obs``.
 
     ``dt`` [s] is the control period (search mode tests candidates at
     ``q + step·dt``); ``tolerance`` is the potential change per second below
     which a member counts as settled. ``limits``, when given, keep every step
-    from pushing a coordinate past its position limit. The composite converges when every member
+    from pushing a coordinate past its position limit; ``sideslip`` keeps a
+    differential base's steps free of sideways motion. The composite converges when every member
     is at its constrained equilibrium (docs/semantics.md); it fails when any
     member fails. A stalled member keeps it running; the scheduler's step
     monitor fails the step when the stall persists.
@@ -258,7 +287,8 @@ def evaluate_tree(
     evaluations = {id(c): c.evaluate(obs) for c in leaves(node)}
     q = np.asarray(obs.q, dtype=float)
     rows = limits.rows(q) if limits is not None else np.zeros((0, len(q)))
-    tick = _Tick(q, Mode(mode), dt, tolerance, evaluations, [], rows)
+    hard = sideslip.rows(q) if sideslip is not None else np.zeros((0, len(q)))
+    tick = _Tick(q, Mode(mode), dt, tolerance, evaluations, [], rows, hard)
     _visit(node, (), tick)
     members = tuple(tick.members)
     steps = np.array([m.step for m in members])

@@ -19,9 +19,10 @@ Two regimes, one potential:
   ``Φ = ½ (‖r‖/zone)²`` with ``r`` the offset from the goal manifold (the hand's
   offset from its line, the base's from its point), and the step is the damped
   resolved-rate ``−k J_r⁺ r``. ``Φ ≤ ½`` near and ``≥ ½`` far, so the potential
-  never rises on the way in. At ``‖r‖ ≤ tolerance`` the controller has
-  converged and *holds*: its task Jacobian ``J_r`` is what its subordinates must
-  leave alone (docs/semantics.md).
+  never rises on the way in. Throughout the near regime the controller *holds*:
+  its task Jacobian ``J_r`` is what its subordinates must leave alone
+  (docs/semantics.md), while its own step closes ``r``; at ``‖r‖ ≤ tolerance``
+  it has converged.
 
 Without a goal (``H^<Manip>φ`` in Experiment 2) the goal set is the *safe
 region* (``cbdsl.fields.safe``): the potential is flat (neutral) there and rises
@@ -43,7 +44,7 @@ from cbdsl.fields.grid import GridSpec
 __all__ = ["CSpaceMap", "HarmonicController", "Terminal"]
 
 #: Gain of the near-goal resolved-rate step [1/s].
-NEAR_GAIN = 2.0
+NEAR_GAIN = 4.0
 #: Far-regime gradients shorter than this are saddles: take the best neighbour move.
 FLAT = 1e-9
 
@@ -60,6 +61,9 @@ class Terminal:
     jacobian: np.ndarray
     tolerance: float
     zone: float
+    #: ``r`` is an offset in the grid's own coordinates (the base's point), so the
+    #: near step is :meth:`CSpaceMap.steer` of ``−k r`` rather than a resolved rate
+    planar: bool = False
 
 
 class CSpaceMap(Protocol):
@@ -79,6 +83,9 @@ class CSpaceMap(Protocol):
 
     def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:
         """∇_q Φ over every coordinate, from ∇_σ φ (the arm's adds base columns)."""
+
+    def steer(self, q: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """The step over all of q that moves σ at ``velocity`` (a differential base turns)."""
 
 
 class HarmonicController(Controller):
@@ -144,7 +151,11 @@ class HarmonicController(Controller):
         gradient = term.jacobian.T @ term.r / z2
         done = dist <= term.tolerance
         step = np.zeros(self._n)
-        if not done:
+        if not done and term.planar:
+            v = -NEAR_GAIN * term.r
+            over = np.max(np.abs(v) / self.speed[: len(v)], initial=0.0)
+            step = self.cspace.steer(q, v / over if over > 1.0 else v)
+        elif not done:
             J = term.jacobian[:, self.outputs]
             rate = -NEAR_GAIN * (damped_pinv(J) @ term.r)
             over = np.max(np.abs(rate) / self.speed, initial=0.0)
@@ -155,24 +166,22 @@ class HarmonicController(Controller):
             step=step,
             status=Status.CONVERGED if done else Status.RUNNING,
             task_jacobian=term.jacobian,
-            holding=done,
+            holding=True,
         )
 
     def _far_step(self, q: np.ndarray, grad: np.ndarray) -> np.ndarray:
-        step = np.zeros(self._n)
         norm = float(np.linalg.norm(grad))
         if norm > FLAT:
             direction = -grad / norm
         else:
             moves = self.field.candidate_moves_at(q[self.cspace.coords])
             if not moves or moves[0].delta >= 0:
-                return step
+                return np.zeros(self._n)
             direction = np.asarray(moves[0].direction, dtype=float)
             direction /= np.linalg.norm(direction)
         # σ coordinates are outputs for both base and arm fields
         pos = np.searchsorted(self.outputs, self.cspace.coords)
-        step[self.cspace.coords] = direction * self.speed[pos]
-        return step
+        return self.cspace.steer(q, direction * self.speed[pos])
 
     def evaluate(self, obs: Observation) -> Evaluation:
         q = np.asarray(obs.q, dtype=float)
@@ -181,16 +190,27 @@ class HarmonicController(Controller):
         term = self.cspace.terminal(q)
         if term is not None and np.linalg.norm(term.r) <= term.zone:
             return self._near(q, term)
+        if term is not None and not self.field.has_goals:
+            # out of reach from here (the arm's goal cells move with the base): the exact
+            # residual still says which way is better; the step monitor fails a stall
+            return self._near(q, term)
         if not reach.reachable:
             zero = np.zeros(self._n)
-            return Evaluation(1.0, zero, zero, Status.FAILED, f"goal unreachable: {reach.reason}",
-                              task_jacobian=self._selection)
+            return Evaluation(
+                1.0,
+                zero,
+                zero,
+                Status.FAILED,
+                f"goal unreachable: {reach.reason}",
+                task_jacobian=self._selection,
+            )
         potential, grad_sigma = self._far(q)
         gradient = self.cspace.coupling(q, grad_sigma)
         if not self.seeks_goal and potential <= 0.5:
             zero = np.zeros(self._n)
-            return Evaluation(potential, gradient, zero, Status.CONVERGED,
-                              task_jacobian=self._selection)
+            return Evaluation(
+                potential, gradient, zero, Status.CONVERGED, task_jacobian=self._selection
+            )
         return Evaluation(
             potential=potential,
             gradient=gradient,

@@ -29,12 +29,13 @@ from cbdsl.world.targets import BaseTarget, LineTarget, PostureTarget
 from cbdsl.world.world import World
 
 __all__ = [
+    "ArmCSpace",
     "BASE_TOLERANCE",
+    "BaseCSpace",
     "HAND_TOLERANCE",
     "POSTURE_TOLERANCE",
-    "ArmCSpace",
-    "BaseCSpace",
     "line_projector",
+    "lookahead_of",
 ]
 
 #: Default goal tolerances: the base [m], the hand [m], a joint posture [rad].
@@ -46,6 +47,16 @@ REMAP_DISTANCE = 0.05
 REMAP_ANGLE = math.radians(3.0)
 #: A goal-free arm field's safe region: cells at least this many cells from any obstacle.
 SAFE_CLEARANCE = 2
+
+
+def lookahead_of(robot: RobotModel) -> float:
+    """The look-ahead distance [m] a differential base steers by (0 for a holonomic base).
+
+    The robot file's ``base.lookahead``; the simulator's tracking law uses the same.
+    """
+    if robot.base is None or robot.base.type != "differential":
+        return 0.0
+    return float(robot.base.lookahead)
 
 
 def line_projector(target: LineTarget):
@@ -62,6 +73,9 @@ class BaseCSpace:
     def __init__(self, robot: RobotModel, base_map: BaseMap, target: BaseTarget, tolerance=None):
         self.grid = base_map.grid
         self.coords = robot.dofs("Base")[:2]
+        self.theta = int(robot.dofs("Base")[2])
+        #: a differential base steers a point this far ahead of its axle [m] (0: holonomic)
+        self.lookahead = lookahead_of(robot)
         self.target = target
         self.goal_xy = np.asarray(target.base, dtype=float)
         self.tolerance = float(tolerance or target.tolerance or BASE_TOLERANCE)
@@ -80,12 +94,40 @@ class BaseCSpace:
     def stale(self, q: np.ndarray) -> bool:
         return False
 
+    def point(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The steered point (the look-ahead point of a differential base) and its Jacobian."""
+        th, d = float(q[self.theta]), self.lookahead
+        p = q[self.coords] + d * np.array([np.cos(th), np.sin(th)])
+        J = self._jacobian.copy()
+        J[:, self.theta] = [-d * np.sin(th), d * np.cos(th)]
+        return p, J
+
     def terminal(self, q: np.ndarray) -> Terminal:
-        return Terminal(q[self.coords] - self.goal_xy, self._jacobian, self.tolerance, self.zone)
+        p, J = self.point(q)
+        return Terminal(p - self.goal_xy, J, self.tolerance, self.zone, planar=True)
 
     def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:
         out = np.zeros(self._n)
         out[self.coords] = grad_sigma
+        return out
+
+    def steer(self, q: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """The base motion that moves the steered point at ``velocity`` [m/s].
+
+        Holonomic: the origin moves so. Differential, with look-ahead ``d``
+        (feedback linearisation): ``v = cos θ ṗx + sin θ ṗy``,
+        ``ω = (−sin θ ṗx + cos θ ṗy)/d``, so the origin moves at
+        ``(v cos θ, v sin θ)`` and turns at ``ω``: no sideways slip.
+        """
+        out = np.zeros(self._n)
+        if self.lookahead <= 0.0:
+            out[self.coords] = velocity
+            return out
+        th = float(q[self.theta])
+        c, s = np.cos(th), np.sin(th)
+        v = c * velocity[0] + s * velocity[1]
+        out[self.coords] = [v * c, v * s]
+        out[self.theta] = (-s * velocity[0] + c * velocity[1]) / self.lookahead
         return out
 
 
@@ -156,12 +198,19 @@ class ArmCSpace:
         if self.target is None:
             return None
         if isinstance(self.target, PostureTarget):
-            return Terminal(q[self.coords] - self.posture, self._selection, self.tolerance, self.zone)
+            return Terminal(
+                q[self.coords] - self.posture, self._selection, self.tolerance, self.zone
+            )
         p = self.robot.frame_position(q, self.ee)
         _, closest = goal_distance(self.target, p)
         J = self._project @ self.robot.jacobian(q, self.ee)[:3]
         r = self._project @ (p - closest)
         return Terminal(r, J, self.tolerance, self.tolerance + self._cell_reach(q))
+
+    def steer(self, q: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        out = np.zeros(self._n)
+        out[self.coords] = velocity
+        return out
 
     def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:
         out = np.zeros(self._n)

@@ -411,6 +411,11 @@ class HarmonicField:
         """The status of the cell holding configuration ``x`` (clamped to the grid)."""
         return CellStatus(int(self.status[self.grid.cell_of(x)]))
 
+    @property
+    def has_goals(self) -> bool:
+        """Whether the current masks leave any goal cell (a goal inside an obstacle is none)."""
+        return self._cls is not None and bool(np.any(self._cls.status == CellStatus.GOAL))
+
     def reachability(self, x: np.ndarray) -> Reachability:
         """Whether a goal can be reached from ``x``, with the reason when it cannot."""
         if self._cls is None:

@@ -232,6 +232,9 @@ class BaseSpec(BaseModel):
     max_linear_acceleration: Positive
     max_angular_velocity: Positive
     max_angular_acceleration: Positive
+    lookahead: Positive = 0.15
+    """Distance [m] ahead of a differential base's axle of the point it steers
+    (feedback linearisation); the controllers and the simulator use the same."""
 
     @field_validator("footprint")
     @classmethod

@@ -116,7 +116,7 @@ class Scheduler:
             gripper = float(state.q[act.gripper] + u[act.gripper] * self.settings.period)
         return (
             Command(
-                base_velocity=None if act.base is None else tuple(u[act.base]),
+                base_velocity=act.base_command(state.q, u),
                 arm_velocity=None if act.arm is None else u[act.arm],
                 gripper=gripper,
             ),
@@ -160,7 +160,13 @@ class Scheduler:
         while machine.state is SequenceState.RUNNING and state.time < cfg.max_time - 1e-9:
             step = machine.active
             result = evaluate_tree(
-                pol.steps[step].tree, obs, pol.mode, dt=cfg.period, tolerance=cfg.tolerance
+                pol.steps[step].tree,
+                obs,
+                pol.mode,
+                dt=cfg.period,
+                tolerance=cfg.tolerance,
+                limits=pol.limits,
+                sideslip=pol.actuation.sideslip,
             )
             command, scale = self.command_for(result, state)
             log.ticks.append(

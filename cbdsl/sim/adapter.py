@@ -46,7 +46,10 @@ def _base(robot: RobotModel):
     }
     if b.type == "differential":
         return DifferentialBaseSpec(
-            wheel_base=b.wheel_base, max_wheel_speed=b.max_linear_velocity, **common
+            wheel_base=b.wheel_base,
+            max_wheel_speed=b.max_linear_velocity,
+            lookahead=b.lookahead,
+            **common,
         )
     v, w = b.max_linear_velocity, b.max_angular_velocity
     return HolonomicBaseSpec(max_velocity=(v, v, w), **common)

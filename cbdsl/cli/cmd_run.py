@@ -1,0 +1,188 @@
+"""``cbdsl run POLICY``: bind a policy, run it on a simulator, write its log and plot.
+
+    cbdsl run policies/experiment1.cb --out out/exp1 --plot out/exp1/exp1.png \\
+        --compare 'H^<Base>φ(B)'
+
+``--compare EXPR`` runs the same policy again with ``main = EXPR`` (same
+robot, world and definitions), e.g. the base controller alone: the thesis's
+"base without composition". Files: ``trajectory.csv``, ``events.jsonl`` and
+``summary.json`` per run in ``--out`` (the comparison runs in subfolders).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+__all__ = ["register", "replace_main"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run a policy on the simulator and record it")
+    p.add_argument("policy", help="a .cb policy file")
+    p.add_argument("--backend", choices=("pymunk", "kinematic"), default="pymunk")
+    p.add_argument(
+        "--subject-to",
+        choices=("projection", "search", "nullspace"),
+        default=None,
+        help="override the policy's subject-to mode",
+    )
+    p.add_argument(
+        "--max-time",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="simulated time limit [s] (default 60)",
+    )
+    p.add_argument(
+        "--period",
+        type=float,
+        default=0.05,
+        metavar="S",
+        help="control period [s] (default 0.05: 20 Hz)",
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write the run's files")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="write a figure")
+    p.add_argument(
+        "--compare",
+        action="append",
+        default=[],
+        metavar="EXPR",
+        help="also run with main = EXPR (repeatable)",
+    )
+    p.add_argument("--json", action="store_true", help="print the summaries as JSON")
+    p.set_defaults(handler=run)
+
+
+def replace_main(text: str, policy, expr: str) -> str:
+    """The policy's text with its ``main = …`` statement replaced by ``main = expr``."""
+    from cbdsl.syntax.ast import MainDecl
+
+    main = next(s for s in policy.statements if isinstance(s, MainDecl))
+    lines = text.splitlines(keepends=True)
+    start = sum(len(line) for line in lines[: main.span.line - 1]) + main.span.column - 1
+    end = sum(len(line) for line in lines[: main.span.end_line - 1]) + main.span.end_column - 1
+    return f"{text[:start]}main = {expr}{text[end:]}"
+
+
+def _hand_errors(bound, log) -> dict[str, float]:
+    """Distance of the hand from each arm controller's Cartesian target, over the run [m]."""
+    import numpy as np
+
+    from cbdsl.controllers.harmonic import HarmonicController
+    from cbdsl.controllers.harmonic_maps import ArmCSpace
+    from cbdsl.cspace.distance import goal_distance
+    from cbdsl.world.targets import PostureTarget
+
+    out: dict[str, float] = {}
+    ee = log.ee_history()
+    for i, step in enumerate(bound.steps):
+        for c in step.controllers:
+            inner = getattr(c, "inner", c)
+            if not isinstance(inner, HarmonicController) or not isinstance(inner.cspace, ArmCSpace):
+                continue
+            target = inner.cspace.target
+            if target is None or isinstance(target, PostureTarget):
+                continue
+            rows = np.array([t.step == i for t in log.ticks]) & np.isfinite(ee).all(axis=1)
+            if not rows.any():
+                continue
+            d, _ = goal_distance(target, ee[rows])
+            reached = np.flatnonzero(d <= inner.cspace.tolerance)
+            held = d[reached[0] :] if len(reached) else d
+            out[f"{inner.label}: hand error max after reaching [m]"] = float(held.max())
+            out[f"{inner.label}: hand error median after reaching [m]"] = float(np.median(held))
+    return out
+
+
+def _run_one(bound, args):
+    from cbdsl.scheduler import Scheduler, SchedulerSettings
+    from cbdsl.sim import KinematicBackend, PymunkBackend
+    from cbdsl.sim.adapter import spec_from
+
+    spec = spec_from(bound.robot_model, bound.world_model, seed=args.seed)
+    backend = (PymunkBackend if args.backend == "pymunk" else KinematicBackend)(spec)
+    settings = SchedulerSettings(max_time=args.max_time, period=args.period)
+    return Scheduler(bound, backend, settings).run(seed=args.seed)
+
+
+def _summary(bound, log, label: str) -> dict:
+    import numpy as np
+
+    from cbdsl.report.writers import summary
+
+    q = log.q_history()
+    extra: dict[str, object] = {"label": label, "robot": bound.robot, "world": bound.world}
+    if len(q) and bound.actuation.base is not None:
+        extra["base_path_length_m"] = float(np.linalg.norm(np.diff(q[:, :2], axis=0), axis=1).sum())
+        extra["base_final"] = [round(float(v), 4) for v in q[-1, :3]]
+    extra.update(_hand_errors(bound, log))
+    return summary(log, extra)
+
+
+def run(args: argparse.Namespace) -> int:
+    from cbdsl.binding.binder import bind
+    from cbdsl.composition.tree import Mode
+    from cbdsl.errors import CbdslIOError
+    from cbdsl.report.writers import write_run
+    from cbdsl.syntax import parse_policy
+
+    try:
+        text = Path(args.policy).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise CbdslIOError(f"cannot read {args.policy}: {exc.strerror or exc}") from None
+    mode = Mode(args.subject_to) if args.subject_to else None
+    policy = parse_policy(text, file=args.policy)
+    runs = {"with composition": bind(policy, mode=mode)}
+    for expr in args.compare:
+        alt = replace_main(text, policy, expr)
+        runs[f"main = {expr}"] = bind(parse_policy(alt, file=args.policy), mode=mode)
+    logs, summaries = {}, []
+    for k, (label, bound) in enumerate(runs.items()):
+        log = _run_one(bound, args)
+        logs[label] = log
+        s = _summary(bound, log, label)
+        summaries.append(s)
+        if args.out is not None:
+            folder = args.out if k == 0 else args.out / f"compare{k}"
+            write_run(
+                log,
+                folder,
+                extra={
+                    key: v
+                    for key, v in s.items()
+                    if key not in ("outcome", "reason", "duration_s", "ticks", "events")
+                },
+            )
+    first = next(iter(runs.values()))
+    if args.plot is not None:
+        from cbdsl.report.plots import plot_runs
+
+        robot = first.robot_model
+        plot_runs(
+            first.world_model,
+            logs,
+            args.plot,
+            base_height=robot.base.height if robot.base else 0.0,
+            footprint_radius=robot.base.swing_radius if robot.base else None,
+            title=f"{Path(args.policy).name} on {first.robot} in {first.world}",
+        )
+    if args.json:
+        print(json.dumps(summaries, indent=2, ensure_ascii=False))
+    else:
+        for s in summaries:
+            print(
+                f"{s['label']}: {s['outcome']} after {s['duration_s']:.2f} s ({s['ticks']} ticks)"
+            )
+            if s.get("reason"):
+                print(f"  reason: {s['reason']}")
+            for key, value in s.items():
+                if key.endswith("[m]") or key in ("base_final", "base_path_length_m"):
+                    print(f"  {key}: {value if not isinstance(value, float) else round(value, 4)}")
+        if args.plot is not None:
+            print(f"plot: {args.plot}")
+    sys.stdout.flush()
+    return 0 if all(s["outcome"] != "failed" for s in summaries) else 1

@@ -1,0 +1,63 @@
+"""``cbdsl run``: a policy on the simulator, its files, its plot and its comparison run."""
+
+from __future__ import annotations
+
+import json
+
+from cbdsl.cli.app import main
+from cbdsl.cli.cmd_run import replace_main
+from cbdsl.syntax import parse_policy
+
+
+def test_replace_main_keeps_the_header_and_definitions() -> None:
+    text = "robot r\nworld w\nf = G^<Gripper>φ(open)\nmain = f\n  → f\n# end\n"
+    out = replace_main(text, parse_policy(text), "H^<Base>φ(B)")
+    assert out == "robot r\nworld w\nf = G^<Gripper>φ(open)\nmain = H^<Base>φ(B)\n# end\n"
+
+
+def test_run_writes_logs_and_a_plot(tmp_path, capsys) -> None:
+    policy = tmp_path / "p.cb"
+    policy.write_text(
+        "robot pioneer2_edubot\nworld experiment1\nmain = H^<Base>φ(B) ◁ H^<Manip>φ(line)\n",
+        encoding="utf-8",
+    )
+    code = main(
+        [
+            "run",
+            str(policy),
+            "--backend",
+            "kinematic",
+            "--max-time",
+            "1.0",
+            "--out",
+            str(tmp_path / "out"),
+            "--plot",
+            str(tmp_path / "fig.png"),
+            "--compare",
+            "H^<Base>φ(B)",
+            "--json",
+        ]
+    )
+    assert code == 0
+    summaries = json.loads(capsys.readouterr().out)
+    assert [s["label"] for s in summaries] == ["with composition", "main = H^<Base>φ(B)"]
+    assert all(s["ticks"] >= 20 for s in summaries)
+    assert summaries[0]["base_path_length_m"] > 0.05
+    for folder in (tmp_path / "out", tmp_path / "out" / "compare1"):
+        assert {p.name for p in folder.iterdir()} >= {
+            "trajectory.csv",
+            "events.jsonl",
+            "summary.json",
+        }
+    png = (tmp_path / "fig.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_run_reports_a_bad_policy_without_a_traceback(tmp_path, capsys) -> None:
+    policy = tmp_path / "bad.cb"
+    policy.write_text(
+        "robot pioneer2_edubot\nworld experiment1\nmain = H^<Arm>φ(B)\n", encoding="utf-8"
+    )
+    assert main(["run", str(policy)]) == 1
+    err = capsys.readouterr().err
+    assert "bad.cb:3:11: error: unknown resource 'Arm'" in err and "Traceback" not in err
