@@ -54,6 +54,7 @@ import hashlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -102,6 +103,10 @@ PARALLEL_MIN = 1 << 18
 
 #: Cells per batch of link kinematics during a build (keeps the float64 buffer small).
 _BUILD_CHUNK = 1 << 16
+
+#: Version of the fixed obstacle cells stored beside a table; bump it when the
+#: marking changes what they hold.
+_FIXED_FORMAT = 1
 
 _CARTESIAN = (PointTarget, LineTarget, BoxTarget, SphereTarget)
 
@@ -168,20 +173,23 @@ def _reach_factors(chain: ArmChain, grid: GridSpec) -> np.ndarray:
 def point_depths(chain: ArmChain) -> np.ndarray:
     """How many leading joints each chain point's position depends on.
 
-    A point ``offset`` away in joint j's moved frame moves with joints 0…j; at
-    ``offset`` 0 it is joint j's origin, which joint j's own rotation leaves in
-    place, so it moves with joints 0…j−1 only. A point on the arm's base
-    (``point_joint`` −1) moves with none.
+    A point ``offset`` away in joint j's moved frame moves with joints 0…j,
+    unless joint j is revolute and the offset lies on its axis: then joint j's
+    rotation leaves it in place, and it is the point ``translation[j] +
+    rotation[j]·offset`` of joint j−1's frame, and so on down the chain. A point
+    on the arm's base moves with no joint. ("In place" up to rounding, ~1e-16 m.)
     """
     depth = []
     for m in range(chain.n_points):
         j = int(chain.point_joint[m])
-        if j < 0:
-            depth.append(0)
-        elif chain.prismatic[j] or np.any(chain.point_offset[m] != 0.0):
-            depth.append(j + 1)
-        else:
-            depth.append(j)
+        offset = np.asarray(chain.point_offset[m], dtype=float)
+        while j >= 0 and not chain.prismatic[j]:
+            off_axis = np.linalg.norm(np.cross(offset, chain.axis[j]))
+            if off_axis > 1e-12 * max(1.0, float(np.linalg.norm(offset))):
+                break
+            offset = chain.translation[j] + chain.rotation[j] @ offset
+            j -= 1
+        depth.append(j + 1)
     return np.array(depth, dtype=np.int64)
 
 
@@ -222,8 +230,23 @@ class ArmMasks(NamedTuple):
 class ArmLookup:
     """Lookup tables of one robot's arm over one joint grid (see the module docstring).
 
-    Build with :meth:`build`. Cells are numbered in C order of ``grid.cells``;
-    the per-cell arrays are read-only (memory-mapped when loaded from the cache).
+    Build with :meth:`build`. Cells are numbered in C order of ``grid.cells``
+    (:meth:`flat_index`); the per-cell arrays are read-only, memory-mapped when
+    loaded from the cache:
+
+    * ``point_table`` (n_points, N, 3) float32 [m, manip-base frame]: point m
+      (``point_names[m]``) at every cell centre; :attr:`points` is the (N,
+      n_points, 3) view, :attr:`ee_positions` the end effector's row;
+    * ``ee_voxel`` (N,) int32: the end effector's flat voxel index, −1 outside;
+    * ``cell_reach`` (N,) float32: ``r_cell`` [m].
+
+    Per link: ``link_pairs`` (L, 2) point indices, ``link_radii`` [m],
+    ``base_links`` (exempt from base-body collisions), and per point
+    ``point_depths`` (:func:`point_depths`). ``mount`` is ``T_base_manip``,
+    ``base`` the robot's base (its body is an obstacle for the arm). ``key`` is
+    the cache key; ``loaded`` says whether the tables came from the disk cache,
+    ``cached`` whether the cache is used (under ``cache_root``, or
+    :func:`~cbdsl.paths.cache_dir` when ``None``).
     """
 
     robot_name: str
@@ -243,6 +266,7 @@ class ArmLookup:
     key: str
     loaded: bool
     cached: bool
+    cache_root: Path | None
     _memo: dict = field(default_factory=dict, repr=False)
 
     # -- building ------------------------------------------------------------------
@@ -254,13 +278,16 @@ class ArmLookup:
         grid: GridSpec | None = None,
         voxel_grid: VoxelGrid | None = None,
         *,
-        cache: bool = True,
+        cache: bool | str | Path = True,
     ) -> ArmLookup:
         """The tables for ``robot``'s arm over ``grid`` (default: the Manip resource's grid).
 
         ``voxel_grid`` defaults to the 96³ × 10 mm cube. With ``cache`` the tables
-        are loaded from the disk cache when there, and stored there when computed.
+        are loaded from the disk cache when there, and stored there when computed:
+        ``True`` for :func:`cbdsl.paths.cache_dir`, a folder for another cache,
+        ``False`` for none.
         """
+        root = None if isinstance(cache, bool) else Path(cache)
         grid = grid if grid is not None else robot.manip.grid_spec()
         voxel_grid = voxel_grid or VoxelGrid()
         chain, ee_point = arm_chain(robot)
@@ -274,12 +301,14 @@ class ArmLookup:
             "ee_voxel": (np.dtype(np.int32), (n,)),
             "cell_reach": (np.dtype(np.float32), (n,)),
         }
-        arrays = load_tables(key, spec) if cache else None
+        use_cache = cache is not False
+        arrays = load_tables(key, spec, root) if use_cache else None
         loaded = arrays is not None
         if arrays is None:
             arrays = _compute(chain, ee_point, grid, voxel_grid)
-            if cache:
-                save_tables(key, arrays, {"robot": robot.name, "cells": list(grid.cells)})
+            if use_cache:
+                meta = {"robot": robot.name, "cells": list(grid.cells)}
+                save_tables(key, arrays, meta, root)
         for array in arrays.values():
             if array.flags.writeable:
                 array.flags.writeable = False
@@ -303,7 +332,8 @@ class ArmLookup:
             cell_reach=arrays["cell_reach"],
             key=key,
             loaded=loaded,
-            cached=cache,
+            cached=use_cache,
+            cache_root=root,
         )
 
     # -- shape and access ------------------------------------------------------------
@@ -477,10 +507,11 @@ class ArmLookup:
         the disk cache; read-only, the grid's shape.
         """
         key = ("fixed", float(floor), float(ceiling), bool(self_collision))
-        name = "fixed-" + hashlib.sha256(repr(key).encode()).hexdigest()[:16]
+        version = (_FIXED_FORMAT, tuple(self.link_radii.tolist()), *key)
+        name = "fixed-" + hashlib.sha256(repr(version).encode()).hexdigest()[:16]
         hit = self._memo.get(key)
         if hit is None and self.cached:
-            hit = load_derived(self.key, name, np.dtype(bool), self.shape)
+            hit = load_derived(self.key, name, np.dtype(bool), self.shape, self.cache_root)
         if hit is not None:
             hit.flags.writeable = False
             self._memo[key] = hit
@@ -508,7 +539,7 @@ class ArmLookup:
         out.flags.writeable = False
         self._memo[key] = out
         if self.cached:
-            save_derived(self.key, name, out)
+            save_derived(self.key, name, out, self.cache_root)
         return out
 
     def _reach_ball(self) -> np.ndarray:

@@ -108,21 +108,26 @@ def table_key(
     return h.hexdigest()
 
 
-def table_folder(key: str) -> Path | None:
-    """Where the table with ``key`` lives, or ``None`` when there is no usable cache folder."""
+def table_folder(key: str, root: Path | None = None) -> Path | None:
+    """Where the table with ``key`` lives under ``root`` (default :func:`~cbdsl.paths.cache_dir`).
+
+    ``None`` when there is no usable cache folder.
+    """
     try:
-        return cache_dir() / "armlut" / key
+        return (Path(root) if root is not None else cache_dir()) / "armlut" / key
     except (OSError, CbdslIOError):
         return None
 
 
-def load_tables(key: str, spec: ArraySpec) -> dict[str, np.ndarray] | None:
+def load_tables(
+    key: str, spec: ArraySpec, root: Path | None = None
+) -> dict[str, np.ndarray] | None:
     """The stored arrays of table ``key`` (read-only, memory-mapped), or ``None``.
 
     ``None`` when nothing is stored, or what is stored does not match the key or
     ``spec`` (each array's dtype and shape).
     """
-    folder = table_folder(key)
+    folder = table_folder(key, root)
     if folder is None or not (folder / "meta.json").is_file():
         return None
     try:
@@ -140,9 +145,14 @@ def load_tables(key: str, spec: ArraySpec) -> dict[str, np.ndarray] | None:
         return None
 
 
-def save_tables(key: str, arrays: Mapping[str, np.ndarray], meta: Mapping[str, object]) -> bool:
+def save_tables(
+    key: str,
+    arrays: Mapping[str, np.ndarray],
+    meta: Mapping[str, object],
+    root: Path | None = None,
+) -> bool:
     """Store ``arrays`` as table ``key``; ``False`` when the cache cannot be written."""
-    folder = table_folder(key)
+    folder = table_folder(key, root)
     if folder is None:
         return False
     tmp = folder.parent / f".{key}.{os.getpid()}.{secrets.token_hex(4)}"
@@ -164,9 +174,11 @@ def save_tables(key: str, arrays: Mapping[str, np.ndarray], meta: Mapping[str, o
                 shutil.rmtree(tmp)
 
 
-def load_derived(key: str, name: str, dtype: np.dtype, shape: tuple[int, ...]) -> np.ndarray | None:
+def load_derived(
+    key: str, name: str, dtype: np.dtype, shape: tuple[int, ...], root: Path | None = None
+) -> np.ndarray | None:
     """The array ``name`` stored beside table ``key``, or ``None`` (absent or mismatched)."""
-    folder = table_folder(key)
+    folder = table_folder(key, root)
     if folder is None:
         return None
     try:
@@ -176,9 +188,9 @@ def load_derived(key: str, name: str, dtype: np.dtype, shape: tuple[int, ...]) -
     return array if array.dtype == dtype and array.shape == shape else None
 
 
-def save_derived(key: str, name: str, array: np.ndarray) -> bool:
+def save_derived(key: str, name: str, array: np.ndarray, root: Path | None = None) -> bool:
     """Store ``array`` as ``name`` beside table ``key`` (which must be stored already)."""
-    folder = table_folder(key)
+    folder = table_folder(key, root)
     if folder is None or not (folder / "meta.json").is_file():
         return False
     tmp = folder / f".{name}.{os.getpid()}.{secrets.token_hex(4)}.npy"
