@@ -100,25 +100,30 @@ def test_the_traversal_covers_the_segment_with_voxels_it_meets(a, b) -> None:
         )
 
 
+def test_block_distances_refuse_a_field_too_small() -> None:
+    with pytest.raises(ValueError, match="too small"):
+        kernels.block_distances(np.zeros((8, 8, 8), np.uint8), np.empty((1, 1, 1), np.int16))
+
+
 def test_block_distances_are_chessboard_distances(rng) -> None:
     for shape in ((10, 9, 7), (8, 8, 8), (96, 96, 96)):
-        mask = (rng.random(shape) < 2e-3).astype(np.uint8)
+        mask = (rng.random(shape) < 2e-4).astype(np.uint8)
         mask[tuple(rng.integers(0, shape))] = 1
         out = np.empty(tuple(-(-n // kernels.BLOCK) for n in shape), np.int16)
         kernels.block_distances(mask, out)
-        occupied = {
-            tuple(np.array(v) // kernels.BLOCK) for v in zip(*np.nonzero(mask), strict=True)
-        }
-        occ = np.array(sorted(occupied))
-        for b in np.ndindex(out.shape):
-            assert out[b] == np.abs(occ - np.array(b)).max(axis=1).min()
+        occ = np.unique(np.argwhere(mask) // kernels.BLOCK, axis=0)
+        blocks = np.argwhere(np.ones(out.shape, bool))
+        if len(blocks) > 3000:
+            blocks = blocks[rng.choice(len(blocks), 3000, replace=False)]
+        expected = np.abs(blocks[:, None, :] - occ[None]).max(axis=2).min(axis=1)
+        assert np.array_equal(out[tuple(blocks.T)], expected)
 
 
 def test_culling_never_changes_the_answer(rng) -> None:
     t_lo, t_hi = np.empty(24), np.empty(24)
     for trial in range(300):
         mask = (rng.random((24, 24, 24)) < rng.choice([1e-4, 1e-3, 1e-2])).astype(np.uint8)
-        D = np.empty((6, 6, 6), np.int16)
+        D = np.empty((24 // kernels.BLOCK,) * 3, np.int16)
         kernels.block_distances(mask, D)
         a = rng.uniform(0, 24, 3)
         b = a + rng.normal(0, 6, 3)

@@ -14,6 +14,7 @@ __all__ = ["SUITES", "machine_summary", "run_suites"]
 SUITES: tuple[str, ...] = (
     "cbdsl.bench.robot",
     "cbdsl.bench.worlds",
+    "cbdsl.bench.armlut",
 )
 
 

@@ -447,18 +447,21 @@ class ArmLookup:
         Links are tested shallow to deep, and cells already marked are skipped.
         """
         occupied = [bool(masks[m].any()) for m in range(masks.shape[0])]
+        used = [m for m in set(which.tolist()) if m >= 0 and occupied[m]]
+        if not used:
+            return
         u8 = np.ascontiguousarray(masks).view(np.uint8)
-        blocks: dict[int, np.ndarray] = {}
+        # one distance field for all masks: that of their union bounds each one's
+        union = u8[used[0]] if len(used) == 1 else np.bitwise_or.reduce(u8[used], axis=0)
+        shape = tuple(-(-n // kernels.BLOCK) for n in self.voxel_grid.cells)
+        blocks = np.empty(shape, dtype=np.int16)
+        kernels.block_distances(np.ascontiguousarray(union), blocks)
         origin = self.voxel_grid.lower
         size = float(self.voxel_grid.cell_size)
         for link in np.argsort(self.link_depths, kind="stable"):
             m = int(which[link])
             if m < 0 or not occupied[m]:
                 continue
-            if m not in blocks:
-                shape = tuple(-(-n // kernels.BLOCK) for n in self.voxel_grid.cells)
-                blocks[m] = np.empty(shape, dtype=np.int16)
-                kernels.block_distances(u8[m], blocks[m])
             prefixes = math.prod(self.shape[: self.link_depths[link]])
             view = out.reshape(prefixes, self.size // prefixes)
             skip = view.all(axis=1)
@@ -475,7 +478,7 @@ class ArmLookup:
                 anchor,
                 self._link_lengths()[link] / size,
                 u8[m],
-                blocks[m],
+                blocks,
                 origin,
                 size,
                 self.size // prefixes,

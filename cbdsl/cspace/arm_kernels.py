@@ -16,7 +16,7 @@ C order of the grid's shape (the last joint varies fastest), as
   which cells have a link that passes an occupied voxel. Every link segment is
   clipped to the voxel cube and traversed exactly, voxel by voxel
   (Amanatides–Woo 3-D DDA, :func:`_segment_hits`), but only where an occupied
-  voxel is near: a coarse chessboard distance field over blocks of 4³ voxels
+  voxel is near: a coarse chessboard distance field over blocks of 2³ voxels
   drops groups of cells whose link cannot reach any occupied block (a group
   shares one end of the link) and, by bisection, pieces of a segment that
   cannot.
@@ -117,7 +117,7 @@ def cell_reach(ee, cells, factor, out):  # pragma: no cover - numba
 
 
 #: Edge of the coarse blocks of :func:`block_distances` [voxels].
-BLOCK = 4
+BLOCK = 2
 
 #: "Far": the block distance of a mask without occupied voxels.
 _FAR_BLOCKS = 30000
@@ -136,6 +136,8 @@ def block_distances(mask, out):  # pragma: no cover - numba
     """
     n0, n1, n2 = mask.shape
     m0, m1, m2 = out.shape
+    if m0 * BLOCK < n0 or m1 * BLOCK < n1 or m2 * BLOCK < n2:
+        raise ValueError("block_distances: out is too small for the mask")
     out[:] = _FAR_BLOCKS
     for i in range(n0):
         for j in range(n1):
