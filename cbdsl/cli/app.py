@@ -23,6 +23,7 @@ __all__ = ["COMMAND_MODULES", "build_parser", "main"]
 COMMAND_MODULES: tuple[str, ...] = (
     "cbdsl.cli.cmd_robot",
     "cbdsl.cli.cmd_world",
+    "cbdsl.cli.cmd_armlut",
     "cbdsl.cli.cmd_bench",
 )
 
