@@ -254,3 +254,9 @@ def test_obstacle_cells_takes_one_mask_or_one_per_link(lookup, rng) -> None:
 def test_bad_obstacle_masks_are_parameter_errors(lookup, voxels, link_masks, message) -> None:
     with pytest.raises(ParameterError, match=message):
         lookup.obstacle_cells(voxels, link_masks=link_masks)
+
+
+@pytest.mark.parametrize("pose", [(1.0, 2.0), (1.0, math.nan, 0.0)])
+def test_a_bad_base_pose_is_a_parameter_error(lookup, pose) -> None:
+    with pytest.raises(ParameterError, match="a base pose is three finite numbers"):
+        lookup.world_obstacle_cells(world_of(), pose)

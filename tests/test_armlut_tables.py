@@ -18,6 +18,7 @@ from cbdsl.errors import ParameterError
 from cbdsl.fields.grid import GridSpec
 from cbdsl.paths import data_dir
 from cbdsl.robot import RobotModel, load_robot
+from cbdsl.world import load_world
 
 COARSE = GridSpec(cells=(8, 4, 4, 4, 2), lower=(0.0,) * 5, upper=(math.pi,) * 5)
 
@@ -140,6 +141,21 @@ def test_an_end_effector_off_the_links_is_added_to_the_chain(tmp_path: Path, rng
         assert np.allclose(lookup.ee_positions[lookup.flat_index(cell)], ee, atol=1e-6)
 
 
+def test_an_arm_without_link_capsules_meets_nothing(tmp_path: Path) -> None:
+    src = data_dir("robots")
+    shutil.copy(src / "pioneer2_edubot.urdf", tmp_path / "pioneer2_edubot.urdf")
+    text = (src / "pioneer2_edubot.toml").read_text(encoding="utf-8")
+    cut = text.index("[[resources.Manip.links]]")
+    text = text[:cut] + text[text.index("[resources.Gripper]") :]
+    (tmp_path / "bare.toml").write_text(text, encoding="utf-8")
+    robot = RobotModel.from_file(tmp_path / "bare.toml")
+    lookup = ArmLookup.build(robot, COARSE, cache=False)
+    assert lookup.point_names == ("ee",) and len(lookup.link_pairs) == 0
+    world = load_world("experiment2")
+    assert not lookup.world_obstacle_cells(world, (8.0, 7.5, 0.0)).any()
+    assert lookup.goal_cells(world.target("release"), (8.0, 7.5, 0.0)).any()
+
+
 def test_bad_grids_are_parameter_errors(robot) -> None:
     with pytest.raises(ParameterError, match="4 dimensions but the arm has 5 joints"):
         ArmLookup.build(
@@ -148,6 +164,10 @@ def test_bad_grids_are_parameter_errors(robot) -> None:
     wide = GridSpec(cells=(2, 2, 2, 2, 2), lower=(0.0,) * 5, upper=(7.0,) * 5)
     with pytest.raises(ParameterError, match="wider than 180°"):
         ArmLookup.build(robot, wide, cache=False)
+    huge = GridSpec(cells=(64,) * 5, lower=(0.0,) * 5, upper=(1.0,) * 5)
+    with pytest.raises(ParameterError, match=r"would take 80\.0 GiB \(at most 2 GiB\)") as info:
+        ArmLookup.build(robot, huge, cache=False)
+    assert info.value.diagnostics[0].hint == "use fewer cells per joint"
 
 
 def test_the_table_is_compact_and_read_only(lookup) -> None:

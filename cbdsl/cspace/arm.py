@@ -84,6 +84,7 @@ from cbdsl.world.world import World
 __all__ = [
     "ArmLookup",
     "ArmMasks",
+    "MAX_TABLE_BYTES",
     "PARALLEL_MIN",
     "REACH_SLACK",
     "arm_chain",
@@ -100,6 +101,9 @@ REACH_SLACK = 1e-6
 #: one core is faster: on a shared two-core machine, waking the second thread
 #: cost up to 8 ms in our measurements.
 PARALLEL_MIN = 1 << 18
+
+#: The largest tables :meth:`ArmLookup.build` makes [bytes] (the thesis grid's take 80 MiB).
+MAX_TABLE_BYTES = 2 << 30
 
 #: Cells per batch of link kinematics during a build (keeps the float64 buffer small).
 _BUILD_CHUNK = 1 << 16
@@ -296,6 +300,13 @@ class ArmLookup:
         radii = np.asarray(robot.link_radii, dtype=np.float64)
         key = table_key(robot, chain, pairs, radii, ee_point, grid, voxel_grid.model_dump_json())
         n, p = grid.size, chain.n_points
+        table_bytes = n * (12 * p + 8)
+        if table_bytes > MAX_TABLE_BYTES:
+            raise ParameterError(
+                f"the arm's lookup tables over {' × '.join(map(str, grid.cells))} cells would "
+                f"take {table_bytes / 2**30:.1f} GiB (at most {MAX_TABLE_BYTES / 2**30:g} GiB)",
+                hint="use fewer cells per joint",
+            )
         spec = {
             "point_table": (np.dtype(np.float32), (p, n, 3)),
             "ee_voxel": (np.dtype(np.int32), (n,)),
@@ -519,6 +530,11 @@ class ArmLookup:
             hit.flags.writeable = False
             self._memo[key] = hit
             return hit
+        if len(self.link_pairs) == 0:  # an arm without link capsules meets nothing
+            out = np.zeros(self.shape, dtype=bool)
+            out.flags.writeable = False
+            self._memo[key] = out
+            return out
         fixed = FixedVoxels(
             self.voxel_grid,
             self.mount,
@@ -579,6 +595,8 @@ class ArmLookup:
             fixed = self.fixed_obstacle_cells(-math.inf, math.inf, self_collision=self_collision)
         out = fixed.reshape(-1).copy()
         radii, group = self._radius_groups()
+        if not radii:
+            return out.reshape(self.shape)
         masks = world_masks(world, base_pose, self.mount, self.voxel_grid, radii, bounds=bounds)
         ball = self._reach_ball()
         for mask in masks:
