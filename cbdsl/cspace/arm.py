@@ -106,7 +106,7 @@ PARALLEL_MIN = 1 << 18
 MAX_TABLE_BYTES = 2 << 30
 
 #: Cells per batch of link kinematics during a build (keeps the float64 buffer small).
-_BUILD_CHUNK = 1 << 16
+_BUILD_CHUNK = 1 << 18
 
 #: Version of the fixed obstacle cells stored beside a table; bump it when the
 #: marking changes what they hold.
@@ -778,14 +778,15 @@ def _compute(
         m = min(chunk, n - start)
         kernels.cell_centres(start, lower, spacing, cells, q[:m])
         chain.points(q[:m], out=buf[:m])
-        table[:, start : start + m] = buf[:m].transpose(1, 0, 2)
-        kernels.voxel_indices(
+        kernels.store_points(
             buf[:m],
+            start,
+            table,
             ee_point,
             v_origin,
             float(voxel_grid.cell_size),
             v_cells,
-            ee_voxel[start : start + m],
+            ee_voxel,
         )
     reach = np.empty(n, dtype=np.float32)
     kernels.cell_reach(table[ee_point], cells, _reach_factors(chain, grid), reach)

@@ -7,8 +7,9 @@ C order of the grid's shape (the last joint varies fastest), as
 
 * :func:`cell_centres`: joint configurations at the centres of a run of cells,
   with :class:`~cbdsl.fields.grid.GridSpec`'s formula ``lower + (i + ½)·h``.
-* :func:`voxel_indices`: each configuration's end-effector voxel (flat index
-  into the voxel grid, −1 outside it).
+* :func:`store_points`: a batch of link points stored point-major as float32,
+  with each configuration's end-effector voxel (flat index into the voxel
+  grid, −1 outside it).
 * :func:`cell_reach`: ``r_cell``, how far the end effector can move within half
   a cell, from the end effector at neighbouring cell centres (see
   :mod:`cbdsl.cspace.arm` for why that bound is exact).
@@ -51,10 +52,10 @@ __all__ = [
     "ee_within",
     "link_hits",
     "link_hits_parallel",
-    "voxel_indices",
+    "store_points",
 ]
 
-#: Cells per unit of parallel work (dynamic scheduling).
+#: Groups of cells per unit of parallel work.
 CHUNK_CELLS = 256
 
 
@@ -71,13 +72,20 @@ def cell_centres(start, lower, spacing, cells, out):  # pragma: no cover - numba
 
 
 @njit(cache=True, nogil=True)
-def voxel_indices(points, ee, origin, size, cells, out):  # pragma: no cover - numba
-    """Flat voxel index of point ``ee`` of each configuration (−1 outside the grid).
+def store_points(points, start, table, ee, origin, size, cells, ee_voxel):  # pragma: no cover
+    """Store a batch of link points point-major as float32, and the end effector's voxel.
 
-    ``points`` (n, n_points, 3) [m, manip-base frame]; voxel ``(i, j, k)`` holds
-    ``origin + size·[i, i+1) × …``, as :meth:`VoxelGrid.voxel_of` computes it.
+    ``points`` (n, n_points, 3) float64 for cells ``start … start + n − 1`` go to
+    ``table[:, start:start + n]`` (n_points, N, 3); ``ee_voxel[start + s]`` is the
+    flat index of the voxel holding point ``ee`` (from the float64 position), −1
+    outside the grid (lower corner ``origin``, voxels of ``size`` [m]), as
+    :meth:`~cbdsl.cspace.voxels.VoxelGrid.voxel_of` computes it.
     """
-    for s in range(points.shape[0]):
+    n, n_points = points.shape[0], points.shape[1]
+    for s in range(n):
+        for m in range(n_points):
+            for a in range(3):
+                table[m, start + s, a] = points[s, m, a]
         flat = 0
         inside = True
         for a in range(3):
@@ -85,7 +93,7 @@ def voxel_indices(points, ee, origin, size, cells, out):  # pragma: no cover - n
             if i < 0 or i >= cells[a]:
                 inside = False
             flat = flat * cells[a] + i
-        out[s] = flat if inside else -1
+        ee_voxel[start + s] = flat if inside else -1
 
 
 @njit(cache=True, parallel=True)
