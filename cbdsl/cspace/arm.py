@@ -29,11 +29,12 @@ segment lies within r of it; x lies in (the closure of) a traversed voxel, whose
 centre is within half a diagonal of x, hence within r + half a diagonal of the
 obstacle, so that voxel is occupied. (Sampling the segment every half voxel
 would not be: a sample can land up to a quarter voxel from x.)
-:func:`arm_masks` splits the obstacles into those fixed in the manipulator-base
-frame (floor, ceiling, the base's own body: :mod:`cbdsl.cspace.arm_voxels`),
-mapped once and memoised, and the world's obstacles and side walls, voxelised and
-mapped at each base pose for the cells not already blocked; poses with nothing
-in reach cost a few voxelisations and no cell tests.
+:meth:`ArmLookup.world_obstacle_cells` (what :func:`arm_masks` calls) splits
+the obstacles into those fixed in the manipulator-base frame (floor, ceiling,
+the base's own body: :mod:`cbdsl.cspace.arm_voxels`), mapped once and memoised,
+and the world's obstacles and side walls, voxelised and mapped at each base
+pose for the cells not already blocked; poses with nothing in reach cost a few
+voxelisations and no cell tests.
 
 **Goals.** A joint cell is a goal when its centre's end effector lies within
 ``tolerance + r_cell`` of the target, so a goal is never lost between cell
