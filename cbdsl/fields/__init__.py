@@ -14,12 +14,12 @@ from cbdsl.fields.settings import RelaxSettings, optimal_omega
 from cbdsl.fields.topology import CellStatus
 
 __all__ = [
-    "MAX_DIMENSIONS",
     "CandidateMove",
     "CellStatus",
     "CompletenessReport",
     "GridSpec",
     "HarmonicField",
+    "MAX_DIMENSIONS",
     "Reachability",
     "RelaxReport",
     "RelaxSettings",

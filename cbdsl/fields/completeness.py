@@ -12,6 +12,12 @@ neighbouring space could find a way out"); it is not stuck if one of its
 ``3ⁿ − 1`` neighbours, diagonals included, is larger. A cell with no larger
 neighbour at all is *stuck*.
 
+A blended field ``B = k·V_D + (1 − k)·V_N`` is compared through its parts:
+the sign of ``B(a) − B(b) = k·ΔV_D + (1 − k)·ΔV_N`` is computed from the two
+differences, so that where the Neumann part is exactly flat (a pocket reached
+only through a goal) the Dirichlet part still orders the cells, even though
+the rounded ``B`` itself would be constant there.
+
 Greedy descent moves to the largest larger axis neighbour (or, at a saddle
 cell, the largest larger neighbour of all). Because every step strictly
 increases ``V``, a descent cannot cycle; :func:`check_completeness` follows it
@@ -23,6 +29,7 @@ as its stopping criterion.
 from __future__ import annotations
 
 import itertools
+import math
 
 import numba as nb
 import numpy as np
@@ -32,7 +39,16 @@ from cbdsl.fields.extended import greater
 from cbdsl.fields.redblack import PARALLEL_MIN_CELLS
 from cbdsl.fields.topology import CellStatus
 
-__all__ = ["CompletenessReport", "check_completeness", "neighbourhood", "stuck_cells"]
+__all__ = [
+    "CompletenessReport",
+    "Parts",
+    "blend_sign",
+    "check_completeness",
+    "delta_phi",
+    "neighbourhood",
+    "pack_parts",
+    "stuck_cells",
+]
 
 _FREE = np.uint8(CellStatus.FREE)
 _GOAL = np.uint8(CellStatus.GOAL)
@@ -75,14 +91,84 @@ def neighbourhood(ndim: int, strides: tuple[int, ...]) -> tuple[np.ndarray, np.n
 
 
 @nb.njit(cache=True, inline="always")
-def _val_gt(M, E, ext, a, b):
-    if ext:
-        return greater(M[a], E[a], M[b], E[b])
-    return M[a] > M[b]
+def _part_diff(M, E, ext, p, a, b):
+    """``V_p(a) − V_p(b)`` of part ``p`` as ``(d, x)`` meaning ``d·2^x``."""
+    ma = M[p, a]
+    mb = M[p, b]
+    if not ext[p]:
+        return ma - mb, 0
+    if ma == 0.0 and mb == 0.0:
+        return 0.0, 0
+    if ma == 0.0:
+        return -mb, E[p, b]
+    if mb == 0.0:
+        return ma, E[p, a]
+    ea = E[p, a]
+    eb = E[p, b]
+    top = max(ea, eb)
+    return math.ldexp(ma, max(ea - top, -1100)) - math.ldexp(mb, max(eb - top, -1100)), top
+
+
+@nb.njit(cache=True, inline="always")
+def _sign(x):
+    return 1 if x > 0.0 else (-1 if x < 0.0 else 0)
 
 
 @nb.njit(cache=True)
-def _best_axis(M, E, ext, bits, strides, c):
+def blend_sign(w1, d1, x1, w2, d2, x2):
+    """The sign of ``w1·d1·2^x1 + w2·d2·2^x2`` (weights ≥ 0), without underflow."""
+    s1 = 0 if w1 == 0.0 else _sign(d1)
+    s2 = 0 if w2 == 0.0 else _sign(d2)
+    if s1 == 0:
+        return s2
+    if s2 == 0 or s1 == s2:
+        return s1
+    top = max(x1, x2)
+    t1 = w1 * math.ldexp(d1, max(x1 - top, -1100))
+    t2 = w2 * math.ldexp(d2, max(x2 - top, -1100))
+    if t1 != 0.0 and t2 != 0.0:
+        return _sign(t1 + t2)
+    l1 = math.log2(w1) + math.log2(abs(d1)) + x1
+    l2 = math.log2(w2) + math.log2(abs(d2)) + x2
+    return s1 if l1 > l2 else (s2 if l2 > l1 else 0)
+
+
+@nb.njit(cache=True, inline="always")
+def _val_gt(M, E, ext, w, nparts, a, b):
+    """``B(a) > B(b)`` for the field ``B = Σ w_p V_p``, exactly in sign."""
+    if nparts == 1:
+        if ext[0]:
+            return greater(M[0, a], E[0, a], M[0, b], E[0, b])
+        return M[0, a] > M[0, b]
+    d1, x1 = _part_diff(M, E, ext, 0, a, b)
+    d2, x2 = _part_diff(M, E, ext, 1, a, b)
+    return blend_sign(w[0], d1, x1, w[1], d2, x2) > 0
+
+
+@nb.njit(cache=True)
+def delta_phi(M, E, ext, w, nparts, c, j):
+    """``φ(j) − φ(c)`` with ``φ = −ln B``, from the parts (no rounding of ``B`` near 1)."""
+    bc = 0.0
+    top = -(1 << 62)
+    for p in range(nparts):
+        if M[p, c] != 0.0:
+            e = E[p, c] if ext[p] else 0
+            top = e if e > top else top
+    if top == -(1 << 62):
+        return math.nan
+    diff = 0.0
+    for p in range(nparts):
+        ec = (E[p, c] if ext[p] else 0) - top
+        ej = (E[p, j] if ext[p] else 0) - top
+        bc += w[p] * math.ldexp(M[p, c], max(ec, -1100))
+        diff += w[p] * (
+            math.ldexp(M[p, j], max(min(ej, 1000), -1100)) - math.ldexp(M[p, c], max(ec, -1100))
+        )
+    return -math.log1p(diff / bc)
+
+
+@nb.njit(cache=True)
+def _best_axis(M, E, ext, w, nparts, bits, strides, c):
     """The largest axis neighbour of ``c`` that is larger than ``c``, or −1."""
     n = strides.size
     m = bits[c]
@@ -92,21 +178,22 @@ def _best_axis(M, E, ext, bits, strides, c):
         for side in range(2):
             if m & (1 << (2 * k + side)):
                 j = c + st if side else c - st
-                if _val_gt(M, E, ext, j, c) and (best < 0 or _val_gt(M, E, ext, j, best)):
+                if _val_gt(M, E, ext, w, nparts, j, c) and (
+                    best < 0 or _val_gt(M, E, ext, w, nparts, j, best)
+                ):
                     best = j
     return best
 
 
 @nb.njit(cache=True)
-def _best_any(M, E, ext, shape, strides, steps, flat, c):
+def _best_any(M, E, ext, w, nparts, shape, strides, steps, flat, c):
     """The largest neighbour (diagonals included) larger than ``c``, or −1."""
     n = shape.size
     best = -1
     for t in range(flat.size):
         ok = True
-        rem = c
         for k in range(n):
-            coord = (rem // strides[k]) % shape[k]
+            coord = (c // strides[k]) % shape[k]
             x = coord + steps[t, k]
             if x < 0 or x >= shape[k]:
                 ok = False
@@ -114,36 +201,37 @@ def _best_any(M, E, ext, shape, strides, steps, flat, c):
         if not ok:
             continue
         j = c + flat[t]
-        if _val_gt(M, E, ext, j, c) and (best < 0 or _val_gt(M, E, ext, j, best)):
+        if _val_gt(M, E, ext, w, nparts, j, c) and (
+            best < 0 or _val_gt(M, E, ext, w, nparts, j, best)
+        ):
             best = j
     return best
 
 
 @nb.njit(cache=True)
-def _any_larger_axis(M, E, ext, bits, strides, c):
+def _any_larger_axis(M, E, ext, w, nparts, bits, strides, c):
     """Whether some axis neighbour of ``c`` is strictly larger (early exit)."""
     n = strides.size
-    uc = np.uint64(c)
-    m = bits[uc]
+    m = bits[c]
     for k in range(n):
-        st = np.uint64(strides[k])
-        if m & (1 << (2 * k)) and _val_gt(M, E, ext, uc - st, uc):
+        st = strides[k]
+        if m & (1 << (2 * k)) and _val_gt(M, E, ext, w, nparts, c - st, c):
             return True
-        if m & (1 << (2 * k + 1)) and _val_gt(M, E, ext, uc + st, uc):
+        if m & (1 << (2 * k + 1)) and _val_gt(M, E, ext, w, nparts, c + st, c):
             return True
     return False
 
 
 @nb.njit(cache=True)
-def _stuck_range(M, E, ext, status, bits, shape, strides, steps, flat, lo, hi):
+def _stuck_range(M, E, ext, w, nparts, status, bits, shape, strides, steps, flat, lo, hi):
     saddles = 0
     stuck = 0
     for c in range(lo, hi):
         if status[c] != _FREE:
             continue
-        if _any_larger_axis(M, E, ext, bits, strides, c):
+        if _any_larger_axis(M, E, ext, w, nparts, bits, strides, c):
             continue
-        if _best_any(M, E, ext, shape, strides, steps, flat, c) >= 0:
+        if _best_any(M, E, ext, w, nparts, shape, strides, steps, flat, c) >= 0:
             saddles += 1
         else:
             stuck += 1
@@ -151,28 +239,33 @@ def _stuck_range(M, E, ext, status, bits, shape, strides, steps, flat, lo, hi):
 
 
 @nb.njit(cache=True, parallel=True)
-def _stuck_parallel(M, E, ext, status, bits, shape, strides, steps, flat, chunks):
+def _stuck_parallel(M, E, ext, w, nparts, status, bits, shape, strides, steps, flat, chunks):
     size = status.size
     saddles = np.zeros(chunks, np.int64)
     stuck = np.zeros(chunks, np.int64)
     for t in nb.prange(chunks):
         lo = size * t // chunks
         hi = size * (t + 1) // chunks
-        a, b = _stuck_range(M, E, ext, status, bits, shape, strides, steps, flat, lo, hi)
+        a, b = _stuck_range(M, E, ext, w, nparts, status, bits, shape, strides, steps, flat, lo, hi)
         saddles[t] = a
         stuck[t] = b
     return saddles.sum(), stuck.sum()
 
 
-def _stuck(M, E, ext, status, bits, shape, strides, steps, flat) -> tuple[int, int]:
+def _stuck(parts: Parts, status, bits, shape, strides, steps, flat) -> tuple[int, int]:
+    M, E, ext, w, nparts = parts
     if status.size >= PARALLEL_MIN_CELLS:
         chunks = 32 * nb.get_num_threads()
-        return _stuck_parallel(M, E, ext, status, bits, shape, strides, steps, flat, chunks)
-    return _stuck_range(M, E, ext, status, bits, shape, strides, steps, flat, 0, status.size)
+        return _stuck_parallel(
+            M, E, ext, w, nparts, status, bits, shape, strides, steps, flat, chunks
+        )
+    return _stuck_range(
+        M, E, ext, w, nparts, status, bits, shape, strides, steps, flat, 0, status.size
+    )
 
 
 @nb.njit(cache=True)
-def _descend(M, E, ext, status, bits, shape, strides, steps, flat):
+def _descend(M, E, ext, w, nparts, status, bits, shape, strides, steps, flat):
     """For every reachable cell: does greedy descent end at a goal? Also the longest descent."""
     size = status.size
     # 0 unknown, 1 ends at a goal, 2 ends stuck; length in steps once known
@@ -197,14 +290,13 @@ def _descend(M, E, ext, status, bits, shape, strides, steps, flat):
                 break
             path[top] = c
             top += 1
-            nxt = _best_axis(M, E, ext, bits, strides, c)
+            nxt = _best_axis(M, E, ext, w, nparts, bits, strides, c)
             if nxt < 0:
-                nxt = _best_any(M, E, ext, shape, strides, steps, flat, c)
+                nxt = _best_any(M, E, ext, w, nparts, shape, strides, steps, flat, c)
             if nxt < 0:
                 end_fate = 2
                 end_len = 0
-                # the stuck cell itself is on the path; it ends there
-                top -= 1
+                top -= 1  # the stuck cell ends its own descent
                 fate[c] = 2
                 length[c] = 0
                 break
@@ -220,34 +312,42 @@ def _descend(M, E, ext, status, bits, shape, strides, steps, flat):
     return all_reach, longest
 
 
-def _arrays(m: np.ndarray, e: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, bool]:
-    if e is None:
-        return m, np.zeros(1, np.int32), False
-    return m, e, True
+#: A field as the kernels see it: ``(M[p, cell], E[p, cell], ext[p], w[p], parts)``.
+Parts = tuple
+
+
+def pack_parts(parts: list[tuple[float, np.ndarray, np.ndarray | None]]) -> Parts:
+    """``[(weight, M, E or None), …]`` (one or two parts) → the kernels' arrays."""
+    nparts = len(parts)
+    M = parts[0][1][None, :] if nparts == 1 else np.stack([p[1] for p in parts])
+    ext = np.array([p[2] is not None for p in parts])
+    if ext.any():
+        E = np.stack([p[2] if p[2] is not None else np.zeros(p[1].size, np.int32) for p in parts])
+    else:
+        E = np.zeros((nparts, 1), np.int32)
+    w = np.array([p[0] for p in parts], dtype=np.float64)
+    return M, E, ext, w, nparts
 
 
 def stuck_cells(
-    m: np.ndarray,
-    e: np.ndarray | None,
+    parts: Parts,
     status: np.ndarray,
     bits: np.ndarray,
     shape: np.ndarray,
     strides: np.ndarray,
 ) -> tuple[int, int]:
-    """``(saddle cells, stuck cells)`` among the reachable cells of ``V = M·2^E``."""
+    """``(saddle cells, stuck cells)`` among the reachable cells of a packed field."""
     steps, flat = neighbourhood(shape.size, tuple(int(s) for s in strides))
-    M, E, ext = _arrays(m, e)
-    saddles, stuck = _stuck(M, E, ext, status, bits, shape, strides, steps, flat)
+    saddles, stuck = _stuck(parts, status, bits, shape, strides, steps, flat)
     return int(saddles), int(stuck)
 
 
 def check_completeness(field: object) -> CompletenessReport:
     """The completeness oracle for a relaxed :class:`~cbdsl.fields.field.HarmonicField`."""
-    m, e, status, geom = field._completeness_inputs()  # type: ignore[attr-defined]
+    parts, status, geom = field._completeness_inputs()  # type: ignore[attr-defined]
     steps, flat = neighbourhood(geom.ndim, geom.grid.strides)
-    M, E, ext = _arrays(m, e)
-    saddles, stuck = _stuck(M, E, ext, status, geom.bits, geom.shape, geom.strides, steps, flat)
-    reaches, longest = _descend(M, E, ext, status, geom.bits, geom.shape, geom.strides, steps, flat)
+    saddles, stuck = _stuck(parts, status, geom.bits, geom.shape, geom.strides, steps, flat)
+    reaches, longest = _descend(*parts, status, geom.bits, geom.shape, geom.strides, steps, flat)
     counts = np.bincount(status, minlength=4)
     return CompletenessReport(
         cells=int(status.size),

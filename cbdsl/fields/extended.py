@@ -34,8 +34,8 @@ def normalise(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def from_log2(log2_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(M, E)`` for ``V = 2^x`` given ``x`` (finite), without forming ``V``."""
     e = np.floor(log2_values).astype(np.int64) + 1
-    m = np.exp2(log2_values - e)  # in [½, 1)
-    return m, e.astype(np.int32)
+    m, k = np.frexp(np.exp2(log2_values - e))  # renormalise where rounding reached 1
+    return m, (e + k).astype(np.int32)
 
 
 def to_float(m: np.ndarray, e: np.ndarray | None) -> np.ndarray:

@@ -36,11 +36,11 @@ from pydantic import BaseModel, ConfigDict
 
 from cbdsl.errors import ParameterError
 from cbdsl.fields import extended
-from cbdsl.fields.completeness import stuck_cells
+from cbdsl.fields.completeness import Parts, delta_phi, pack_parts, stuck_cells
 from cbdsl.fields.grid import GridSpec
 from cbdsl.fields.interpolate import node_gradient, potential_and_gradient
 from cbdsl.fields.memory import check_budget
-from cbdsl.fields.moves import CandidateMove, candidate_moves
+from cbdsl.fields.moves import CandidateMove, candidate_moves, steps
 from cbdsl.fields.relax import (
     Classification,
     Geometry,
@@ -129,6 +129,8 @@ class HarmonicField:
         self._solutions: dict[bool, Solution] = {}
         self._m: np.ndarray | None = None
         self._e: np.ndarray | None = None
+        self._parts: list[tuple[float, np.ndarray, np.ndarray | None]] = []
+        self._packed: Parts | None = None
         self._goals_blocked = 0
 
     # ----------------------------------------------------------------- masks
@@ -148,6 +150,8 @@ class HarmonicField:
         self._cls = Classification(status=status, dist=dist, dmax=dmax, anchored=anch)
         self._m = None
         self._e = None
+        self._parts = []
+        self._packed = None
 
     # ----------------------------------------------------------------- relax
 
@@ -165,6 +169,8 @@ class HarmonicField:
         goals = int(np.count_nonzero(cls.status == CellStatus.GOAL))
         if goals == 0:
             self._m, self._e = np.zeros(cls.status.size), None
+            self._parts = [(1.0, self._m, None)]
+            self._packed = pack_parts(self._parts)
             reason = "the goal set is empty"
             if self._goals_blocked:
                 reason = f"every goal cell ({self._goals_blocked}) lies inside an obstacle"
@@ -200,8 +206,7 @@ class HarmonicField:
                 settled &= sol.settled
             self._blend()
             saddles, stuck = stuck_cells(
-                self._m,
-                self._e,
+                self._packed,
                 cls.status,
                 self._geom.bits,
                 self._geom.shape,
@@ -235,14 +240,18 @@ class HarmonicField:
         return tuple(p for p, w in ((False, k), (True, 1.0 - k)) if w > 0.0)
 
     def _blend(self) -> None:
+        """The field's parts ``[(weight, M, E)]`` and, for display, their rounded sum."""
         k = self.settings.boundary_k
         problems = self._problems()
         if len(problems) == 1:
             sol = self._solutions[problems[0]]
             self._m, self._e = sol.m, sol.e
-            return
-        d, n = self._solutions[False], self._solutions[True]
-        self._m, self._e = extended.blend(k, (d.m, d.e), (n.m, n.e))
+            self._parts = [(1.0, sol.m, sol.e)]
+        else:
+            d, n = self._solutions[False], self._solutions[True]
+            self._m, self._e = extended.blend(k, (d.m, d.e), (n.m, n.e))
+            self._parts = [(k, d.m, d.e), (1.0 - k, n.m, n.e)]
+        self._packed = pack_parts(self._parts)
 
     def _walled_flat(self) -> int:
         """Reachable cells where a pure Neumann field is flat (walled-in components)."""
@@ -256,13 +265,19 @@ class HarmonicField:
         if walled:
             return (
                 f"pure Neumann (boundary_k = 0): {walled} reachable cells lie in regions "
-                "walled in by obstacles, where the Neumann potential is flat at the goal "
-                "value; use boundary_k > 0"
+                "walled in by obstacles (or reaching the grid's edge only through a goal), "
+                "where the Neumann potential is flat at the goal value; use boundary_k > 0"
             )
         if not settled:
             return (
                 f"not settled within max_sweeps = {self.settings.max_sweeps} sweeps "
                 f"(relative residual {residual:.2e} > tol {self.settings.tol:g})"
+            )
+        if stuck and self.settings.boundary_k == 0.0:
+            return (
+                f"pure Neumann (boundary_k = 0): {stuck} reachable cells sit on flat spots "
+                "(a dead end, or a pocket entered through a single cell, has zero Neumann "
+                "gradient); use boundary_k > 0"
             )
         if stuck:
             return f"{stuck} reachable cells have no strictly descending neighbour"
@@ -275,12 +290,10 @@ class HarmonicField:
             raise ParameterError("the field has not been relaxed since its masks were set")
         return self._m, self._e
 
-    def _completeness_inputs(
-        self,
-    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, Geometry]:
-        m, e = self._require()
-        assert self._cls is not None
-        return m, e, self._cls.status, self._geom
+    def _completeness_inputs(self) -> tuple[Parts, np.ndarray, Geometry]:
+        self._require()
+        assert self._cls is not None and self._packed is not None
+        return self._packed, self._cls.status, self._geom
 
     @staticmethod
     def _readonly(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
@@ -309,7 +322,11 @@ class HarmonicField:
 
     @property
     def phi_values(self) -> np.ndarray:
-        """The controller potential ``φ = −ln V`` per cell (``+inf`` at obstacles)."""
+        """The controller potential ``φ = −ln V`` per cell (``+inf`` at obstacles).
+
+        For a blend this is ``−ln`` of the rounded blend; comparisons, moves and
+        gradients use the parts themselves (see :mod:`cbdsl.fields.completeness`).
+        """
         return self._readonly(-self.log_values, self.grid.shape)
 
     @property
@@ -349,11 +366,10 @@ class HarmonicField:
 
     def potential_and_gradient(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``φ(x)`` and ``∇φ(x)`` (see :meth:`potential`), one row of ``x`` per point."""
-        m, e = self._require()
+        self._require()
         pts, single = self._points(x)
         phi, grad = potential_and_gradient(
-            m,
-            e,
+            self._parts,
             self._geom.shape,
             self._geom.strides,
             np.asarray(self.grid.lower),
@@ -381,17 +397,45 @@ class HarmonicField:
         _, grad = self.potential_and_gradient(x)
         return grad
 
+    def deltas(self, cell: tuple[int, ...], diagonal: bool = False) -> dict[tuple[int, ...], float]:
+        """``φ(cell + step) − φ(cell)`` for the axis steps (or all ``3ⁿ − 1``).
+
+        Computed from the field's parts, so the sign is exact even where a blend
+        rounds to a constant. ``+inf`` into obstacles, cut-off cells and off the
+        grid; ``−inf`` out of an obstacle into a free cell.
+        """
+        self._require()
+        assert self._cls is not None and self._packed is not None
+        here = self._cell(cell)
+        status = self._cls.status
+        strides = self.grid.strides
+        c = sum(i * s for i, s in zip(here, strides, strict=True))
+        inside = status[c] in (CellStatus.FREE, CellStatus.GOAL)
+        out = {}
+        for step in steps(self.grid.ndim, diagonal):
+            nb = tuple(i + d for i, d in zip(here, step, strict=True))
+            if any(not 0 <= i < n for i, n in zip(nb, self.grid.cells, strict=True)):
+                out[step] = np.inf
+                continue
+            j = sum(i * s for i, s in zip(nb, strides, strict=True))
+            if status[j] not in (CellStatus.FREE, CellStatus.GOAL):
+                out[step] = np.inf
+            elif not inside:
+                out[step] = -np.inf
+            else:
+                out[step] = float(delta_phi(*self._packed, c, j))
+        return out
+
     def node_gradient(self, cell: tuple[int, ...]) -> np.ndarray:
         """Thesis 4.2.5's central-difference ``∇φ`` at a cell centre (one-sided at walls)."""
-        return node_gradient(np.asarray(self.phi_values), self._cell(cell), self.grid.spacing)
+        return node_gradient(self.deltas(cell), self.grid.spacing)
 
     def candidate_moves(
         self, cell: tuple[int, ...], diagonal: bool = False
     ) -> tuple[CandidateMove, ...]:
         """The moves from ``cell`` to its neighbours with their exact ``Δφ``, best first."""
-        return candidate_moves(
-            np.asarray(self.phi_values), self._cell(cell), self.grid.spacing, diagonal
-        )
+        here = self._cell(cell)
+        return candidate_moves(here, self.deltas(here, diagonal), self.grid.spacing)
 
     def candidate_moves_at(
         self, x: np.ndarray, diagonal: bool = False

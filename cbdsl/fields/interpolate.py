@@ -36,8 +36,10 @@ _LN2 = math.log(2.0)
 
 @nb.njit(cache=True)
 def _interp(M, E, ext, shape, strides, lower, spacing, X):
+    """Per point: ``V(x) = v·2^top`` and ``∇V(x) = g·2^top``; ``v = 0`` off the grid."""
     q, n = X.shape
-    phi = np.empty(q)
+    val = np.zeros(q)
+    top_out = np.zeros(q, np.int64)
     grad = np.zeros((q, n))
     i0 = np.empty(n, np.int64)
     t = np.empty(n)
@@ -55,7 +57,6 @@ def _interp(M, E, ext, shape, strides, lower, spacing, X):
             i0[k] = np.int64(f)
             t[k] = s - f
         if not inside:
-            phi[p] = math.inf
             continue
         top = -(1 << 62)
         for b in range(ncorner):
@@ -76,17 +77,16 @@ def _interp(M, E, ext, shape, strides, lower, spacing, X):
                 cm[b] = 0.0
                 ce[b] = 0
         if top == -(1 << 62):
-            phi[p] = math.inf
             continue
         v = 0.0
         for b in range(ncorner):
             if cm[b] == 0.0:
                 continue
-            val = math.ldexp(cm[b], max(ce[b] - top, -1100))
+            corner = math.ldexp(cm[b], max(ce[b] - top, -1100))
             w = 1.0
             for k in range(n):
                 w *= t[k] if (b >> k) & 1 else 1.0 - t[k]
-            v += w * val
+            v += w * corner
             for k in range(n):
                 dw = 1.0
                 for j in range(n):
@@ -94,55 +94,65 @@ def _interp(M, E, ext, shape, strides, lower, spacing, X):
                         dw *= 1.0 if (b >> j) & 1 else -1.0
                     else:
                         dw *= t[j] if (b >> j) & 1 else 1.0 - t[j]
-                grad[p, k] += dw * val / spacing[k]
-        if v <= 0.0:
-            phi[p] = math.inf
-            for k in range(n):
-                grad[p, k] = 0.0
-            continue
-        phi[p] = -(math.log(v) + top * _LN2)
-        for k in range(n):
-            grad[p, k] = -grad[p, k] / v
-    return phi, grad
+                grad[p, k] += dw * corner / spacing[k]
+        val[p] = v
+        top_out[p] = top
+    return val, top_out, grad
 
 
 def potential_and_gradient(
-    m: np.ndarray,
-    e: np.ndarray | None,
+    parts: list[tuple[float, np.ndarray, np.ndarray | None]],
     shape: np.ndarray,
     strides: np.ndarray,
     lower: np.ndarray,
     spacing: np.ndarray,
     x: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``φ(x)`` and ``∇φ(x)`` for rows of ``x``; ``(inf, 0)`` where ``V(x) = 0`` or off the grid."""
-    E = e if e is not None else np.zeros(1, np.int32)
-    return _interp(m, E, e is not None, shape, strides, lower, spacing, np.ascontiguousarray(x))
+    """``φ(x)`` and ``∇φ(x)`` for rows of ``x``; ``(inf, 0)`` where ``V(x) = 0`` or off the grid.
+
+    ``parts`` is the field as ``[(weight, M, E or None), …]``: the interpolated ``V``
+    is ``Σ weight·V_part(x)``, combined at a common binary scale.
+    """
+    pts = np.ascontiguousarray(x, dtype=np.float64)
+    pieces = []
+    for weight, m, e in parts:
+        E = e if e is not None else np.zeros(1, np.int32)
+        v, top, g = _interp(m, E, e is not None, shape, strides, lower, spacing, pts)
+        pieces.append((weight, v, top, g))
+    low = np.iinfo(np.int64).min
+    top = np.full(pts.shape[0], low)
+    for _, v, t, _ in pieces:
+        top = np.maximum(top, np.where(v > 0, t, low))
+    top = np.where(top == low, 0, top)
+    value = np.zeros(pts.shape[0])
+    grad = np.zeros(pts.shape)
+    for weight, v, t, g in pieces:
+        scale = np.ldexp(weight, np.clip(t - top, -1100, 0))
+        value += scale * v
+        grad += scale[:, None] * g
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phi = np.where(value > 0, -(np.log(value) + top * _LN2), np.inf)
+        grad = np.where(value[:, None] > 0, -grad / value[:, None], 0.0)
+    return phi, grad
 
 
-def node_gradient(phi_nodes: np.ndarray, cell: tuple[int, ...], spacing: np.ndarray) -> np.ndarray:
+def node_gradient(deltas: dict[tuple[int, ...], float], spacing: np.ndarray) -> np.ndarray:
     """Thesis 4.2.5 at a cell centre: ``(φ(i+1) − φ(i−1)) / 2h`` per dimension.
 
-    ``phi_nodes`` is the field's ``φ`` per cell (``+inf`` at obstacles). Next to an
-    obstacle or the boundary the one-sided difference toward the free side is
+    ``deltas`` maps each axis step (``±1`` along one dimension) to the exact
+    ``φ(neighbour) − φ(cell)`` (``+inf`` into an obstacle or off the grid). Next to
+    an obstacle or the boundary the one-sided difference toward the free side is
     used; with obstacles on both sides the component is 0 (no way along it).
     """
-    n = phi_nodes.ndim
-    here = phi_nodes[cell]
+    n = len(spacing)
     out = np.zeros(n)
-    if not math.isfinite(here):
-        return out
     for k in range(n):
-        lo = list(cell)
-        hi = list(cell)
-        lo[k] -= 1
-        hi[k] += 1
-        f_lo = phi_nodes[tuple(lo)] if lo[k] >= 0 else math.inf
-        f_hi = phi_nodes[tuple(hi)] if hi[k] < phi_nodes.shape[k] else math.inf
-        if math.isfinite(f_lo) and math.isfinite(f_hi):
-            out[k] = (f_hi - f_lo) / (2 * spacing[k])
-        elif math.isfinite(f_hi):
-            out[k] = (f_hi - here) / spacing[k]
-        elif math.isfinite(f_lo):
-            out[k] = (here - f_lo) / spacing[k]
+        up = deltas[tuple(1 if j == k else 0 for j in range(n))]
+        down = deltas[tuple(-1 if j == k else 0 for j in range(n))]
+        if math.isfinite(up) and math.isfinite(down):
+            out[k] = (up - down) / (2 * spacing[k])
+        elif math.isfinite(up):
+            out[k] = up / spacing[k]
+        elif math.isfinite(down):
+            out[k] = -down / spacing[k]
     return out

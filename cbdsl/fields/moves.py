@@ -21,7 +21,7 @@ import math
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-__all__ = ["CandidateMove", "candidate_moves"]
+__all__ = ["CandidateMove", "candidate_moves", "steps"]
 
 
 class CandidateMove(BaseModel):
@@ -41,7 +41,8 @@ class CandidateMove(BaseModel):
     slope: float
 
 
-def _steps(ndim: int, diagonal: bool) -> list[tuple[int, ...]]:
+def steps(ndim: int, diagonal: bool) -> list[tuple[int, ...]]:
+    """The axis steps (``2n``), or all ``3ⁿ − 1`` steps with ``diagonal``."""
     if not diagonal:
         out = []
         for k in range(ndim):
@@ -54,29 +55,29 @@ def _steps(ndim: int, diagonal: bool) -> list[tuple[int, ...]]:
 
 
 def candidate_moves(
-    phi_nodes: np.ndarray, cell: tuple[int, ...], spacing: np.ndarray, diagonal: bool = False
+    cell: tuple[int, ...],
+    deltas: dict[tuple[int, ...], float],
+    spacing: np.ndarray,
 ) -> tuple[CandidateMove, ...]:
-    """The moves from ``cell`` (axis moves, or all ``3ⁿ − 1`` with ``diagonal``), best first.
+    """The moves from ``cell``, best first, given ``φ(cell + step) − φ(cell)`` per step.
 
-    ``phi_nodes`` is ``φ`` per cell (``+inf`` where a robot cannot be). Ties in
-    slope are broken by the step, so the order is deterministic.
+    Steps whose change is not finite (into obstacles, cut-off cells, off the grid)
+    are left out. Ties in slope are broken by the change, then the step, so the
+    order is deterministic.
     """
-    here = float(phi_nodes[cell])
-    shape = phi_nodes.shape
     moves = []
-    for step in _steps(phi_nodes.ndim, diagonal):
-        nb = tuple(c + s for c, s in zip(cell, step, strict=True))
-        if any(i < 0 or i >= n for i, n in zip(nb, shape, strict=True)):
-            continue
-        there = float(phi_nodes[nb])
-        if not math.isfinite(there):
+    for step, delta in deltas.items():
+        if not math.isfinite(delta):
             continue
         direction = tuple(float(s * h) for s, h in zip(step, spacing, strict=True))
-        delta = there - here if math.isfinite(here) else -math.inf
         length = math.sqrt(sum(d * d for d in direction))
         moves.append(
             CandidateMove(
-                step=step, direction=direction, cell=nb, delta=delta, slope=delta / length
+                step=step,
+                direction=direction,
+                cell=tuple(c + s for c, s in zip(cell, step, strict=True)),
+                delta=delta,
+                slope=delta / length,
             )
         )
     moves.sort(key=lambda mv: (mv.slope, mv.delta, mv.step))

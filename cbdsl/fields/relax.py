@@ -38,12 +38,12 @@ _GOAL = np.uint8(CellStatus.GOAL)
 _OBSTACLE = np.uint8(CellStatus.OBSTACLE)
 
 __all__ = [
-    "LEVELS_OMEGA",
-    "OMEGA_SCALE",
-    "WIDE_RANGE_BITS",
     "Classification",
     "Geometry",
+    "LEVELS_OMEGA",
+    "OMEGA_SCALE",
     "Solution",
+    "WIDE_RANGE_BITS",
     "corridor_decay",
     "default_omega",
     "max_relative_residual",

@@ -10,14 +10,17 @@ from __future__ import annotations
 
 import math
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from cbdsl.fields.validated import ValidatedModel
 
-__all__ = ["DEFAULT_MEMORY_BUDGET", "RelaxSettings", "optimal_omega"]
+__all__ = ["DEFAULT_MEMORY_BUDGET", "MIN_BLEND_WEIGHT", "RelaxSettings", "optimal_omega"]
 
 #: Arrays of one field may use at most this much memory by default [bytes] (2 GiB).
 DEFAULT_MEMORY_BUDGET = 2 * 1024**3
+
+#: The smallest non-zero Dirichlet weight of a blend.
+MIN_BLEND_WEIGHT = 1e-12
 
 
 class RelaxSettings(ValidatedModel):
@@ -46,6 +49,16 @@ class RelaxSettings(ValidatedModel):
     max_sweeps: int = Field(default=50_000, ge=1, le=10_000_000)
     boundary_k: float = Field(default=1.0, ge=0.0, le=1.0)
     memory_budget: int = Field(default=DEFAULT_MEMORY_BUDGET, gt=0)
+
+    @field_validator("boundary_k")
+    @classmethod
+    def _blend_weight_representable(cls, k: float) -> float:
+        if 0.0 < k < MIN_BLEND_WEIGHT:
+            raise ValueError(
+                f"a Dirichlet weight of {k:g} is below {MIN_BLEND_WEIGHT:g} and indistinguishable "
+                "from 0 in float64; use 0 (pure Neumann) or a larger weight"
+            )
+        return k
 
 
 def optimal_omega(cells: tuple[int, ...]) -> float:

@@ -12,10 +12,11 @@ non-obstacle cells. It marks free cells that no goal can be reached from as
 relaxed) and returns each reachable cell's distance to the nearest goal in
 axis steps, which seeds the initial guess and orders the wide-range relaxation.
 
-:func:`anchored` finds, for the Neumann boundary condition, the reachable cells
-whose component touches the artificial boundary. A component walled in by
-obstacles has no cell held at the obstacle value in the Neumann problem, so its
-exact Neumann potential is flat at the goal value.
+:func:`anchored` finds, for the Neumann boundary condition, the free cells that
+can reach the artificial boundary through free cells. The others — a region
+walled in by obstacles, or a pocket whose only way out is through a goal — see
+no cell held at the obstacle value in the Neumann problem, so their exact
+Neumann potential is flat at the goal value.
 
 Kernels index with unsigned integers: numba then emits no negative-index
 wrap-around code, which otherwise blocks vectorisation and costs a factor of 4.
@@ -149,8 +150,7 @@ def _anchored(status: np.ndarray, bits: np.ndarray, strides: np.ndarray) -> np.n
     queue = np.empty(size, np.int64)
     tail = 0
     for c in range(size):
-        s = status[c]
-        if (s == _GOAL or s == _FREE) and bits[c] != full:  # noqa: SIM109
+        if status[c] == _FREE and bits[c] != full:
             out[c] = True
             queue[tail] = c
             tail += 1
@@ -163,13 +163,13 @@ def _anchored(status: np.ndarray, bits: np.ndarray, strides: np.ndarray) -> np.n
             st = np.uint64(strides[k])
             if m & (1 << (2 * k)):
                 j = c - st
-                if not out[j] and (status[j] == _FREE or status[j] == _GOAL):
+                if not out[j] and status[j] == _FREE:
                     out[j] = True
                     queue[tail] = j
                     tail += 1
             if m & (1 << (2 * k + 1)):
                 j = c + st
-                if not out[j] and (status[j] == _FREE or status[j] == _GOAL):
+                if not out[j] and status[j] == _FREE:
                     out[j] = True
                     queue[tail] = j
                     tail += 1
@@ -177,5 +177,9 @@ def _anchored(status: np.ndarray, bits: np.ndarray, strides: np.ndarray) -> np.n
 
 
 def anchored(status: np.ndarray, bits: np.ndarray, strides: np.ndarray) -> np.ndarray:
-    """Goal and free cells connected to a cell on the grid's edge (flat boolean mask)."""
+    """Free cells joined to a free cell on the grid's edge through free cells (flat mask).
+
+    Goal cells do not join: a pocket whose only way to the edge is through a goal
+    sees nothing but the goal value in the Neumann problem.
+    """
     return _anchored(status, bits, strides)
