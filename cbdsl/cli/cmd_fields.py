@@ -29,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("scenario", nargs="?", choices=_SCENARIOS, help="a standard scenario")
     r.add_argument("--masks", metavar="FILE.npz", help="obstacle and goal masks to relax instead")
     r.add_argument("--omega", type=float, help="SOR factor in (0, 2); default automatic")
-    r.add_argument("--tol", type=float, help="relative residual tolerance (default 1e-6)")
+    r.add_argument("--tol", type=float, help="relative residual tolerance (default 1e-9)")
     r.add_argument("--k", type=float, help="Dirichlet weight of the boundary blend, in [0, 1]")
     r.add_argument("--max-sweeps", type=int, help="bound on the sweeps")
     r.add_argument("--json", action="store_true", help="print one JSON object")

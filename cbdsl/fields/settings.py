@@ -45,7 +45,7 @@ class RelaxSettings(ValidatedModel):
     """
 
     omega: float | None = Field(default=None, gt=0.0, lt=2.0)
-    tol: float = Field(default=1e-6, ge=1e-14, lt=1.0)
+    tol: float = Field(default=1e-9, ge=1e-14, lt=1.0)
     max_sweeps: int = Field(default=50_000, ge=1, le=10_000_000)
     boundary_k: float = Field(default=1.0, ge=0.0, le=1.0)
     memory_budget: int = Field(default=DEFAULT_MEMORY_BUDGET, gt=0)
