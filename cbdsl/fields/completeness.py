@@ -76,6 +76,11 @@ class CompletenessReport(BaseModel):
     longest_descent: int
 
     @property
+    def free(self) -> int:
+        """Free cells, reachable or not."""
+        return self.reachable + self.unreachable
+
+    @property
     def complete(self) -> bool:
         """A goal exists, nothing is stuck, and every descent reaches a goal."""
         return self.goals > 0 and self.stuck == 0 and self.descent_reaches_goal
