@@ -129,13 +129,18 @@ def _bfs(status: np.ndarray, bits: np.ndarray, strides: np.ndarray, dist: np.nda
     return dmax
 
 
+@nb.njit(cache=True)
+def _from_masks(obstacles: np.ndarray, goals: np.ndarray, status: np.ndarray) -> None:
+    for c in range(status.size):
+        status[c] = _OBSTACLE if obstacles[c] else (_GOAL if goals[c] else _FREE)
+
+
 def classify(
     obstacles: np.ndarray, goals: np.ndarray, bits: np.ndarray, strides: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """``(status, dist, dmax)`` for flat boolean masks; an obstacle cell is never a goal."""
-    status = np.full(obstacles.size, _FREE, np.uint8)
-    status[goals] = _GOAL
-    status[obstacles] = _OBSTACLE
+    status = np.empty(obstacles.size, np.uint8)
+    _from_masks(obstacles, goals, status)
     dist = np.empty(obstacles.size, np.int32)
     dmax = _bfs(status, bits, strides, dist)
     return status, dist, int(dmax)
