@@ -228,13 +228,34 @@ def _any_larger_axis(M, E, ext, w, nparts, bits, strides, c):
 
 
 @nb.njit(cache=True)
+def _any_larger_axis_float(V, bits, strides, cc):
+    """:func:`_any_larger_axis` for one float64 part (the common case), unsigned indices."""
+    n = strides.size
+    c = np.uint64(cc)
+    m = bits[c]
+    v = V[c]
+    for k in range(n):
+        st = np.uint64(strides[k])
+        if m & (1 << (2 * k)) and V[c - st] > v:
+            return True
+        if m & (1 << (2 * k + 1)) and V[c + st] > v:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
 def _stuck_range(M, E, ext, w, nparts, status, bits, shape, strides, steps, flat, lo, hi):
     saddles = 0
     stuck = 0
+    plain = nparts == 1 and not ext[0]
+    V = M[0]
     for c in range(lo, hi):
         if status[c] != _FREE:
             continue
-        if _any_larger_axis(M, E, ext, w, nparts, bits, strides, c):
+        if plain:
+            if _any_larger_axis_float(V, bits, strides, c):
+                continue
+        elif _any_larger_axis(M, E, ext, w, nparts, bits, strides, c):
             continue
         if _best_any(M, E, ext, w, nparts, shape, strides, steps, flat, c) >= 0:
             saddles += 1

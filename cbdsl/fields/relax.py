@@ -384,8 +384,31 @@ def default_omega(grid: GridSpec) -> float:
     return 1.0 + OMEGA_SCALE * (optimal_omega(grid.cells) - 1.0)
 
 
+@nb.njit(cache=True, error_model="numpy")
+def _residual_plain(M, cnt, bits, strides, inv, neumann, lo, hi):
+    """:func:`_residual_range` for float64 values: selects, no branches in the sum."""
+    n = strides.size
+    worst = 0.0
+    for cc in range(lo, hi):
+        c = np.uint64(cc)
+        m = bits[c]
+        s = 0.0
+        for k in range(n):
+            st = np.uint64(strides[k])
+            a = M[c - st] if m & (1 << (2 * k)) else 0.0
+            b = M[c + st] if m & (1 << (2 * k + 1)) else 0.0
+            s += a + b
+        k = cnt[c]
+        gs = s / np.float64(k + np.uint8(k == 0)) if neumann else s * inv
+        r = abs(gs - M[c]) / gs if k != 0 else 0.0
+        worst = r if r > worst else worst
+    return worst
+
+
 @nb.njit(cache=True)
 def _residual_range(M, E, ext, cnt, bits, strides, inv, neumann, lo, hi):
+    if not ext:
+        return _residual_plain(M, cnt, bits, strides, inv, neumann, lo, hi)
     n = strides.size
     worst = 0.0
     for cc in range(lo, hi):
