@@ -15,14 +15,9 @@ SUITES: tuple[str, ...] = (
     "cbdsl.bench.syntax",
     "cbdsl.bench.robot",
     "cbdsl.bench.worlds",
-SUITES: tuple[str, ...] = (
-    "cbdsl.bench.syntax",
-    "cbdsl.bench.robot",
-    "cbdsl.bench.worlds",
     "cbdsl.bench.armlut",
     "cbdsl.bench.fields",
     "cbdsl.bench.sim",
-)
 )
 
 

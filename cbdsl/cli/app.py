@@ -24,15 +24,9 @@ COMMAND_MODULES: tuple[str, ...] = (
     "cbdsl.cli.cmd_syntax",
     "cbdsl.cli.cmd_robot",
     "cbdsl.cli.cmd_world",
-COMMAND_MODULES: tuple[str, ...] = (
-    "cbdsl.cli.cmd_syntax",
-    "cbdsl.cli.cmd_robot",
-    "cbdsl.cli.cmd_world",
     "cbdsl.cli.cmd_armlut",
     "cbdsl.cli.cmd_fields",
     "cbdsl.cli.cmd_run",
-    "cbdsl.cli.cmd_bench",
-)
     "cbdsl.cli.cmd_bench",
 )
 
