@@ -18,6 +18,7 @@ SUITES: tuple[str, ...] = (
     "cbdsl.bench.armlut",
     "cbdsl.bench.fields",
     "cbdsl.bench.sim",
+    "cbdsl.bench.composition",
 )
 
 

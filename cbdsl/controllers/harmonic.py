@@ -186,7 +186,6 @@ class HarmonicController(Controller):
     def evaluate(self, obs: Observation) -> Evaluation:
         q = np.asarray(obs.q, dtype=float)
         self.refresh(q)
-        reach = self.field.reachability(q[self.cspace.coords])
         term = self.cspace.terminal(q)
         if term is not None and np.linalg.norm(term.r) <= term.zone:
             return self._near(q, term)
@@ -194,6 +193,7 @@ class HarmonicController(Controller):
             # out of reach from here (the arm's goal cells move with the base): the exact
             # residual still says which way is better; the step monitor fails a stall
             return self._near(q, term)
+        reach = self.field.reachability(q[self.cspace.coords])
         if not reach.reachable:
             zero = np.zeros(self._n)
             return Evaluation(

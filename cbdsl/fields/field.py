@@ -132,6 +132,7 @@ class HarmonicField:
         self._parts: list[tuple[float, np.ndarray, np.ndarray | None]] = []
         self._packed: Parts | None = None
         self._goals_blocked = 0
+        self._any_goal = False
 
     # ----------------------------------------------------------------- masks
 
@@ -148,6 +149,7 @@ class HarmonicField:
         need_anchor = self.settings.boundary_k < 1.0
         anch = anchored(status, self._geom.bits, self._geom.strides) if need_anchor else None
         self._cls = Classification(status=status, dist=dist, dmax=dmax, anchored=anch)
+        self._any_goal = bool(np.any(status == CellStatus.GOAL))
         self._m = None
         self._e = None
         self._parts = []
@@ -458,7 +460,7 @@ class HarmonicField:
     @property
     def has_goals(self) -> bool:
         """Whether the current masks leave any goal cell (a goal inside an obstacle is none)."""
-        return self._cls is not None and bool(np.any(self._cls.status == CellStatus.GOAL))
+        return self._cls is not None and self._any_goal
 
     def reachability(self, x: np.ndarray) -> Reachability:
         """Whether a goal can be reached from ``x``, with the reason when it cannot."""
@@ -471,7 +473,7 @@ class HarmonicField:
             )
         cell = self.grid.cell_of(x)
         st = CellStatus(int(self.status[cell]))
-        if not np.any(self._cls.status == CellStatus.GOAL):
+        if not self._any_goal:
             reason: str | None = "the goal set is empty"
         elif st == CellStatus.OBSTACLE:
             reason = "the configuration is inside an obstacle"

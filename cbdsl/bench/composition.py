@@ -1,0 +1,91 @@
+"""Benchmark suite ``composition``: one scheduler tick of Experiment 1, and the backend's share.
+
+The tick is Experiment 1's composition ``M^<Base,Manip>φ ◁ H^<Base>φ(B, hold=ee) ◁
+H^<Manip>φ(line)`` on the thesis robot, evaluated (every controller, every
+restriction, the uniform saturation and the base command) at the states of a
+real run, with field re-relaxation excluded (the fields are mapped before
+timing starts). The backend's share is one control period of the pymunk
+backend against that tick.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from cbdsl.bench.record import BenchRecord, percentile
+
+__all__ = ["run"]
+
+
+def _setup():
+    from cbdsl.binding.binder import bind_file
+    from cbdsl.paths import data_dir
+    from cbdsl.scheduler import Scheduler, SchedulerSettings
+    from cbdsl.sim import PymunkBackend
+    from cbdsl.sim.adapter import spec_from
+
+    bound = bind_file(data_dir("policies") / "experiment1.cb")
+    backend = PymunkBackend(spec_from(bound.robot_model, bound.world_model))
+    sched = Scheduler(bound, backend, SchedulerSettings(max_time=6.0))
+    log = sched.run(seed=0)
+    return bound, backend, sched, log
+
+
+def run(quick: bool) -> list[BenchRecord]:
+    from cbdsl.composition.tree import evaluate_tree
+    from cbdsl.controllers.controller import Observation
+
+    bound, backend, sched, log = _setup()
+    tree = bound.steps[0].tree
+    states = [t.q for t in log.ticks][20 :: 2 if quick else 1]
+    for c in bound.steps[0].controllers:  # map every field at the first state: no re-relaxation
+        inner = getattr(c, "inner", c)
+        if hasattr(inner, "refresh"):
+            inner.refresh(states[0])
+            inner.cspace.stale = lambda q: False  # type: ignore[method-assign]
+    settings = sched.settings
+    state = backend.reset(0)
+    ticks = []
+    for q in states * (1 if quick else 3):
+        obs = Observation(q=q, time=0.0)
+        t0 = time.perf_counter()
+        result = evaluate_tree(
+            tree,
+            obs,
+            bound.mode,
+            dt=settings.period,
+            tolerance=settings.tolerance,
+            limits=bound.limits,
+            sideslip=bound.actuation.sideslip,
+        )
+        sched.command_for(result, state)
+        ticks.append(time.perf_counter() - t0)
+    periods = []
+    cmd = sched.command_for(result, state)[0]
+    for _ in range(50 if quick else 200):
+        backend.apply(cmd)
+        t0 = time.perf_counter()
+        backend.advance(settings.period)
+        periods.append(time.perf_counter() - t0)
+    tick_med = float(np.median(ticks))
+    return [
+        BenchRecord.compare(
+            "composition.tick.experiment1.median", tick_med * 1e6, "us", target=250
+        ),
+        BenchRecord.compare(
+            "composition.tick.experiment1.p95", percentile(ticks, 95) * 1e6, "us", target=500
+        ),
+        BenchRecord.compare(
+            "composition.backend_share_of_tick",
+            float(np.median(periods)) / (float(np.median(periods)) + tick_med),
+            "fraction",
+            target=0.2,
+            reference="pymunk period alone [us]",
+            reference_value=None,
+        ),
+        BenchRecord.compare(
+            "composition.pymunk_period_50ms", float(np.median(periods)) * 1e6, "us"
+        ),
+    ]
