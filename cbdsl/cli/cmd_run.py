@@ -95,6 +95,9 @@ def _hand_errors(bound, log) -> dict[str, float]:
             held = d[reached[0] :] if len(reached) else d
             out[f"{inner.label}: hand error max after reaching [m]"] = float(held.max())
             out[f"{inner.label}: hand error median after reaching [m]"] = float(np.median(held))
+            out[f"{inner.label}: share of ticks within tolerance after reaching"] = float(
+                np.mean(held <= inner.cspace.tolerance)
+            )
     return out
 
 
@@ -180,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
             if s.get("reason"):
                 print(f"  reason: {s['reason']}")
             for key, value in s.items():
-                if key.endswith("[m]") or key in ("base_final", "base_path_length_m"):
+                if key.endswith(("[m]", "reaching")) or key in ("base_final", "base_path_length_m"):
                     print(f"  {key}: {value if not isinstance(value, float) else round(value, 4)}")
         if args.plot is not None:
             print(f"plot: {args.plot}")

@@ -150,12 +150,13 @@ class HarmonicController(Controller):
         potential = 0.5 * dist**2 / z2
         gradient = term.jacobian.T @ term.r / z2
         done = dist <= term.tolerance
+        # keep closing r after convergence too: holding is active, not a dead band
         step = np.zeros(self._n)
-        if not done and term.planar:
+        if term.planar:
             v = -NEAR_GAIN * term.r
             over = np.max(np.abs(v) / self.speed[: len(v)], initial=0.0)
             step = self.cspace.steer(q, v / over if over > 1.0 else v)
-        elif not done:
+        else:
             J = term.jacobian[:, self.outputs]
             rate = -NEAR_GAIN * (damped_pinv(J) @ term.r)
             over = np.max(np.abs(rate) / self.speed, initial=0.0)
