@@ -190,12 +190,17 @@ class NoSideslip:
         return row
 
 
+def _nullspace(equalities: np.ndarray) -> np.ndarray:
+    """An orthonormal basis (columns) of the null space of the rows of ``equalities``."""
+    _, s, vt = np.linalg.svd(np.atleast_2d(equalities))
+    rank = int(np.sum(s > 1e-10 * max(s.max(initial=0.0), 1.0)))
+    return vt[rank:].T
+
+
 def _project(u: np.ndarray, equalities: np.ndarray, inequalities: np.ndarray) -> np.ndarray:
     """The step nearest ``u`` with ``E u = 0`` and ``G u ≤ 0`` (rows of ``E`` and ``G``)."""
     if len(equalities):
-        _, s, vt = np.linalg.svd(np.atleast_2d(equalities))
-        rank = int(np.sum(s > 1e-10 * max(s.max(initial=0.0), 1.0)))
-        N = vt[rank:].T  # orthonormal basis of null(E)
+        N = _nullspace(equalities)
         if N.shape[1] == 0:
             return np.zeros_like(u)
         if len(inequalities) == 0:

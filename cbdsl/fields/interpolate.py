@@ -100,6 +100,9 @@ def _interp(M, E, ext, shape, strides, lower, spacing, X):
     return val, top_out, grad
 
 
+_NO_EXPONENTS = np.zeros(1, np.int32)
+
+
 def potential_and_gradient(
     parts: list[tuple[float, np.ndarray, np.ndarray | None]],
     shape: np.ndarray,
@@ -114,6 +117,13 @@ def potential_and_gradient(
     is ``Σ weight·V_part(x)``, combined at a common binary scale.
     """
     pts = np.ascontiguousarray(x, dtype=np.float64)
+    if len(parts) == 1 and parts[0][2] is None:  # the fast path: one part, no exponents
+        weight, m, _ = parts[0]
+        v, _, g = _interp(m, _NO_EXPONENTS, False, shape, strides, lower, spacing, pts)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            phi = np.where(v > 0, -np.log(weight * v), np.inf)
+            grad = np.where(v[:, None] > 0, -g / v[:, None], 0.0)
+        return phi, grad
     pieces = []
     for weight, m, e in parts:
         E = e if e is not None else np.zeros(1, np.int32)
