@@ -12,6 +12,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="run the benchmarks and print their figures")
     p.add_argument("--quick", action="store_true", help="fewer repeats and smaller cases")
     p.add_argument("--json", action="store_true", help="print a JSON list of records")
+    p.add_argument(
+        "--markdown", action="store_true", help="print a Markdown table with the machine"
+    )
     p.add_argument("--only", nargs="+", default=(), metavar="SUITE", help="run only these suites")
     p.set_defaults(handler=run)
 
@@ -27,6 +30,12 @@ def run(args: argparse.Namespace) -> int:
     records = run_suites(quick=args.quick, only=args.only)
     if args.json:
         print(json.dumps([r.model_dump() for r in records], indent=2))
+        return 0
+    if args.markdown:
+        from cbdsl.bench.markdown import markdown_report
+        from cbdsl.bench.runner import machine_summary
+
+        print(markdown_report(records, machine_summary()), end="")
         return 0
     for r in records:
         target = "" if r.target is None else f"  target {r.target:g} {r.unit}"
