@@ -15,6 +15,7 @@ from cbdsl.composition.constraints import (
     nnls,
     project_to_cone,
     project_to_nullspace,
+    project_to_polyhedron,
 )
 
 seeds = st.integers(0, 2**32 - 1)
@@ -100,3 +101,17 @@ def test_search_never_increases_a_dominant_exactly(seed: int, n: int, k: int) ->
     else:
         assert all(c(candidates[pick]) <= 0 for c in changes)
         assert all(any(c(s) > 0 for c in changes) for s in candidates[:pick])
+
+
+@given(seed=seeds, n=st.integers(1, 6), k=st.integers(1, 4))
+def test_polyhedron_projection_is_feasible_nearest_and_a_cone_at_zero(seed, n, k) -> None:
+    rng = np.random.default_rng(seed)
+    A, u = rng.normal(size=(k, n)), rng.normal(size=n) * 2
+    b = rng.uniform(0, 1, size=k)
+    out = project_to_polyhedron(u, A, b)
+    assert np.all(A @ out <= b + 1e-9)
+    for _ in range(100):
+        v = rng.normal(size=n) * 2
+        if np.all(A @ v <= b):
+            assert np.linalg.norm(out - u) <= np.linalg.norm(v - u) + 1e-9
+    assert np.allclose(project_to_polyhedron(u, A, np.zeros(k)), project_to_cone(u, A), atol=1e-9)

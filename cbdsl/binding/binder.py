@@ -38,7 +38,13 @@ from cbdsl.errors import BindingError, CbdslError, CheckError, Severity
 from cbdsl.syntax import ast
 from cbdsl.syntax.formatter import format_expression
 
-__all__ = ["LIMIT_MARGIN", "actuation_of", "bind", "bind_file"]
+__all__ = ["BRAKING", "BRAKING_BAND", "LIMIT_MARGIN", "actuation_of", "bind", "bind_file"]
+
+#: Time [s] in which a coordinate may close its distance to a limit: approaching a joint
+#: limit slows the whole composition down smoothly (a base cannot stop within a tick).
+BRAKING = 0.5
+#: How near a limit [rad] an arm joint's braking row starts.
+BRAKING_BAND = 0.5
 
 #: Within this of a position limit [rad or m] (and at most 2 % of the range), no step may
 #: push further out: about one control period at a joint's nominal rate.
@@ -106,7 +112,12 @@ def _limits(robot) -> PositionLimits:
     lower, upper = np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float)
     with np.errstate(invalid="ignore"):
         span = np.where(np.isfinite(upper - lower), upper - lower, np.inf)
-    return PositionLimits(lower, upper, np.minimum(LIMIT_MARGIN, 0.02 * span))
+    band = np.zeros(len(lower))
+    manip = robot.find_resource("Manip")
+    if manip is not None:
+        band[list(manip.indices)] = BRAKING_BAND  # the arm's joints brake; base and gripper do not
+    margin = np.minimum(LIMIT_MARGIN, 0.02 * span)
+    return PositionLimits(lower, upper, margin, braking=BRAKING, band=band)
 
 
 def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:

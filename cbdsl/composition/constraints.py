@@ -27,7 +27,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["first_admissible", "nnls", "project_to_cone", "project_to_nullspace"]
+__all__ = [
+    "first_admissible",
+    "nnls",
+    "project_to_cone",
+    "project_to_nullspace",
+    "project_to_polyhedron",
+]
 
 #: Gradients shorter than this impose no constraint (a dominant at rest).
 GRADIENT_FLOOR = 1e-12
@@ -81,6 +87,30 @@ def project_to_cone(u: np.ndarray, gradients: np.ndarray) -> np.ndarray:
     if len(G) == 0 or np.all(G @ u <= 0.0):
         return u.copy()
     return u - G.T @ nnls(G.T, u)
+
+
+def project_to_polyhedron(u: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The step nearest ``u`` with ``A · step ≤ b``, for ``b ≥ 0`` (the zero step is allowed).
+
+    Lawson and Hanson's least-distance programming: with ``x = step − u`` the
+    problem is ``min ‖x‖`` subject to ``−A x ≥ A u − b``, solved exactly by one
+    NNLS on ``E = [−Aᵀ; (A u − b)ᵀ]`` against ``e_{n+1}``. With ``b = 0`` it is
+    :func:`project_to_cone`.
+    """
+    u = np.asarray(u, dtype=float)
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    b = np.asarray(b, dtype=float).reshape(-1)
+    if A.size == 0 or np.all(A @ u <= b):
+        return u.copy()
+    h = A @ u - b
+    E = np.vstack([-A.T, h[None, :]])
+    f = np.zeros(len(u) + 1)
+    f[-1] = 1.0
+    lam = nnls(E, f)
+    r = E @ lam - f
+    if abs(r[-1]) < 1e-14:  # infeasible: cannot happen with b ≥ 0, kept as a guard
+        return np.zeros_like(u)
+    return u - r[:-1] / r[-1]
 
 
 def project_to_nullspace(u: np.ndarray, jacobians: Sequence[np.ndarray]) -> np.ndarray:

@@ -33,8 +33,8 @@ import numpy as np
 
 from cbdsl.composition.constraints import (
     first_admissible,
-    project_to_cone,
     project_to_nullspace,
+    project_to_polyhedron,
 )
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 
@@ -145,6 +145,7 @@ class _Tick:
     evaluations: dict[int, Evaluation]
     members: list[MemberResult]
     limit_rows: np.ndarray
+    limit_bounds: np.ndarray
     equality_rows: np.ndarray
 
 
@@ -152,23 +153,33 @@ class _Tick:
 class PositionLimits:
     """Position limits of the control coordinates, the most dominant constraint of all.
 
-    Within ``margin`` of a limit, no step may push a coordinate further out: the
-    row ``+e_j`` (at the upper limit) or ``−e_j`` (at the lower) joins the
-    half-spaces every member is restricted by. Unbounded coordinates use ±inf.
+    Within ``margin`` of a limit, no step may push a coordinate further out. With
+    ``braking`` [s], a coordinate approaching a limit may move toward it at most
+    at ``(distance to the margin) / braking``, so the whole composition slows
+    before a joint saturates instead of stopping within one tick (a base cannot).
+    Rows are ``A u ≤ b`` with ``b ≥ 0``; unbounded coordinates use ±inf.
     """
 
     lower: np.ndarray
     upper: np.ndarray
     margin: float | np.ndarray = 1e-3
+    braking: float | None = None
+    #: only coordinates this close to a limit get a braking row [units] (per coordinate)
+    band: float | np.ndarray = 0.5
 
-    def rows(self, q: np.ndarray) -> np.ndarray:
+    def rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = len(q)
-        at_hi = np.flatnonzero(q >= self.upper - self.margin)
-        at_lo = np.flatnonzero(q <= self.lower + self.margin)
-        rows = np.zeros((len(at_hi) + len(at_lo), n))
-        rows[np.arange(len(at_hi)), at_hi] = 1.0
-        rows[len(at_hi) + np.arange(len(at_lo)), at_lo] = -1.0
-        return rows
+        hi = self.upper - self.margin - q
+        lo = q - (self.lower + self.margin)
+        reach = self.band if self.braking else np.zeros(n)
+        at_hi = np.flatnonzero(hi <= reach)
+        at_lo = np.flatnonzero(lo <= reach)
+        A = np.zeros((len(at_hi) + len(at_lo), n))
+        A[np.arange(len(at_hi)), at_hi] = 1.0
+        A[len(at_hi) + np.arange(len(at_lo)), at_lo] = -1.0
+        dist = np.concatenate([hi[at_hi], lo[at_lo]])
+        b = np.maximum(dist, 0.0) / self.braking if self.braking else np.zeros(len(dist))
+        return A, b
 
 
 @dataclass(frozen=True)
@@ -197,21 +208,24 @@ def _nullspace(equalities: np.ndarray) -> np.ndarray:
     return vt[rank:].T
 
 
-def _project(u: np.ndarray, equalities: np.ndarray, inequalities: np.ndarray) -> np.ndarray:
-    """The step nearest ``u`` with ``E u = 0`` and ``G u ≤ 0`` (rows of ``E`` and ``G``)."""
+def _project(
+    u: np.ndarray, equalities: np.ndarray, inequalities: np.ndarray, bounds: np.ndarray
+) -> np.ndarray:
+    """The step nearest ``u`` with ``E u = 0`` and ``G u ≤ h`` (``h ≥ 0``)."""
     if len(equalities):
         N = _nullspace(equalities)
         if N.shape[1] == 0:
             return np.zeros_like(u)
         if len(inequalities) == 0:
             return N @ (N.T @ u)
-        return N @ project_to_cone(N.T @ u, inequalities @ N)
-    return project_to_cone(u, inequalities) if len(inequalities) else u.copy()
+        return N @ project_to_polyhedron(N.T @ u, inequalities @ N, bounds)
+    return project_to_polyhedron(u, inequalities, bounds) if len(inequalities) else u.copy()
 
 
 def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], tick: _Tick):
     u = ev.step
-    limits, hard = tick.limit_rows, tick.equality_rows
+    limits, limit_b, hard = tick.limit_rows, tick.limit_bounds, tick.equality_rows
+    n = len(u)
     if doms and tick.mode is Mode.SEARCH:
         changes = [
             (
@@ -221,7 +235,9 @@ def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], ti
             )
             for d in doms
         ]
-        changes += [lambda s, r=r: float(r @ s) for r in limits]
+        changes += [
+            lambda s, r=r, c=c: float(r @ s) - c for r, c in zip(limits, limit_b, strict=True)
+        ]
         changes += [lambda s, r=r: abs(float(r @ s)) for r in hard]
         ranked = ctrl.candidates(tick.q, ev)
         pick = first_admissible(ranked, changes, tolerance=tick.tolerance * tick.dt)
@@ -231,18 +247,19 @@ def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], ti
             u, [d.evaluation.task_jacobian for d in doms if d.evaluation.task_jacobian is not None]
         )
     if tick.mode is not Mode.PROJECTION or not doms:
-        return _project(u, hard, limits)
+        return _project(u, hard, limits, limit_b)
     # projection: holding dominants pin their task (null space); the others are half-spaces
     held = [
         np.atleast_2d(d.evaluation.task_jacobian)
         for d in doms
         if d.evaluation.holding and d.evaluation.task_jacobian is not None
     ]
-    n = len(u)
     gradients = np.array([d.evaluation.gradient for d in doms if not d.evaluation.holding])
-    inequalities = np.vstack([gradients.reshape(-1, n), limits.reshape(-1, n)])
+    gradients = gradients.reshape(-1, n)
+    inequalities = np.vstack([gradients, limits.reshape(-1, n)])
+    bounds = np.concatenate([np.zeros(len(gradients)), limit_b])
     equalities = np.vstack([*held, hard.reshape(-1, n)]) if held else hard
-    return _project(u, equalities, inequalities)
+    return _project(u, equalities, inequalities, bounds)
 
 
 def _visit(node: Node, doms: tuple[int, ...], tick: _Tick) -> tuple[int, ...]:
@@ -291,9 +308,9 @@ def evaluate_tree(
     node = _flatten(node)
     evaluations = {id(c): c.evaluate(obs) for c in leaves(node)}
     q = np.asarray(obs.q, dtype=float)
-    rows = limits.rows(q) if limits is not None else np.zeros((0, len(q)))
+    rows, bounds = limits.rows(q) if limits is not None else (np.zeros((0, len(q))), np.zeros(0))
     hard = sideslip.rows(q) if sideslip is not None else np.zeros((0, len(q)))
-    tick = _Tick(q, Mode(mode), dt, tolerance, evaluations, [], rows, hard)
+    tick = _Tick(q, Mode(mode), dt, tolerance, evaluations, [], rows, bounds, hard)
     _visit(node, (), tick)
     members = tuple(tick.members)
     steps = np.array([m.step for m in members])
