@@ -61,3 +61,45 @@ def test_run_reports_a_bad_policy_without_a_traceback(tmp_path, capsys) -> None:
     assert main(["run", str(policy)]) == 1
     err = capsys.readouterr().err
     assert "bad.cb:3:11: error: unknown resource 'Arm'" in err and "Traceback" not in err
+
+
+def test_the_hand_returns_to_its_line_after_a_knock(tmp_path, capsys) -> None:
+    """Reactive recovery: a joint knocked mid-run is brought back onto the line."""
+    code = main(
+        [
+            "run",
+            "policies/experiment1.cb",
+            "--backend",
+            "kinematic",
+            "--max-time",
+            "8",
+            "--displace-joint",
+            "5",
+            "theta2",
+            "0.3",
+            "--out",
+            str(tmp_path),
+            "--json",
+        ]
+    )
+    assert code == 0
+    (s,) = json.loads(capsys.readouterr().out)
+    assert s["events"]["perturbation"] == 1
+    assert s["H^<Manip>φ(line): hand error max after reaching [m]"] > 0.03  # the knock was real
+    import csv
+
+    import numpy as np
+
+    from cbdsl.cspace.distance import goal_distance
+    from cbdsl.world import load_world
+
+    rows = list(csv.DictReader((tmp_path / "trajectory.csv").open(encoding="utf-8")))
+    ee = np.array([[float(r[k]) for k in ("ee_x", "ee_y", "ee_z")] for r in rows[-10:]])
+    d, _ = goal_distance(load_world("experiment1").target("line"), ee)
+    assert d.max() < 0.005  # back on the line within 3 s
+
+
+def test_a_bad_fault_option_is_a_usage_error(capsys) -> None:
+    assert main(["run", "policies/experiment1.cb", "--saturate", "1", "legs", "0.5"]) == 2
+    err = capsys.readouterr().err
+    assert "bad fault option" in err and "Traceback" not in err

@@ -16,7 +16,7 @@ import json
 import sys
 from pathlib import Path
 
-__all__ = ["register", "replace_main"]
+__all__ = ["perturbations", "register", "replace_main"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -54,7 +54,86 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="also run with main = EXPR (repeatable)",
     )
     p.add_argument("--json", action="store_true", help="print the summaries as JSON")
+    faults = p.add_argument_group("faults and perturbations (seeded, deterministic)")
+    faults.add_argument(
+        "--impulse",
+        nargs=3,
+        type=float,
+        action="append",
+        default=[],
+        metavar=("T", "PX", "PY"),
+        help="shove the base at T [s] by (PX, PY) [N·s]",
+    )
+    faults.add_argument(
+        "--displace-joint",
+        nargs=3,
+        action="append",
+        default=[],
+        metavar=("T", "JOINT", "DELTA"),
+        help="knock an arm joint at T [s] by DELTA [rad]",
+    )
+    faults.add_argument(
+        "--move-object",
+        nargs=4,
+        action="append",
+        default=[],
+        metavar=("T", "NAME", "X", "Y"),
+        help="move an object at T [s] to (X, Y)",
+    )
+    faults.add_argument(
+        "--saturate",
+        nargs=3,
+        action="append",
+        default=[],
+        metavar=("T", "WHAT", "FACTOR"),
+        help="scale the limits of all|arm|base|gripper by FACTOR from T [s]",
+    )
+    faults.add_argument(
+        "--noise",
+        nargs=3,
+        type=float,
+        default=None,
+        metavar=("XY", "THETA", "JOINTS"),
+        help="Gaussian sensor noise std on base x/y [m], heading and joints [rad]",
+    )
     p.set_defaults(handler=run)
+
+
+def perturbations(args: argparse.Namespace):
+    """The run's faults from the command line, as the simulator's PerturbationSpec."""
+    from pydantic import ValidationError
+
+    from cbdsl.errors import UsageError
+    from cbdsl.sim.spec import (
+        BaseImpulse,
+        JointDisplacement,
+        ObjectMove,
+        PerturbationSpec,
+        Saturation,
+        SensorNoise,
+    )
+
+    try:
+        events = [BaseImpulse(time=t, impulse=(px, py)) for t, px, py in args.impulse]
+        events += [
+            JointDisplacement(time=float(t), joint=j, delta=float(d))
+            for t, j, d in args.displace_joint
+        ]
+        events += [
+            ObjectMove(time=float(t), object=n, position=(float(x), float(y)))
+            for t, n, x, y in args.move_object
+        ]
+        events += [
+            Saturation(time=float(t), target=w, factor=float(f)) for t, w, f in args.saturate
+        ]
+        noise = SensorNoise()
+        if args.noise is not None:
+            xy, th, joints = args.noise
+            noise = SensorNoise(base_xy=xy, base_theta=th, joints=joints)
+        return PerturbationSpec(noise=noise, events=tuple(events))
+    except (ValidationError, ValueError) as exc:
+        detail = exc.errors()[0]["msg"] if isinstance(exc, ValidationError) else str(exc)
+        raise UsageError(f"bad fault option: {detail}") from None
 
 
 def replace_main(text: str, policy, expr: str) -> str:
@@ -106,7 +185,9 @@ def _run_one(bound, args):
     from cbdsl.sim import KinematicBackend, PymunkBackend
     from cbdsl.sim.adapter import spec_from
 
-    spec = spec_from(bound.robot_model, bound.world_model, seed=args.seed)
+    spec = spec_from(
+        bound.robot_model, bound.world_model, seed=args.seed, perturbations=perturbations(args)
+    )
     backend = (PymunkBackend if args.backend == "pymunk" else KinematicBackend)(spec)
     settings = SchedulerSettings(max_time=args.max_time, period=args.period)
     return Scheduler(bound, backend, settings).run(seed=args.seed)
