@@ -28,7 +28,7 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-from cbdsl.bench.record import BenchRecord, median_time
+from cbdsl.bench.record import BenchRecord, median_time, ms_record
 from cbdsl.cspace import arm_kernels as kernels
 
 __all__ = ["run"]
@@ -131,11 +131,7 @@ def _ms(
     repeats: int,
     reference: tuple[str, float] | None = None,
 ) -> BenchRecord:
-    value = 1e3 * median_time(fn, repeats, warmup=1)
-    if reference is None:
-        return BenchRecord.compare(name, value, "ms")
-    label, seconds = reference
-    return BenchRecord.compare(name, value, "ms", reference=label, reference_value=1e3 * seconds)
+    return ms_record(name, fn, repeats, reference, warmup=1)
 
 
 def _memory(lookup) -> list[BenchRecord]:

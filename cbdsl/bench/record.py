@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 from pydantic import BaseModel, ConfigDict
 
-__all__ = ["BenchRecord", "median_time", "percentile", "time_calls"]
+__all__ = ["BenchRecord", "median_time", "ms_record", "percentile", "time_calls"]
 
 
 class BenchRecord(BaseModel):
@@ -86,3 +86,18 @@ def percentile(samples: list[float], q: float) -> float:
     lo = int(pos)
     hi = min(lo + 1, len(data) - 1)
     return data[lo] + (data[hi] - data[lo]) * (pos - lo)
+
+
+def ms_record(
+    name: str,
+    fn: Callable[[], object],
+    repeats: int,
+    reference: tuple[str, float] | None = None,
+    warmup: int = 1,
+) -> BenchRecord:
+    """``fn``'s median time in milliseconds, with an optional (label, seconds) reference."""
+    value = 1e3 * median_time(fn, repeats, warmup=warmup)
+    if reference is None:
+        return BenchRecord.compare(name, value, "ms")
+    label, seconds = reference
+    return BenchRecord.compare(name, value, "ms", reference=label, reference_value=1e3 * seconds)

@@ -22,7 +22,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from cbdsl.bench.record import BenchRecord, median_time
+from cbdsl.bench.record import BenchRecord, median_time, ms_record
 
 __all__ = ["run"]
 
@@ -89,11 +89,7 @@ def _ms(
     repeats: int,
     reference: tuple[str, float] | None = None,
 ) -> BenchRecord:
-    value = 1e3 * median_time(fn, repeats, warmup=2)
-    if reference is None:
-        return BenchRecord.compare(name, value, "ms")
-    label, seconds = reference
-    return BenchRecord.compare(name, value, "ms", reference=label, reference_value=1e3 * seconds)
+    return ms_record(name, fn, repeats, reference, warmup=2)
 
 
 def _numpy_base_map(world, radius: float, base_height: float, cells: tuple[int, int]) -> np.ndarray:
