@@ -49,6 +49,9 @@ class SchedulerSettings(BaseModel):
         gt=0.0,
         description="a goal seeker whose best potential has not improved this long fails [s]",
     )
+    settle_time: float = Field(
+        0.5, ge=0.0, description="a step converges once it has been at equilibrium this long [s]"
+    )
 
 
 @dataclass
@@ -57,18 +60,28 @@ class StepMonitor:
 
     stall_time: float
     patience: float
+    settle_time: float = 0.0
     _settled_since: dict[str, float] = field(default_factory=dict)
     _best: dict[str, tuple[float, float]] = field(default_factory=dict)
+    _converged_since: float | None = None
 
     def reset(self) -> None:
         self._settled_since.clear()
         self._best.clear()
+        self._converged_since = None
 
     def outcome(self, result: CompositeResult, now: float) -> tuple[StepOutcome, str | None]:
         if result.status is Status.FAILED:
             return StepOutcome.FAILED, result.reason
         if result.status is Status.CONVERGED:
-            return StepOutcome.CONVERGED, None
+            # a composite must stay at equilibrium for settle_time: a subordinate that a
+            # still-moving dominant blocks for one tick has not converged
+            if self._converged_since is None:
+                self._converged_since = now
+            if now - self._converged_since >= self.settle_time:
+                return StepOutcome.CONVERGED, None
+            return StepOutcome.RUNNING, None
+        self._converged_since = None
         for m in result.members:
             if not m.controller.seeks_goal or m.evaluation.status is not Status.RUNNING:
                 continue
@@ -100,7 +113,9 @@ class Scheduler:
         self.policy = policy
         self.backend = backend
         self.settings = settings or SchedulerSettings()
-        self.monitor = StepMonitor(self.settings.stall_time, self.settings.patience)
+        self.monitor = StepMonitor(
+            self.settings.stall_time, self.settings.patience, self.settings.settle_time
+        )
 
     # --------------------------------------------------------------- one tick
 
