@@ -40,6 +40,7 @@ from cbdsl.controllers.constrained import damped_pinv
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 from cbdsl.fields.field import HarmonicField
 from cbdsl.fields.grid import GridSpec
+from cbdsl.fields.topology import CellStatus
 
 __all__ = ["CSpaceMap", "HarmonicController", "Terminal"]
 
@@ -47,6 +48,8 @@ __all__ = ["CSpaceMap", "HarmonicController", "Terminal"]
 NEAR_GAIN = 4.0
 #: Far-regime gradients shorter than this are saddles: take the best neighbour move.
 FLAT = 1e-9
+#: The potential reported while stepping out of an obstacle cell (φ is +inf there).
+ESCAPE_POTENTIAL = 1e3
 
 
 @dataclass(frozen=True)
@@ -64,6 +67,10 @@ class Terminal:
     #: ``r`` is an offset in the grid's own coordinates (the base's point), so the
     #: near step is :meth:`CSpaceMap.steer` of ``−k r`` rather than a resolved rate
     planar: bool = False
+    #: a base goal with a heading: the heading error [rad], turned out in place once
+    #: the point is within tolerance (a differential base cannot do both at once)
+    heading_error: float | None = None
+    heading_tolerance: float = 0.05
 
 
 class CSpaceMap(Protocol):
@@ -86,6 +93,9 @@ class CSpaceMap(Protocol):
 
     def steer(self, q: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """The step over all of q that moves σ at ``velocity`` (a differential base turns)."""
+
+    def turn(self, q: np.ndarray, rate: float) -> np.ndarray:
+        """The step that turns the resource in place at ``rate`` [rad/s] (bases only)."""
 
 
 class HarmonicController(Controller):
@@ -152,7 +162,13 @@ class HarmonicController(Controller):
         done = dist <= term.tolerance
         # keep closing r after convergence too: holding is active, not a dead band
         step = np.zeros(self._n)
-        if term.planar:
+        turning = term.heading_error is not None and done
+        if turning:
+            err = float(term.heading_error)
+            potential += 0.5 * (err / np.pi) ** 2
+            done = abs(err) <= term.heading_tolerance
+            step = self.cspace.turn(q, -NEAR_GAIN * err)
+        elif term.planar:
             v = -NEAR_GAIN * term.r
             over = np.max(np.abs(v) / self.speed[: len(v)], initial=0.0)
             step = self.cspace.steer(q, v / over if over > 1.0 else v)
@@ -184,6 +200,26 @@ class HarmonicController(Controller):
         pos = np.searchsorted(self.outputs, self.cspace.coords)
         return self.cspace.steer(q, direction * self.speed[pos])
 
+    def _escape(self, q: np.ndarray) -> np.ndarray | None:
+        """Out of an obstacle cell, towards the free axis neighbour of lowest potential."""
+        grid = self.cspace.grid
+        cell = grid.cell_of(q[self.cspace.coords])
+        phi = self.field.phi_values
+        best, where = np.inf, None
+        for k in range(grid.ndim):
+            for sgn in (-1, 1):
+                nb = list(cell)
+                nb[k] += sgn
+                if 0 <= nb[k] < grid.cells[k] and phi[tuple(nb)] < best:
+                    best, where = float(phi[tuple(nb)]), (k, sgn)
+        if where is None:
+            return None
+        k, sgn = where
+        velocity = np.zeros(grid.ndim)
+        pos = np.searchsorted(self.outputs, self.cspace.coords)
+        velocity[k] = sgn * self.speed[pos][k]
+        return self.cspace.steer(q, velocity)
+
     def evaluate(self, obs: Observation) -> Evaluation:
         q = np.asarray(obs.q, dtype=float)
         self.refresh(q)
@@ -195,6 +231,16 @@ class HarmonicController(Controller):
             # residual still says which way is better; the step monitor fails a stall
             return self._near(q, term)
         reach = self.field.reachability(q[self.cspace.coords])
+        if not reach.reachable and reach.status == CellStatus.OBSTACLE:
+            escape = self._escape(q)
+            if escape is not None:  # a conservative obstacle cell: step out, do not fail
+                return Evaluation(
+                    ESCAPE_POTENTIAL,
+                    np.zeros(self._n),
+                    escape,
+                    Status.RUNNING,
+                    task_jacobian=self._selection,
+                )
         if not reach.reachable:
             zero = np.zeros(self._n)
             return Evaluation(

@@ -78,6 +78,8 @@ class BaseCSpace:
         self.lookahead = lookahead_of(robot)
         self.target = target
         self.goal_xy = np.asarray(target.base, dtype=float)
+        #: the goal heading [rad], when the target gives one
+        self.heading = target.heading
         self.tolerance = float(tolerance or target.tolerance or BASE_TOLERANCE)
         self.zone = max(self.tolerance, 0.5 * float(np.linalg.norm(self.grid.spacing)))
         self._obstacles = np.asarray(base_map.obstacles)
@@ -94,17 +96,30 @@ class BaseCSpace:
     def stale(self, q: np.ndarray) -> bool:
         return False
 
-    def point(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The steered point (the look-ahead point of a differential base) and its Jacobian."""
-        th, d = float(q[self.theta]), self.lookahead
-        p = q[self.coords] + d * np.array([np.cos(th), np.sin(th)])
-        J = self._jacobian.copy()
-        J[:, self.theta] = [-d * np.sin(th), d * np.cos(th)]
-        return p, J
-
     def terminal(self, q: np.ndarray) -> Terminal:
-        p, J = self.point(q)
-        return Terminal(p - self.goal_xy, J, self.tolerance, self.zone, planar=True)
+        """The base origin's offset from its goal point.
+
+        The steered point of a differential base is ``d`` ahead of the origin, but
+        the goal is for the origin: steering the look-ahead point at ``−k (origin −
+        B)`` brings the origin onto B (turning it towards B on the way), where
+        steering the look-ahead point onto B would leave the origin ``d`` short.
+        """
+        heading = None
+        if self.heading is not None:
+            heading = math.remainder(float(q[self.theta]) - self.heading, math.tau)
+        return Terminal(
+            q[self.coords] - self.goal_xy,
+            self._jacobian,
+            self.tolerance,
+            self.zone,
+            planar=True,
+            heading_error=heading,
+        )
+
+    def turn(self, q: np.ndarray, rate: float) -> np.ndarray:
+        out = np.zeros(self._n)
+        out[self.theta] = rate
+        return out
 
     def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:
         out = np.zeros(self._n)
