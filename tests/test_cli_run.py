@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 from cbdsl.cli.app import main
 from cbdsl.cli.cmd_run import replace_main
@@ -103,3 +104,35 @@ def test_a_bad_fault_option_is_a_usage_error(capsys) -> None:
     assert main(["run", "policies/experiment1.cb", "--saturate", "1", "legs", "0.5"]) == 2
     err = capsys.readouterr().err
     assert "bad fault option" in err and "Traceback" not in err
+
+
+def test_experiment2_picks_the_cup_up(tmp_path, capsys) -> None:
+    """The first half of Experiment 2: drive to the cup, reach it (⇌ retrying), grasp it."""
+    policy = tmp_path / "pick.cb"
+    text = Path("policies/experiment2.cb").read_text(encoding="utf-8")
+    head = text[: text.index("main =")]
+    policy.write_text(
+        head.replace(
+            "world experiment2", f'world "{Path("policies/worlds/experiment2.toml").resolve()}"'
+        )
+        + "main = move(pickup, stow) ⇌ reach(grasp) → grip(close)\n",
+        encoding="utf-8",
+    )
+    code = main(
+        [
+            "run",
+            str(policy),
+            "--backend",
+            "kinematic",
+            "--max-time",
+            "90",
+            "--out",
+            str(tmp_path / "out"),
+            "--json",
+        ]
+    )
+    (s,) = json.loads(capsys.readouterr().out)
+    assert code == 0 and s["outcome"] == "converged", s["reason"]
+    events = [json.loads(line) for line in (tmp_path / "out" / "events.jsonl").open()]
+    assert [e["subject"] for e in events if e["kind"] == "grasp"] == ["cup"]
+    assert s["H^<Manip>φ(grasp): hand error median after reaching [m]"] < 0.01
