@@ -61,19 +61,40 @@ class StepMonitor:
     stall_time: float
     patience: float
     settle_time: float = 0.0
+    #: a subordinate whose potential fell by less than ``progress`` (relative, or 1e-3)
+    #: over ``window`` [s] is at its constrained equilibrium even if it still creeps
+    window: float = 5.0
+    progress: float = 0.03
     _settled_since: dict[str, float] = field(default_factory=dict)
     _best: dict[str, tuple[float, float]] = field(default_factory=dict)
     _converged_since: float | None = None
+    _window: dict[int, tuple[float, float]] = field(default_factory=dict)
+    _slow: dict[int, bool] = field(default_factory=dict)
 
     def reset(self) -> None:
         self._settled_since.clear()
         self._best.clear()
         self._converged_since = None
+        self._window.clear()
+        self._slow.clear()
+
+    def _creeping(self, result: CompositeResult, now: float) -> bool:
+        """Every member settled, or a subordinate making no real progress over the window."""
+        for i, m in enumerate(result.members):
+            p = float(m.evaluation.potential)
+            t0, p0 = self._window.setdefault(i, (now, p))
+            if now - t0 >= self.window:
+                self._slow[i] = (p0 - p) <= max(1e-3, self.progress * abs(p0))
+                self._window[i] = (now, p)
+        return all(
+            m.at_equilibrium or (bool(m.dominants) and self._slow.get(i, False))
+            for i, m in enumerate(result.members)
+        )
 
     def outcome(self, result: CompositeResult, now: float) -> tuple[StepOutcome, str | None]:
         if result.status is Status.FAILED:
             return StepOutcome.FAILED, result.reason
-        if result.status is Status.CONVERGED:
+        if result.status is Status.CONVERGED or self._creeping(result, now):
             # a composite must stay at equilibrium for settle_time: a subordinate that a
             # still-moving dominant blocks for one tick has not converged
             if self._converged_since is None:
