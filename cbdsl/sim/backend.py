@@ -142,6 +142,7 @@ class SimBackend(ABC):
         self._events: list[SimEvent] = []
         self._faults = FaultSchedule(spec.perturbations.events)
         self._base_command: Twist = (0.0, 0.0, 0.0)
+        self._base_body = False
         self._touch_count: dict[str, int] = {}
         self._touching_names: tuple[str, ...] = ()
         self._colliding_names: tuple[str, ...] = ()
@@ -188,11 +189,19 @@ class SimBackend(ABC):
     def apply(self, command: Command) -> None:
         # check the whole command before holding any of it
         base = (0.0, 0.0, 0.0)
+        body = False
+        if command.base_velocity is not None and command.base_twist is not None:
+            raise CommandError("command either base_velocity or base_twist, not both")
         if command.base_velocity is not None:
             if self._spec.base is None:
                 raise CommandError("a base velocity was commanded, but the robot has no base")
             vx, vy, w = _numbers(command.base_velocity, 3, "base_velocity", "(vx, vy, ω)")
             base = (vx, vy, w)
+        if command.base_twist is not None:
+            if self._spec.base is None or self._spec.base.drive != "differential":
+                raise CommandError("(v, ω) commands are for a differential base")
+            v, w = _numbers(command.base_twist, 2, "base_twist", "(v, ω)")
+            base, body = (v, 0.0, w), True
         arm = self._arm
         rates: tuple[float, ...] = ()
         if command.arm_velocity is not None:
@@ -205,6 +214,7 @@ class SimBackend(ABC):
                 raise CommandError("a gripper opening was commanded, but the robot has no gripper")
             (target,) = _numbers((command.gripper,), 1, "gripper", "a target opening [m]")
         self._base_command = base
+        self._base_body = body
         if arm is not None:
             arm.command(rates or arm.idle)
         if target is not None and self._gripper is not None:
@@ -288,7 +298,10 @@ class SimBackend(ABC):
                 for fault in faults.due(start + 1e-9 * dt):
                     self._strike(fault, start)
             if drive is not None:
-                step_base(drive.target(self._base_command, self._pose_now[2], dt), dt)
+                step_base(
+                    drive.target(self._base_command, self._pose_now[2], dt, body=self._base_body),
+                    dt,
+                )
                 self._pose_now = base_pose()
             moved = arm.step(dt) if arm is not None else False
             if gripper is not None:

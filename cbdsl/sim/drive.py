@@ -97,11 +97,17 @@ class Drive:
         self.factor = factor
         self.setpoint = self._limit_speed(self.setpoint)
 
-    def target(self, command: Twist, theta: float, dt: float) -> Twist:
-        """One step: the world twist (vx [m/s], vy [m/s], ω [rad/s]) for ``command`` at θ."""
+    def target(self, command: Twist, theta: float, dt: float, body: bool = False) -> Twist:
+        """One step: the world twist (vx [m/s], vy [m/s], ω [rad/s]) for ``command`` at θ.
+
+        ``body``: ``command`` is a differential base's own ``(v, 0, ω)``, taken as is
+        (within the wheel and acceleration limits) rather than through the tracking law.
+        """
         c, s = math.cos(theta), math.sin(theta)
         vx, vy = command[0], command[1]
-        if self._differential:
+        if body:
+            wanted = self._limit_speed((command[0], 0.0, command[2]))
+        elif self._differential:
             wanted = self._limit_speed((c * vx + s * vy, 0.0, (c * vy - s * vx) / self._lookahead))
         else:
             wanted = self._limit_speed((c * vx + s * vy, c * vy - s * vx, command[2]))

@@ -66,6 +66,9 @@ class Command:
     base_velocity: Sequence[float] | None = None
     arm_velocity: Sequence[float] | np.ndarray | None = None
     gripper: float | None = None
+    base_twist: Sequence[float] | None = None
+    """A differential base's own ``(v [m/s], ω [rad/s])`` (forward speed, turn rate),
+    instead of ``base_velocity``: no tracking law, the wheels' limits still apply."""
 
 
 class EventKind(StrEnum):
