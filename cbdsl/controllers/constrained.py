@@ -62,10 +62,9 @@ class HoldFrame(Controller):
 
     def compensate(self, q: np.ndarray, step: np.ndarray) -> np.ndarray:
         """``step`` plus the arm motion that keeps the frame on its manifold to first order."""
-        J = self.robot.jacobian(q, self.frame)[:3]
-        P = np.eye(3)
-        if self.projector is not None:
-            P = self.projector(self.robot.frame_position(q, self.frame))
+        fk = self.robot.frame_kinematics(q, self.frame)  # position and Jacobian in one pass
+        J = fk.jacobian[:3]
+        P = np.eye(3) if self.projector is None else self.projector(fk.position)
         drift = P @ (J[:, self._other] @ step[self._other])
         out = step.copy()
         out[self._arm] += -damped_pinv(P @ J[:, self._arm]) @ drift

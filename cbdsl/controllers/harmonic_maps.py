@@ -216,9 +216,10 @@ class ArmCSpace:
             return Terminal(
                 q[self.coords] - self.posture, self._selection, self.tolerance, self.zone
             )
-        p = self.robot.frame_position(q, self.ee)
+        fk = self.robot.frame_kinematics(q, self.ee)  # position and Jacobian in one pass
+        p = fk.position
         _, closest = goal_distance(self.target, p)
-        J = self._project @ self.robot.jacobian(q, self.ee)[:3]
+        J = self._project @ fk.jacobian[:3]
         r = self._project @ (p - closest)
         return Terminal(r, J, self.tolerance, self.tolerance + self._cell_reach(q))
 
