@@ -44,7 +44,7 @@ def run(quick: bool) -> list[BenchRecord]:
         inner = getattr(c, "inner", c)
         if hasattr(inner, "refresh"):
             inner.refresh(states[0])
-            inner.cspace.stale = lambda q: False  # type: ignore[method-assign]
+            inner.remap = False
     settings = sched.settings
     state = backend.reset(0)
     ticks = []
@@ -82,8 +82,6 @@ def run(quick: bool) -> list[BenchRecord]:
             float(np.median(periods)) / (float(np.median(periods)) + tick_med),
             "fraction",
             target=0.2,
-            reference="pymunk period alone [us]",
-            reference_value=None,
         ),
         BenchRecord.compare(
             "composition.pymunk_period_50ms", float(np.median(periods)) * 1e6, "us"

@@ -120,6 +120,8 @@ class HarmonicController(Controller):
         self.seeks_goal = seeks_goal
         self._n = n
         self._mapped = False
+        #: re-map when the masks go stale; off keeps the current field (benchmarks)
+        self.remap = True
         self.last_report = None
         sel = np.zeros((len(cspace.coords), n))
         sel[np.arange(len(cspace.coords)), cspace.coords] = 1.0
@@ -129,7 +131,7 @@ class HarmonicController(Controller):
 
     def refresh(self, q: np.ndarray) -> None:
         """Re-map and warm-relax the field when the masks no longer hold at ``q``."""
-        if self._mapped and not self.cspace.stale(q):
+        if self._mapped and (not self.remap or not self.cspace.stale(q)):
             return
         obstacles, goals = self.cspace.masks(q)
         self.field.set_masks(obstacles, goals)
