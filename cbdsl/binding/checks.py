@@ -46,11 +46,13 @@ from cbdsl.world.world import World
 
 __all__ = [
     "BindingContext",
+    "Header",
     "OPTIONS",
     "PolicyOptions",
     "binding_diagnostics",
     "check_with_binding",
     "load_context",
+    "load_header",
     "resource_coordinates",
     "top_level_steps",
 ]
@@ -104,8 +106,17 @@ def _decl(policy: Policy, kind: type) -> RobotDecl | WorldDecl | None:
     return next((s for s in policy.statements if isinstance(s, kind)), None)
 
 
-def load_context(policy: Policy) -> tuple[BindingContext | None, list[Diagnostic]]:
-    """Resolve the header's robot and world files and the options; errors point at the header."""
+@dataclass(frozen=True)
+class Header:
+    """A policy's robot file and world as its header names them (``None`` where wrong)."""
+
+    robot_name: str
+    robot: DescriptionFile | None
+    world: World | None
+
+
+def load_header(policy: Policy) -> tuple[Header, list[Diagnostic]]:
+    """Resolve the header's robot and world files; errors point at the header."""
     from cbdsl.robot.catalog import robot_path
     from cbdsl.robot.description import load_description
     from cbdsl.world.load import load_world
@@ -126,11 +137,24 @@ def load_context(policy: Policy) -> tuple[BindingContext | None, list[Diagnostic
             world = load_world(_relative(world_decl.target, policy), span=world_decl.target.span)
         except CbdslError as exc:
             diags.extend(_at(exc, world_decl.target.span))
+    return Header(robot_name, robot, world), diags
+
+
+def load_context(policy: Policy) -> tuple[BindingContext | None, list[Diagnostic]]:
+    """The header (:func:`load_header`) and the options, with main expanded.
+
+    The context is ``None`` when any of them is wrong, or when the policy has no main
+    to bind (the header and options are still checked).
+    """
+    header, diags = load_header(policy)
     options, option_diags = _options(policy)
     diags.extend(option_diags)
-    if robot is None or world is None or diags:
+    if header.robot is None or header.world is None or diags or not policy.mains:
         return None, diags
-    return BindingContext(policy, robot_name, robot, world, expand(policy), options), diags
+    context = BindingContext(
+        policy, header.robot_name, header.robot, header.world, expand(policy), options
+    )
+    return context, diags
 
 
 def _at(exc: CbdslError, span: Span) -> list[Diagnostic]:

@@ -16,7 +16,14 @@ import json
 import sys
 from pathlib import Path
 
-__all__ = ["perturbations", "register", "replace_main"]
+__all__ = [
+    "perturbations",
+    "register",
+    "replace_main",
+    "run_summary",
+    "simulate",
+    "summary_lines",
+]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -180,20 +187,32 @@ def _hand_errors(bound, log) -> dict[str, float]:
     return out
 
 
-def _run_one(bound, args):
+def simulate(
+    bound,
+    *,
+    backend: str = "pymunk",
+    max_time: float = 60.0,
+    period: float = 0.05,
+    seed: int = 0,
+    faults=None,
+):
+    """Run a bound policy on a fresh ``backend`` (pymunk or kinematic); returns its RunLog.
+
+    ``max_time`` and ``period`` are simulated seconds [s]; ``faults`` is a
+    PerturbationSpec (none by default). Used by ``cbdsl run`` and the REPL's ``:run``.
+    """
     from cbdsl.scheduler import Scheduler, SchedulerSettings
     from cbdsl.sim import KinematicBackend, PymunkBackend
     from cbdsl.sim.adapter import spec_from
 
-    spec = spec_from(
-        bound.robot_model, bound.world_model, seed=args.seed, perturbations=perturbations(args)
-    )
-    backend = (PymunkBackend if args.backend == "pymunk" else KinematicBackend)(spec)
-    settings = SchedulerSettings(max_time=args.max_time, period=args.period)
-    return Scheduler(bound, backend, settings).run(seed=args.seed)
+    spec = spec_from(bound.robot_model, bound.world_model, seed=seed, perturbations=faults)
+    sim = (PymunkBackend if backend == "pymunk" else KinematicBackend)(spec)
+    settings = SchedulerSettings(max_time=max_time, period=period)
+    return Scheduler(bound, sim, settings).run(seed=seed)
 
 
-def _summary(bound, log, label: str) -> dict:
+def run_summary(bound, log, label: str) -> dict:
+    """The summary record of one run: outcome, timing, base path and hand errors."""
     import numpy as np
 
     from cbdsl.report.writers import summary
@@ -205,6 +224,17 @@ def _summary(bound, log, label: str) -> dict:
         extra["base_final"] = [round(float(v), 4) for v in q[-1, :3]]
     extra.update(_hand_errors(bound, log))
     return summary(log, extra)
+
+
+def summary_lines(s: dict) -> list[str]:
+    """A run's summary as the lines ``cbdsl run`` prints."""
+    lines = [f"{s['label']}: {s['outcome']} after {s['duration_s']:.2f} s ({s['ticks']} ticks)"]
+    if s.get("reason"):
+        lines.append(f"  reason: {s['reason']}")
+    for key, value in s.items():
+        if key.endswith(("[m]", "reaching")) or key in ("base_final", "base_path_length_m"):
+            lines.append(f"  {key}: {value if not isinstance(value, float) else round(value, 4)}")
+    return lines
 
 
 def run(args: argparse.Namespace) -> int:
@@ -226,9 +256,16 @@ def run(args: argparse.Namespace) -> int:
         runs[f"main = {expr}"] = bind(parse_policy(alt, file=args.policy), mode=mode)
     logs, summaries = {}, []
     for k, (label, bound) in enumerate(runs.items()):
-        log = _run_one(bound, args)
+        log = simulate(
+            bound,
+            backend=args.backend,
+            max_time=args.max_time,
+            period=args.period,
+            seed=args.seed,
+            faults=perturbations(args),
+        )
         logs[label] = log
-        s = _summary(bound, log, label)
+        s = run_summary(bound, log, label)
         summaries.append(s)
         if args.out is not None:
             folder = args.out if k == 0 else args.out / f"compare{k}"
@@ -258,14 +295,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summaries, indent=2, ensure_ascii=False))
     else:
         for s in summaries:
-            print(
-                f"{s['label']}: {s['outcome']} after {s['duration_s']:.2f} s ({s['ticks']} ticks)"
-            )
-            if s.get("reason"):
-                print(f"  reason: {s['reason']}")
-            for key, value in s.items():
-                if key.endswith(("[m]", "reaching")) or key in ("base_final", "base_path_length_m"):
-                    print(f"  {key}: {value if not isinstance(value, float) else round(value, 4)}")
+            print("\n".join(summary_lines(s)))
         if args.plot is not None:
             print(f"plot: {args.plot}")
     sys.stdout.flush()

@@ -1,0 +1,136 @@
+"""The REPL's terminal: prompt_toolkit when a person types, one input per line for scripts.
+
+Interactive use gets line editing, a history kept across sessions (in the cache
+folder, :func:`cbdsl.paths.cache_dir`), suggestions from that history, and tab
+completion (:mod:`cbdsl.repl.completion`). An unfinished input (open brackets,
+a trailing operator) continues on a ``...`` line. Ctrl-C drops the input being
+typed or stops a ``:run``; Ctrl-D or ``:quit`` leaves.
+
+Piped input (``cbdsl repl < session.txt``) is read the same way without the
+terminal features; replies go to standard output and rejected inputs to
+standard error, and the exit status is 1 if any input was rejected, so a
+session script works as a test.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable, Iterable
+from typing import Any, TextIO
+
+from cbdsl.repl.session import ReplSession, Reply, needs_more
+
+__all__ = ["banner", "interactive", "run_console", "run_lines"]
+
+
+def banner(session: ReplSession) -> str:
+    robot, world = (session.buffer.get(k).text for k in ("robot", "world"))
+    return (
+        f"cbdsl repl: {robot}, {world}. Type a composition, a definition, or :help; :quit to leave."
+    )
+
+
+def _safe_handle(session: ReplSession, text: str) -> Reply:
+    """``session.handle`` with the CLI's boundary: a bug is reported and the session lives on."""
+    try:
+        return session.handle(text)
+    except KeyboardInterrupt:
+        return Reply("interrupted", ok=False)
+    except Exception as exc:
+        if os.environ.get("CBDSL_DEBUG"):
+            raise
+        return Reply(
+            f"cbdsl: internal error: {type(exc).__name__}: {exc}\n"
+            "  this is a bug in cbdsl; run again with CBDSL_DEBUG=1 for a traceback",
+            ok=False,
+        )
+
+
+def run_lines(session: ReplSession, lines: Iterable[str], out: TextIO, err: TextIO) -> int:
+    """Feed ``lines`` to the session as a script; 1 if any input was rejected, else 0."""
+    status = 0
+    pending: list[str] = []
+    for raw in lines:
+        pending.append(raw.rstrip("\n"))
+        text = "\n".join(pending)
+        if needs_more(text):
+            continue
+        pending = []
+        reply = _safe_handle(session, text)
+        if reply.text:
+            print(reply.text, file=out if reply.ok else err, flush=True)
+        status |= not reply.ok
+        if reply.quit:
+            return status
+    if pending and "\n".join(pending).strip():
+        reply = _safe_handle(session, "\n".join(pending))
+        if reply.text:
+            print(reply.text, file=out if reply.ok else err, flush=True)
+        status |= not reply.ok
+    return int(status)
+
+
+def _history():
+    from prompt_toolkit.history import FileHistory, InMemoryHistory
+
+    from cbdsl.paths import cache_dir
+
+    try:
+        folder = cache_dir()
+        folder.mkdir(parents=True, exist_ok=True)
+        return FileHistory(str(folder / "repl_history"))
+    except OSError:
+        return InMemoryHistory()
+
+
+def interactive(
+    session: ReplSession,
+    write: Callable[[str], None],
+    *,
+    terminal_input: Any = None,
+    terminal_output: Any = None,
+    history: Any = None,
+) -> int:
+    """The prompt_toolkit loop (``terminal_input``/``terminal_output`` for tests); exit status."""
+    from prompt_toolkit import PromptSession
+    from prompt_toolkit.auto_suggest import AutoSuggestFromHistory
+
+    from cbdsl.repl.completion import SessionCompleter
+
+    prompt = PromptSession(
+        history=history if history is not None else _history(),
+        completer=SessionCompleter(session),
+        auto_suggest=AutoSuggestFromHistory(),
+        complete_while_typing=False,
+        input=terminal_input,
+        output=terminal_output,
+    )
+    write(banner(session))
+    while True:
+        try:
+            text = prompt.prompt("cb> ")
+            while needs_more(text):
+                text += "\n" + prompt.prompt("... ")
+        except KeyboardInterrupt:
+            continue
+        except EOFError:
+            return 0
+        reply = _safe_handle(session, text)
+        if reply.text:
+            write(reply.text)
+        if reply.quit:
+            return 0
+
+
+def run_console(
+    session: ReplSession,
+    stdin: TextIO | None = None,
+    stdout: TextIO | None = None,
+    stderr: TextIO | None = None,
+) -> int:
+    """Run the REPL on a terminal, or as a script when the input is not one."""
+    stdin, stdout, stderr = stdin or sys.stdin, stdout or sys.stdout, stderr or sys.stderr
+    if stdin.isatty() and stdout.isatty():
+        return interactive(session, lambda text: print(text, file=stdout, flush=True))
+    return run_lines(session, stdin, stdout, stderr)

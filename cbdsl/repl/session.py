@@ -1,0 +1,202 @@
+"""One REPL session: text in, a :class:`Reply` out, with the session's policy kept checked.
+
+Each input is one of
+
+* a **composition expression**, e.g. ``H^<Base>φ(B) ◁ H^<Manip>φ(line)``: it becomes
+  the session's ``main`` (replacing the previous one);
+* a **statement** of the policy language: ``robot NAME``, ``world NAME``,
+  ``option key = value``, a definition ``move(to) = …`` or ``main = …``; a statement
+  whose key is already set replaces it (a redefinition);
+* a **command** starting with ``:`` (``:help`` lists them, see :mod:`cbdsl.repl.commands`);
+* blank, or a ``#`` comment: ignored.
+
+Every change is checked as a whole policy, with the same checks as ``cbdsl check``
+(syntax, names, arity, binding to the robot and world files). A change is refused
+when one of its own lines has an error; errors it causes elsewhere (say, ``main``
+no longer binds after ``robot tiago``) are reported, and the change kept, so that
+switching robot and then fixing ``main`` works. Diagnostics name the virtual file
+``<repl>`` with the line numbers ``:show`` prints.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from cbdsl.errors import CbdslError, CbdslSyntaxError, Diagnostic, Severity
+from cbdsl.repl.buffer import Buffer, Entry
+
+__all__ = ["REPL_FILE", "ReplSession", "Reply", "needs_more", "statement_key"]
+
+#: The name diagnostics give the session's policy.
+REPL_FILE = "<repl>"
+
+_STATEMENT = re.compile(
+    r"\s*(?:(?P<kw>robot|world|main)\b"
+    r"|option\s+(?P<option>[A-Za-z_][A-Za-z0-9_]*)"
+    r"|(?P<name>[A-Za-z_][A-Za-z0-9_]*)\s*(?:\([^()]*\))?\s*=(?!=))"
+)
+#: Multi-character operators, removed before brackets are counted.
+_OPERATORS = re.compile(r"<->|<\||->")
+#: What a line may end with when the statement goes on on the next line.
+_TRAILING = ("◁", ";", "→", "⇌", "<|", "->", "<->", "=", ",", "^")
+
+
+def statement_key(text: str) -> str | None:
+    """The buffer key ``text`` sets if it is a statement (``def:move`` …), else ``None``."""
+    m = _STATEMENT.match(text)
+    if m is None:
+        return None
+    if m["kw"]:
+        return m["kw"]
+    if m["option"]:
+        return f"option:{m['option']}"
+    return f"def:{m['name']}"
+
+
+def needs_more(text: str) -> bool:
+    """Whether ``text`` is unfinished: open brackets, or a last line ending in an operator."""
+    body = "\n".join(line.split("#", 1)[0] for line in text.splitlines())
+    bare = _OPERATORS.sub(" ", body)
+    depth = sum(bare.count(o) - bare.count(c) for o, c in ("()", "[]", "<>"))
+    return depth > 0 or body.rstrip().endswith(_TRAILING)
+
+
+@dataclass(frozen=True)
+class Reply:
+    """What the session says back: text to print, whether the input was accepted, quit."""
+
+    text: str = ""
+    ok: bool = True
+    quit: bool = False
+
+
+def _render(diagnostics: Sequence[Diagnostic], text: str) -> str:
+    return "\n".join(d.render(text) for d in diagnostics)
+
+
+class ReplSession:
+    """A policy built one statement at a time, checked after every change (see the module).
+
+    ``ascii`` chooses how compositions are echoed (``<|`` rather than ``◁``).
+    ``history`` holds earlier buffers, for ``:undo``.
+    """
+
+    def __init__(
+        self, robot: str = "pioneer2_edubot", world: str = "experiment1", *, ascii: bool = False
+    ) -> None:
+        self.buffer = Buffer.start(robot, world)
+        self.history: list[Buffer] = []
+        self.ascii = ascii
+
+    # ------------------------------------------------------------------ input
+
+    def handle(self, text: str) -> Reply:
+        """Act on one input (possibly several lines) and say what happened."""
+        from cbdsl.repl.commands import run_command
+
+        stripped = text.strip()
+        if not stripped or stripped.startswith("#"):
+            return Reply()
+        if stripped.startswith(":"):
+            return run_command(self, stripped)
+        key = statement_key(stripped)
+        if key is None:
+            return self.enter("main", f"main = {stripped}")
+        return self.enter(key, stripped)
+
+    def enter(self, key: str, text: str) -> Reply:
+        """Set entry ``key`` to ``text`` if none of its own lines has an error."""
+        candidate = self.buffer.with_entry(Entry(key, text))
+        diagnostics = self.diagnostics(candidate)
+        own = candidate.lines_of(key)
+        blocking = [
+            d
+            for d in diagnostics
+            if d.severity is Severity.ERROR and (d.span is None or d.span.line in own)
+        ]
+        shown = _render(diagnostics, candidate.text())
+        if blocking:
+            return Reply(shown, ok=False)
+        self.commit(candidate)
+        echo = self.describe(key)
+        return Reply("\n".join(t for t in (echo, shown) if t))
+
+    def commit(self, buffer: Buffer) -> None:
+        """Make ``buffer`` the session, keeping the old one for ``:undo``."""
+        self.history.append(self.buffer)
+        self.buffer = buffer
+
+    # ---------------------------------------------------------------- checks
+
+    def policy(self, buffer: Buffer | None = None):
+        """The session (or ``buffer``) parsed; raises CbdslSyntaxError."""
+        from cbdsl.syntax import parse_policy
+
+        return parse_policy((buffer or self.buffer).text(), file=REPL_FILE)
+
+    def diagnostics(self, buffer: Buffer | None = None) -> list[Diagnostic]:
+        """What ``cbdsl check`` would say of the session, less what a session in progress lacks.
+
+        Without a main, the language checks and the header's robot, world and
+        options are checked, and the missing main is not an error; definitions
+        not (yet) used by main are never warned about.
+        """
+        from cbdsl.binding.checks import check_with_binding, load_context
+        from cbdsl.syntax import check_policy
+
+        buffer = buffer or self.buffer
+        try:
+            policy = self.policy(buffer)
+        except CbdslSyntaxError as exc:
+            return list(exc.diagnostics)
+        if len(policy.statements) != len(buffer.entries):
+            return [
+                Diagnostic(
+                    message="enter one statement at a time",
+                    hint="use :load FILE to read a whole policy",
+                )
+            ]
+        if buffer.has_main:
+            found = check_with_binding(policy)
+        else:
+            found = [d for d in check_policy(policy) if not _about_missing_main(d)]
+            if not found:
+                found = load_context(policy)[1]
+        return [d for d in found if not _about_unused(d)]
+
+    def problems(self) -> str:
+        """The session's current diagnostics, rendered ('' when there are none)."""
+        return _render(self.diagnostics(), self.buffer.text())
+
+    # ---------------------------------------------------------------- views
+
+    def describe(self, key: str) -> str:
+        """The canonical form of entry ``key`` as the session now has it."""
+        from cbdsl.syntax import format_expression
+        from cbdsl.syntax.ast import Definition, MainDecl
+
+        try:
+            policy = self.policy()
+        except CbdslError:
+            return ""
+        if key == "main":
+            main = next(s for s in policy.statements if isinstance(s, MainDecl))
+            return f"main = {format_expression(main.body, ascii=self.ascii)}"
+        if key.startswith("def:"):
+            name = key.split(":", 1)[1]
+            d = next(
+                s for s in policy.statements if isinstance(s, Definition) and s.name.text == name
+            )
+            params = f"({', '.join(p.text for p in d.params)})" if d.params else ""
+            return f"{name}{params} = {format_expression(d.body, ascii=self.ascii)}"
+        return self.buffer.get(key).text if self.buffer.get(key) else ""
+
+
+def _about_missing_main(d: Diagnostic) -> bool:
+    return d.span is None and d.message.startswith("the policy names no main")
+
+
+def _about_unused(d: Diagnostic) -> bool:
+    return d.severity is Severity.WARNING and d.message.endswith("is never used by main")
