@@ -117,6 +117,17 @@ def test_a_syntax_error_is_refused_with_expected_tokens(session) -> None:
     assert not session.buffer.has_main
 
 
+def test_a_definition_is_bound_when_typed(session) -> None:
+    reply = session.handle("move(to) = H^<Base>φ(to) ◁ H^<Arm>φ(line)")
+    assert not reply.ok
+    assert reply.text.startswith("<repl>:3:31: error: unknown resource 'Arm'")
+    reply = session.handle("reach(goal) = H^<Manip>φ(nowhere) ◁ H^<Base>φ(goal)")
+    assert not reply.ok
+    assert "world 'experiment1' has no target 'nowhere'" in reply.text
+    assert "'goal'" not in reply.text  # a parameter is checked where it is called
+    assert session.buffer.keys("def") == ()
+
+
 def test_definitions_build_up_a_composition(session) -> None:
     assert session.handle("move(to) = H^<Base>φ(to) ◁ H^<Manip>φ(line)").ok
     assert session.handle("move(B) ◁ M^<Manip>φ").text == "main = move(B) ◁ M^<Manip>φ"

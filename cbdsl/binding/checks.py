@@ -27,6 +27,7 @@ from cbdsl.source import Span
 from cbdsl.syntax.ast import (
     Concurrent,
     Controller,
+    Definition,
     Expr,
     Keyword,
     Name,
@@ -51,6 +52,7 @@ __all__ = [
     "PolicyOptions",
     "binding_diagnostics",
     "check_with_binding",
+    "definition_diagnostics",
     "load_context",
     "load_header",
     "resource_coordinates",
@@ -598,6 +600,34 @@ def binding_diagnostics(policy: Policy) -> list[Diagnostic]:
         _structure_warnings(step, atoms, diags)
     _grid_warnings(ctx, list(atoms.values()), diags)
     return diags
+
+
+def definition_diagnostics(policy: Policy, definition: Definition) -> list[Diagnostic]:
+    """The binding checks of one definition's own atoms, whether or not main uses it.
+
+    Resources, σ/τ, argument kinds and targets are checked as for main, except
+    that an argument naming one of the definition's parameters is left to the
+    call (it is only known there). Nothing is reported when the header is wrong
+    (:func:`load_header` says why).
+    """
+    header, diags = load_header(policy)
+    options, option_diags = _options(policy)
+    if header.robot is None or header.world is None or diags or option_diags:
+        return []
+    ctx = BindingContext(
+        policy, header.robot_name, header.robot, header.world, definition.body, options
+    )
+    params = {p.text for p in definition.params}
+    found: list[Diagnostic] = []
+    for node in _atoms(definition.body):
+        _check_atom(node, ctx, found)
+    taken = {
+        v.span
+        for node in _atoms(definition.body)
+        for v in (*node.args, *(k.value for k in node.kwargs))
+        if isinstance(v, Name) and v.text in params
+    }
+    return [d for d in found if d.span not in taken]
 
 
 def check_with_binding(policy: Policy) -> list[Diagnostic]:

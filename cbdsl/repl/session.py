@@ -140,10 +140,16 @@ class ReplSession:
         """What ``cbdsl check`` would say of the session, less what a session in progress lacks.
 
         Without a main, the language checks and the header's robot, world and
-        options are checked, and the missing main is not an error; definitions
-        not (yet) used by main are never warned about.
+        options are checked, and the missing main is not an error. Every
+        definition's own atoms are bound (resources, targets not taken from its
+        parameters) whether or not main uses it yet, and definitions not (yet)
+        used by main are never warned about.
         """
-        from cbdsl.binding.checks import check_with_binding, load_context
+        from cbdsl.binding.checks import (
+            check_with_binding,
+            definition_diagnostics,
+            load_context,
+        )
         from cbdsl.syntax import check_policy
 
         buffer = buffer or self.buffer
@@ -164,7 +170,11 @@ class ReplSession:
             found = [d for d in check_policy(policy) if not _about_missing_main(d)]
             if not found:
                 found = load_context(policy)[1]
-        return [d for d in found if not _about_unused(d)]
+        if not any(d.severity is Severity.ERROR for d in found):
+            for definition in policy.definitions:
+                found += definition_diagnostics(policy, definition)
+        unique = {(d.message, d.span): d for d in found if not _about_unused(d)}
+        return sorted(unique.values(), key=_position)
 
     def problems(self) -> str:
         """The session's current diagnostics, rendered ('' when there are none)."""
@@ -192,6 +202,10 @@ class ReplSession:
             params = f"({', '.join(p.text for p in d.params)})" if d.params else ""
             return f"{name}{params} = {format_expression(d.body, ascii=self.ascii)}"
         return self.buffer.get(key).text if self.buffer.get(key) else ""
+
+
+def _position(d: Diagnostic) -> tuple[int, int]:
+    return (d.span.line, d.span.column) if d.span is not None else (0, 0)
 
 
 def _about_missing_main(d: Diagnostic) -> bool:
