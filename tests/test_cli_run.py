@@ -5,8 +5,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from cbdsl.cli.app import main
-from cbdsl.cli.cmd_run import replace_main
+from cbdsl.cli.cmd_run import replace_header, replace_main
 from cbdsl.syntax import parse_policy
 
 
@@ -14,6 +16,49 @@ def test_replace_main_keeps_the_header_and_definitions() -> None:
     text = "robot r\nworld w\nf = G^<Gripper>φ(open)\nmain = f\n  → f\n# end\n"
     out = replace_main(text, parse_policy(text), "H^<Base>φ(B)")
     assert out == "robot r\nworld w\nf = G^<Gripper>φ(open)\nmain = H^<Base>φ(B)\n# end\n"
+
+
+def test_replace_header_swaps_robot_and_world_in_place() -> None:
+    text = "# top\nrobot r  # the robot\nworld w\nmain = G^<Gripper>φ(open)\n"
+    out = replace_header(text, parse_policy(text), robot="tiago")
+    assert out == "# top\nrobot tiago  # the robot\nworld w\nmain = G^<Gripper>φ(open)\n"
+    out = replace_header(text, parse_policy(text), robot="a/b.toml", world="open")
+    assert out == '# top\nrobot "a/b.toml"  # the robot\nworld open\nmain = G^<Gripper>φ(open)\n'
+
+
+@pytest.mark.parametrize("robot", ["pioneer2_edubot", "so100_rover", "tiago"])
+def test_one_policy_runs_on_every_robot(robot: str, tmp_path, capsys) -> None:
+    """The open world keys its postures per robot, and G aims inside each gripper's limits."""
+    policy = tmp_path / "p.cb"
+    policy.write_text("robot pioneer2_edubot\nworld open\nmain = G^<Gripper>φ(open)\n")
+    status = main(
+        [
+            "run",
+            str(policy),
+            "--robot",
+            robot,
+            "--backend",
+            "kinematic",
+            "--max-time",
+            "5",
+            "--json",
+        ]
+    )
+    assert status == 0
+    (summary,) = json.loads(capsys.readouterr().out)
+    assert summary["robot"] == robot
+    assert summary["outcome"] == "converged"
+
+
+def test_run_rejects_an_unknown_robot_or_world_with_choices(tmp_path, capsys) -> None:
+    policy = tmp_path / "p.cb"
+    policy.write_text("robot pioneer2_edubot\nworld open\nmain = G^<Gripper>φ(open)\n")
+    assert main(["run", str(policy), "--robot", "nosuch"]) == 2
+    err = capsys.readouterr().err
+    assert "--robot: unknown robot 'nosuch'" in err
+    assert "pioneer2_edubot, so100_rover, tiago" in err
+    assert main(["run", str(policy), "--world", "nosuch"]) == 2
+    assert "experiment1, experiment1_obstacle, experiment2, open" in capsys.readouterr().err
 
 
 def test_run_writes_logs_and_a_plot(tmp_path, capsys) -> None:

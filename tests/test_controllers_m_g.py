@@ -7,6 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
+from cbdsl.binding.binder import limit_margins
 from cbdsl.controllers.controller import Observation, Status
 from cbdsl.controllers.gripper import GripperController
 from cbdsl.controllers.manipulability import ManipulabilityController
@@ -79,6 +80,18 @@ def test_g_opens_and_converges(robot) -> None:
         assert abs(ev.step[g.indices[0]]) <= g.velocity[0] + 1e-12
         q = q + ev.step * 0.05
     assert ev.status is Status.CONVERGED and q[g.indices[0]] == pytest.approx(g.upper[0], abs=1e-3)
+
+
+@pytest.mark.parametrize("action", ["open", "close"])
+def test_g_aims_inside_the_limits_by_its_inset(robot, action: str) -> None:
+    g = robot.gripper
+    lo, hi = float(g.lower[0]), float(g.upper[0])
+    ctrl = GripperController(robot, action, "G", inset=0.002)
+    assert ctrl.target == pytest.approx(hi - 0.002 if action == "open" else lo + 0.002)
+    assert GripperController(robot, action, "G", width=0.03, inset=0.002).target == 0.03
+    # the inset is what the composition's position limits leave free
+    margin = limit_margins(robot.lower, robot.upper)[g.indices[0]]
+    assert 0 < margin <= 0.02 * (hi - lo) + 1e-15
 
 
 def test_g_close_converges_on_contact_and_fails_on_nothing(robot) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cbdsl.binding.binder import bind
+from cbdsl.binding.binder import bind, limit_margins
 from cbdsl.errors import CheckError
 from cbdsl.robot import load_robot
 from cbdsl.scheduler import Scheduler, SchedulerSettings
@@ -32,7 +32,11 @@ def test_a_sequence_of_gripper_and_conditioning_steps_converges() -> None:
     assert steps == sorted(steps) and set(steps) == {0, 1, 2}
     w = [-t.members[0].potential for t in log.ticks if t.step == 1]
     assert w[-1] > w[0]
-    assert log.ticks[-1].q[policy.actuation.gripper] < 1e-3
+    # closed to the composition's margin inside the limit (1 mm for a 5 cm opening)
+    g = policy.actuation.gripper
+    margin = limit_margins(policy.robot_model.lower, policy.robot_model.upper)[g]
+    assert margin == pytest.approx(1e-3)
+    assert log.ticks[-1].q[g] == pytest.approx(policy.robot_model.lower[g] + margin, abs=1e-3)
     # one consistent command per tick, within every limit
     for t in log.ticks:
         assert np.all(np.abs(t.command) <= policy.actuation.velocity_limits + 1e-12)

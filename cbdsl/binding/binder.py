@@ -38,7 +38,15 @@ from cbdsl.errors import BindingError, CbdslError, CheckError, Severity
 from cbdsl.syntax import ast
 from cbdsl.syntax.formatter import format_expression
 
-__all__ = ["BRAKING", "BRAKING_BAND", "LIMIT_MARGIN", "actuation_of", "bind", "bind_file"]
+__all__ = [
+    "BRAKING",
+    "BRAKING_BAND",
+    "LIMIT_MARGIN",
+    "actuation_of",
+    "bind",
+    "bind_file",
+    "limit_margins",
+]
 
 #: Time [s] in which a coordinate may close its distance to a limit: approaching a joint
 #: limit slows the whole composition down smoothly (a base cannot stop within a tick).
@@ -107,16 +115,27 @@ def actuation_of(robot) -> Actuation:
     )
 
 
-def _limits(robot) -> PositionLimits:
-    """The robot's position limits, each with a margin of at most 2 % of its range."""
-    lower, upper = np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float)
+def limit_margins(lower, upper) -> np.ndarray:
+    """How far inside each position limit a composition keeps its coordinate.
+
+    ``LIMIT_MARGIN`` in the coordinate's unit ([rad] or [m]), but at most 2 % of
+    the range, so that a small range (a gripper's opening [m]) keeps a small one.
+    Controllers aiming at a limit (G's open and close) aim this far inside it.
+    """
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     with np.errstate(invalid="ignore"):
         span = np.where(np.isfinite(upper - lower), upper - lower, np.inf)
+    return np.minimum(LIMIT_MARGIN, 0.02 * span)
+
+
+def _limits(robot) -> PositionLimits:
+    """The robot's position limits, each with its :func:`limit_margins` margin."""
+    lower, upper = np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float)
     band = np.zeros(len(lower))
     manip = robot.find_resource("Manip")
     if manip is not None:
         band[list(manip.indices)] = BRAKING_BAND  # the arm's joints brake; base and gripper do not
-    margin = np.minimum(LIMIT_MARGIN, 0.02 * span)
+    margin = limit_margins(lower, upper)
     return PositionLimits(lower, upper, margin, braking=BRAKING, band=band)
 
 

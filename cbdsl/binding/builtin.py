@@ -22,16 +22,19 @@ def build_m(atom: ast.Controller, env: BindEnv) -> Controller:
 
 
 def build_g(atom: ast.Controller, env: BindEnv) -> Controller:
+    from cbdsl.binding.binder import limit_margins
     from cbdsl.controllers.gripper import GripperController
 
     width = keyword(atom, "width")
     expect = keyword(atom, "expect")
+    g = env.robot.gripper
     return GripperController(
         env.robot,
         atom.args[0].text,
         label_of(atom),
         width=float(width.value.value) if width is not None else None,
         expect_grasp=None if expect is None else expect.value.text == "object",
+        inset=float(limit_margins(g.lower, g.upper)[0]) if g is not None else 0.0,
     )
 
 

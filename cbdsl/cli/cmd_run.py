@@ -19,7 +19,9 @@ from pathlib import Path
 __all__ = [
     "perturbations",
     "register",
+    "replace_header",
     "replace_main",
+    "replace_statement",
     "run_summary",
     "simulate",
     "summary_lines",
@@ -29,6 +31,18 @@ __all__ = [
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run a policy on the simulator and record it")
     p.add_argument("policy", help="a .cb policy file")
+    p.add_argument(
+        "--robot",
+        default=None,
+        metavar="NAME",
+        help="run on this robot instead of the header's (a name in robots/ or a path)",
+    )
+    p.add_argument(
+        "--world",
+        default=None,
+        metavar="NAME",
+        help="run in this world instead of the header's (a name or a path)",
+    )
     p.add_argument("--backend", choices=("pymunk", "kinematic"), default="pymunk")
     p.add_argument(
         "--subject-to",
@@ -143,15 +157,66 @@ def perturbations(args: argparse.Namespace):
         raise UsageError(f"bad fault option: {detail}") from None
 
 
+def replace_statement(text: str, statement, new: str) -> str:
+    """``text`` with the source of one parsed ``statement`` replaced by ``new``."""
+    lines = text.splitlines(keepends=True)
+    span = statement.span
+    start = sum(len(line) for line in lines[: span.line - 1]) + span.column - 1
+    end = sum(len(line) for line in lines[: span.end_line - 1]) + span.end_column - 1
+    return f"{text[:start]}{new}{text[end:]}"
+
+
 def replace_main(text: str, policy, expr: str) -> str:
     """The policy's text with its ``main = …`` statement replaced by ``main = expr``."""
     from cbdsl.syntax.ast import MainDecl
 
     main = next(s for s in policy.statements if isinstance(s, MainDecl))
-    lines = text.splitlines(keepends=True)
-    start = sum(len(line) for line in lines[: main.span.line - 1]) + main.span.column - 1
-    end = sum(len(line) for line in lines[: main.span.end_line - 1]) + main.span.end_column - 1
-    return f"{text[:start]}main = {expr}{text[end:]}"
+    return replace_statement(text, main, f"main = {expr}")
+
+
+def replace_header(text: str, policy, *, robot: str | None = None, world: str | None = None) -> str:
+    """The policy's text with its ``robot`` and/or ``world`` declaration replaced.
+
+    Later statements keep their lines (a header statement is one line), so
+    diagnostics still point at the file as written.
+    """
+    from cbdsl.syntax.ast import RobotDecl, WorldDecl
+
+    for kind, value, word in ((WorldDecl, world, "world"), (RobotDecl, robot, "robot")):
+        if value is None:
+            continue
+        decl = next((s for s in policy.statements if isinstance(s, kind)), None)
+        new = f"{word} {_name_or_path(value)}"
+        text = replace_statement(text, decl, new) if decl is not None else f"{new}\n{text}"
+    return text
+
+
+def _check_header_options(args: argparse.Namespace) -> None:
+    """``--robot``/``--world`` name things that exist, or a usage error lists what does."""
+    from cbdsl.errors import CbdslError, UsageError
+    from cbdsl.robot.catalog import robot_path
+    from cbdsl.world.load import resolve_world
+
+    for flag, value, resolve in (
+        ("--robot", args.robot, robot_path),
+        ("--world", args.world, resolve_world),
+    ):
+        if value is None:
+            continue
+        try:
+            resolve(value)
+        except CbdslError as exc:
+            d = exc.diagnostics[0]
+            raise UsageError(f"{flag}: {d.message}", choices=d.choices, hint=d.hint) from None
+
+
+def _name_or_path(value: str) -> str:
+    """A bare name as it is; a path as a quoted string (the notation's file reference)."""
+    import re
+
+    if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", value):
+        return value
+    return json.dumps(value, ensure_ascii=False)
 
 
 def _hand_errors(bound, log) -> dict[str, float]:
@@ -250,6 +315,10 @@ def run(args: argparse.Namespace) -> int:
         raise CbdslIOError(f"cannot read {args.policy}: {exc.strerror or exc}") from None
     mode = Mode(args.subject_to) if args.subject_to else None
     policy = parse_policy(text, file=args.policy)
+    if args.robot is not None or args.world is not None:
+        _check_header_options(args)
+        text = replace_header(text, policy, robot=args.robot, world=args.world)
+        policy = parse_policy(text, file=args.policy)
     runs = {"with composition": bind(policy, mode=mode)}
     for expr in args.compare:
         alt = replace_main(text, policy, expr)

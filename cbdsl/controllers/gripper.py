@@ -37,8 +37,13 @@ class GripperController(Controller):
         width: float | None = None,
         expect_grasp: bool | None = None,
         time_constant: float = 0.1,
+        inset: float = 0.0,
     ) -> None:
-        """``time_constant`` [s]: the rate is the error over this, up to the speed limit."""
+        """``time_constant`` [s]: the rate is the error over this, up to the speed limit.
+
+        ``inset`` [m]: open and close aim this far inside the opening's limits (the
+        composition keeps every coordinate that far inside them).
+        """
         g = robot.gripper
         if g is None:
             raise ValueError(f"robot {robot.name} has no gripper")
@@ -47,7 +52,9 @@ class GripperController(Controller):
         self.outputs = np.array([self.index])
         lo, hi = float(g.lower[0]), float(g.upper[0])
         self.action = action
-        self.target = width if width is not None else (hi if action == "open" else lo)
+        if width is None:
+            width = hi - inset if action == "open" else lo + inset
+        self.target = float(width)
         self.expect_grasp = (action == "close") if expect_grasp is None else expect_grasp
         self.speed = float(g.velocity[0])
         self.tau = time_constant
