@@ -4,7 +4,8 @@ The base's map and the arm's lookup tables are built once per binding and
 shared through the environment's cache (the lookup tables are also cached on
 disk, keyed by the robot and the grid). Checks that need the maps happen here,
 at the atom's span, before the first tick: a base goal whose cell is cut off
-from the start, a hand target that no arm configuration reaches at any height.
+from the start, a hand target that no arm configuration reaches from anywhere
+the base can go (:mod:`cbdsl.cspace.reach`).
 """
 
 from __future__ import annotations
@@ -112,26 +113,70 @@ def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
     return ctrl
 
 
-def _check_height(atom: ast.Controller, env: BindEnv, target, lookup) -> None:
-    """A hand target above or below everything the arm reaches at any joint angle fails."""
+def _workspace(env: BindEnv, lookup, grow_rho: float, grow_z: float):
+    """The arm's (ρ, z) workspace profile, grown by the slacks [m] (cached per binding)."""
+    from cbdsl.cspace.reach import WorkspaceProfile
+
+    key = ("workspace", round(grow_rho, 4), round(grow_z, 4))
+    if key not in env.cache:
+        mount = lookup.mount if lookup.mount is not None else np.eye(4)
+        ee = np.asarray(lookup.ee_positions, dtype=float) @ mount[:3, :3].T + mount[:3, 3]
+        env.cache[key] = WorkspaceProfile.from_positions(
+            ee, np.asarray(lookup.cell_reach, dtype=float), grow_rho, grow_z
+        )
+    return env.cache[key]
+
+
+def _base_positions(env: BindEnv) -> tuple[np.ndarray, float]:
+    """Where the base can stand [m] (free cells connected to the start), and the slack [m]."""
+    from cbdsl.cspace.reach import reachable_base_positions
+
+    start = np.asarray(env.world.start.base, dtype=float)
+    if env.robot.base is None or env.robot.find_resource("Base") is None:
+        return start[None, :2], 0.0
+    bmap = _base_map(env)
+    grid = bmap.grid
+    index = np.stack(np.meshgrid(*(np.arange(n) for n in grid.cells), indexing="ij"), axis=-1)
+    centres = grid.centre(index.reshape(-1, 2)).reshape(*grid.cells, 2)
+    positions = reachable_base_positions(bmap.obstacles, centres, bmap.cell_of(start[:2]))
+    return positions, 0.5 * float(np.linalg.norm(grid.spacing))
+
+
+def _check_reach(atom: ast.Controller, env: BindEnv, target, lookup) -> None:
+    """A hand target no arm configuration reaches from anywhere the base can go fails here.
+
+    See :mod:`cbdsl.cspace.reach`: a necessary condition, with slack for the
+    arm cells (each its own ``r_cell``), the base cells and the target's tolerance.
+    """
+    from cbdsl.cspace.reach import check_reach, target_samples
+
     if isinstance(target, PostureTarget) or target is None:
         return
-    ee = lookup.ee_positions
-    z_lo, z_hi = float(ee[..., 2].min()), float(ee[..., 2].max())
-    mount_z = float(lookup.mount[2, 3]) if lookup.mount is not None else 0.0
-    lo, hi = z_lo + mount_z, z_hi + mount_z
-    zs = []
-    if isinstance(target, LineTarget):
-        zs = [target.start[2], target.end[2]]
-    elif isinstance(target, PointTarget):
-        zs = [target.point[2]]
+    bases, base_slack = _base_positions(env)
     tol = target.tolerance or 0.0
-    if zs and (max(zs) < lo - tol or min(zs) > hi + tol):
-        raise BindingError(
-            f"{label_of(atom)}: no arm configuration reaches {atom.args[0].text!r}: the hand "
-            f"reaches heights {lo:.3f}–{hi:.3f} m, the target is at {min(zs):.3f}–{max(zs):.3f} m",
-            span=atom.args[0].span,
+    profile = _workspace(env, lookup, base_slack + tol, tol)
+    verdict = check_reach(profile, target_samples(target), bases, 0.0)
+    if verdict.reachable:
+        return
+    name = atom.args[0].text
+    (lo, hi), (zlo, zhi) = verdict.heights, verdict.target_heights
+    if zhi < lo or zlo > hi:
+        why = (
+            f"the hand reaches heights {lo:.3f}–{hi:.3f} m, the target is at {zlo:.3f}–{zhi:.3f} m"
         )
+    else:
+        near, far = verdict.radii or (0.0, 0.0)
+        why = (
+            f"at the target's height the hand reaches {near:.2f}–{far:.2f} m from the base's "
+            f"centre, and the nearest place the base can stand is {verdict.nearest_base:.2f} m "
+            "from the target"
+        )
+    raise BindingError(
+        f"{label_of(atom)}: no arm configuration reaches {name!r} from anywhere the base can "
+        f"go: {why}",
+        span=atom.args[0].span,
+        hint="move the target, or check the world's obstacles and the robot's arm",
+    )
 
 
 def _build_arm(atom: ast.Controller, env: BindEnv, target) -> Controller:
@@ -139,7 +184,7 @@ def _build_arm(atom: ast.Controller, env: BindEnv, target) -> Controller:
     if isinstance(target, BaseTarget):
         raise BindingError("an arm H needs a hand target or a posture", span=atom.span)
     lookup = _lookup(env)
-    _check_height(atom, env, target, lookup)
+    _check_reach(atom, env, target, lookup)
     cspace = ArmCSpace(robot, env.world, lookup, target, _tolerance(atom))
     field = HarmonicField(cspace.grid)
     outputs = np.asarray(robot.manip.indices)
