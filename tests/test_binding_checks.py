@@ -140,3 +140,19 @@ def test_check_cli_reports_binding_errors(tmp_path) -> None:
     )
     assert out.returncode == 1 and "Traceback" not in out.stderr
     assert f"{p}:3:11: error: unknown resource 'Arm'" in out.stderr
+
+
+def test_a_definition_main_does_not_use_is_bound_too(tmp_path) -> None:
+    from cbdsl.binding.checks import check_with_binding
+    from cbdsl.syntax import parse_policy
+
+    text = (
+        "robot pioneer2_edubot\nworld experiment1\n"
+        "unused(x) = H^<Arm>φ(x) ◁ H^<Base>φ(Q)\nmain = H^<Base>φ(B)\n"
+    )
+    errors = [
+        d for d in check_with_binding(parse_policy(text, file="u.cb")) if d.severity == "error"
+    ]
+    assert [(d.span.line, d.span.column) for d in errors] == [(3, 16), (3, 37)]
+    assert "unknown resource 'Arm'" in errors[0].message
+    assert "no target 'Q'" in errors[1].message  # the parameter x is left to the call

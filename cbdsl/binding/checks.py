@@ -2,7 +2,8 @@
 
 ``cbdsl check`` runs these after the language's own passes (syntax, names,
 arity, recursion): every resource against the robot file, every goal against
-the world, every σ/τ symbol against the bound resources' declared spaces, the
+the world, every σ/τ symbol against the bound resources' declared spaces (in
+main, and in every definition's own atoms, used by main or not), the
 options, and the shape of the composition (a sequence may not nest inside ◁ or
 ;). It also warns about concurrent controllers writing the same actuators, a ◁
 whose subordinate has no actuator dimensions left by its dominants, and a grid
@@ -599,6 +600,13 @@ def binding_diagnostics(policy: Policy) -> list[Diagnostic]:
     for step in top_level_steps(ctx.main):
         _structure_warnings(step, atoms, diags)
     _grid_warnings(ctx, list(atoms.values()), diags)
+    # every definition's own atoms, so that one main does not use yet is checked too
+    seen = {(d.message, d.span) for d in diags}
+    for definition in policy.definitions:
+        for d in _definition_diagnostics(ctx, definition):
+            if (d.message, d.span) not in seen:
+                seen.add((d.message, d.span))
+                diags.append(d)
     return diags
 
 
@@ -617,6 +625,10 @@ def definition_diagnostics(policy: Policy, definition: Definition) -> list[Diagn
     ctx = BindingContext(
         policy, header.robot_name, header.robot, header.world, definition.body, options
     )
+    return _definition_diagnostics(ctx, definition)
+
+
+def _definition_diagnostics(ctx: BindingContext, definition: Definition) -> list[Diagnostic]:
     params = {p.text for p in definition.params}
     found: list[Diagnostic] = []
     for node in _atoms(definition.body):
@@ -627,7 +639,8 @@ def definition_diagnostics(policy: Policy, definition: Definition) -> list[Diagn
         for v in (*node.args, *(k.value for k in node.kwargs))
         if isinstance(v, Name) and v.text in params
     }
-    return [d for d in found if d.span not in taken]
+    kept = [d for d in found if d.span not in taken]
+    return sorted(kept, key=lambda d: (d.span.line, d.span.column) if d.span else (0, 0))
 
 
 def check_with_binding(policy: Policy) -> list[Diagnostic]:
