@@ -230,10 +230,13 @@ def test_load_gives_the_policy_and_save_writes_it_back(session, tmp_path: Path) 
 # ---------------------------------------------------------------- running
 
 
-def test_run_on_the_kinematic_backend(session) -> None:
+def test_run_on_the_kinematic_backend(session, tmp_path: Path) -> None:
     session.handle("G^<Gripper>φ(open)")
-    reply = session.handle(":run --backend kinematic --max-time 5")
+    out, png = tmp_path / "run", tmp_path / "run.png"
+    reply = session.handle(f":run --backend kinematic --max-time 5 --out {out} --plot {png}")
     assert reply.ok, reply.text
+    assert (out / "summary.json").is_file() and png.stat().st_size > 0
+    assert f"plot: {png}" in reply.text
     assert "converged (step 1)" in reply.text
     assert "main: converged after" in reply.text
     session.handle("G^<Gripper>φ(close)")  # nothing between the jaws: G fails

@@ -18,6 +18,7 @@ from pathlib import Path
 
 __all__ = [
     "perturbations",
+    "plot_bound",
     "register",
     "replace_header",
     "replace_main",
@@ -291,6 +292,21 @@ def run_summary(bound, log, label: str) -> dict:
     return summary(log, extra)
 
 
+def plot_bound(bound, logs: dict, path: Path, title: str) -> None:
+    """The runs' figure (report.plots) in the bound policy's world, drawn for its robot."""
+    from cbdsl.report.plots import plot_runs
+
+    robot = bound.robot_model
+    plot_runs(
+        bound.world_model,
+        logs,
+        path,
+        base_height=robot.base.height if robot.base else 0.0,
+        footprint_radius=robot.base.swing_radius if robot.base else None,
+        title=f"{title} in {bound.world}",
+    )
+
+
 def summary_lines(s: dict) -> list[str]:
     """A run's summary as the lines ``cbdsl run`` prints."""
     lines = [f"{s['label']}: {s['outcome']} after {s['duration_s']:.2f} s ({s['ticks']} ticks)"]
@@ -349,17 +365,7 @@ def run(args: argparse.Namespace) -> int:
             )
     first = next(iter(runs.values()))
     if args.plot is not None:
-        from cbdsl.report.plots import plot_runs
-
-        robot = first.robot_model
-        plot_runs(
-            first.world_model,
-            logs,
-            args.plot,
-            base_height=robot.base.height if robot.base else 0.0,
-            footprint_radius=robot.base.swing_radius if robot.base else None,
-            title=f"{Path(args.policy).name} on {first.robot} in {first.world}",
-        )
+        plot_bound(first, logs, args.plot, f"{Path(args.policy).name} on {first.robot}")
     if args.json:
         print(json.dumps(summaries, indent=2, ensure_ascii=False))
     else:

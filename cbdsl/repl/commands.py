@@ -287,7 +287,7 @@ def _run_parser() -> argparse.ArgumentParser:
 
 def _run(session: ReplSession, args: list[str]) -> Reply:
     from cbdsl.binding.binder import bind
-    from cbdsl.cli.cmd_run import run_summary, simulate, summary_lines
+    from cbdsl.cli.cmd_run import plot_bound, run_summary, simulate, summary_lines
     from cbdsl.composition.tree import Mode
 
     opts = _run_parser().parse_args(args)
@@ -316,17 +316,7 @@ def _run(session: ReplSession, args: list[str]) -> Reply:
         write_run(log, opts.out)
         lines.append(f"files: {opts.out}")
     if opts.plot is not None:
-        from cbdsl.report.plots import plot_runs
-
-        robot = bound.robot_model
-        plot_runs(
-            bound.world_model,
-            {"main": log},
-            opts.plot,
-            base_height=robot.base.height if robot.base else 0.0,
-            footprint_radius=robot.base.swing_radius if robot.base else None,
-            title=f"session on {bound.robot} in {bound.world}",
-        )
+        plot_bound(bound, {"main": log}, opts.plot, f"session on {bound.robot}")
         lines.append(f"plot: {opts.plot}")
     return Reply("\n".join(lines), ok=s["outcome"] != "failed")
 
