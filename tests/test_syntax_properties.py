@@ -221,3 +221,51 @@ def test_random_expressions_only_raise_cbdsl_errors(text: str) -> None:
         assert all(d.span is not None for d in err.diagnostics)
         return
     assert same_shape(parse_expression(format_expression(expr)), expr)
+
+
+# ---- the lean driver and lark's own parser agree ------------------------------------------
+
+
+def _both_ways(text: str, start: str) -> tuple[object, object]:
+    """The result of the lean driver and of lark's parser (or the error each raised)."""
+    from cbdsl.syntax.parser import _run
+
+    out = []
+    for lean in (True, False):
+        try:
+            out.append(_run(text, "x.cb", start, lean=lean))
+        except CbdslError as err:
+            out.append(("error", [d.render(text) for d in err.diagnostics]))
+    return out[0], out[1]
+
+
+@given(policies, st.booleans())
+def test_lean_driver_builds_the_tree_lark_builds(policy: Policy, ascii: bool) -> None:
+    lean, lark = _both_ways(format_policy(policy, ascii=ascii), "policy")
+    assert lean == lark  # spans included: the very same tree, and the same comments
+
+
+@given(expressions, st.booleans())
+def test_lean_driver_agrees_with_lark_on_expressions(expr, ascii: bool) -> None:
+    lean, lark = _both_ways(format_expression(expr, ascii=ascii), "expression")
+    assert lean == lark
+
+
+@settings(max_examples=300)
+@given(mutated_policies())
+def test_lean_driver_agrees_with_lark_on_mutated_policies(text: str) -> None:
+    lean, lark = _both_ways(text, "policy")
+    assert lean == lark  # the same tree, or the same messages
+
+
+def test_lean_driver_runs_the_table_lark_generated() -> None:
+    from cbdsl.syntax.parser import _lark, _table
+
+    lark_table = _lark().parser.parser.parser.parse_table
+    table = _table()
+    assert table.start_states == dict(lark_table.start_states)
+    assert len(table.rules) == len(_lark().rules)
+    for state, row in lark_table.states.items():
+        assert set(table.actions[state]) == set(row)
+    for text in POLICY_TEXTS:
+        assert _both_ways(text, "policy")[0] == _both_ways(text, "policy")[1]

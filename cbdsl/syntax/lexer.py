@@ -96,6 +96,8 @@ class Scanner(NamedTuple):
 
     pattern: re.Pattern[str]
     keywords: dict[str, dict[str, str]]
+    dropped: frozenset[str]
+    """The terminals lark leaves out of the tree: those whose names start with ``_``."""
 
     @classmethod
     def build(cls, terminals: Iterable[Any], ignore: Iterable[str]) -> Scanner:
@@ -127,12 +129,23 @@ class Scanner(NamedTuple):
         # A character no terminal matches is caught by the last group, so that
         # finditer never skips input silently.
         pattern = re.compile(f"(?:{skip})?(?:{groups}|(?P<_BAD>[\\s\\S]))")
-        return cls(pattern, keywords)
+        dropped = frozenset(t.name for t in terminals if t.name.startswith("_"))
+        return cls(pattern, keywords, dropped)
 
 
-def scan(text: str, scanner: Scanner) -> Scan:
-    """Tokens and comments of ``text``; see the module docstring for the line-end rules."""
-    pattern, keywords = scanner
+def _shared(kind: str) -> Lexeme:
+    return Lexeme(kind, "", 1, 1, 0, 0)
+
+
+def scan(text: str, scanner: Scanner, *, places: bool = True) -> Scan:
+    """Tokens and comments of ``text``; see the module docstring for the line-end rules.
+
+    With ``places=False`` the tokens whose names start with ``_`` (which the
+    grammar drops from the tree: ``^``, ``<``, ``,``, line ends …) are one shared
+    lexeme per type, without their place; the lean parse reads only their type.
+    """
+    pattern, keywords, dropped = scanner
+    shared = {} if places else {kind: _shared(kind) for kind in dropped}
     if not text.endswith("\n"):
         text += "\n"
     tokens: list[Lexeme] = []
@@ -142,12 +155,17 @@ def scan(text: str, scanner: Scanner) -> Scan:
     line_has_token = False
     pending: Lexeme | None = None  # a line end waiting to see whether an operator follows
     last_type: str | None = None  # no token yet: line ends before the first are dropped
+    name_keywords = keywords.get("NAME", {})
+    other_keywords = {k: v for k, v in keywords.items() if k != "NAME"}
+    openers, closers, operators = _OPENERS, _CLOSERS, OPERATORS
     for m in pattern.finditer(text):
         kind: Any = m.lastgroup
         start = m.start(kind)
         end = m.end()
         value = text[start:end]
-        if kind == "_NL":
+        if kind == "NAME":
+            kind = name_keywords.get(value, "NAME")
+        elif kind == "_NL":
             if value[0] == "#":
                 body = value.rstrip("\r\n")
                 col = start - line_start + 1
@@ -157,26 +175,29 @@ def scan(text: str, scanner: Scanner) -> Scan:
             if pending is None and depth == 0 and last_type not in _CONTINUE_AFTER_OR_START:
                 # the line end sits where the line's text stops: at "\r\n" or "\n"
                 at = end - 2 if end >= 2 and text[end - 2] == "\r" else end - 1
-                pending = Lexeme("_NL", "\n", line, at - line_start + 1, at, end)
+                pending = shared.get("_NL") or Lexeme(
+                    "_NL", "\n", line, at - line_start + 1, at, end
+                )
             line += 1
             line_start = end
             line_has_token = False
             continue
-        if kind == "_BAD":
+        elif kind == "_BAD":
             kind = ERROR
-        else:
-            table = keywords.get(kind)
+        elif other_keywords:
+            table = other_keywords.get(kind)
             if table is not None:
                 kind = table.get(value, kind)
         if pending is not None:
-            if kind not in OPERATORS:
+            if kind not in operators:
                 emit(pending)
             pending = None
-        if kind in _OPENERS:
+        if kind in openers:
             depth += 1
-        elif kind in _CLOSERS and depth:
+        elif depth and kind in closers:
             depth -= 1
-        emit(Lexeme(kind, value, line, start - line_start + 1, start, end))
+        lexeme = shared.get(kind)
+        emit(lexeme or Lexeme(kind, value, line, start - line_start + 1, start, end))
         last_type = kind
         if kind == ERROR and value in _LINE_BREAKS:
             # not a line end of the language, but splitlines() (and so every

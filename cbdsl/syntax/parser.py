@@ -49,6 +49,7 @@ from cbdsl.syntax.ast import (
     Symbol,
     WorldDecl,
 )
+from cbdsl.syntax.driver import Fallback, Table, compile_table, drive
 from cbdsl.syntax.grammar import lark_parser
 from cbdsl.syntax.lexer import ERROR, Lexeme, Scanner, scan
 from cbdsl.syntax.messages import after_text, describe_expected, name_role, statement_boundary
@@ -104,24 +105,44 @@ def _unescape(body: str) -> str:
     return "".join(out)
 
 
-_setattr = object.__setattr__
+def _slot_setter(name: str) -> Any:
+    from pydantic import BaseModel
+
+    return BaseModel.__dict__[name].__set__
+
+
+_new = object.__new__
+_set_fields_set = _slot_setter("__pydantic_fields_set__")
+_set_extra = _slot_setter("__pydantic_extra__")
+_set_private = _slot_setter("__pydantic_private__")
+
+
+#: One fields-set per node class, shared by the nodes the parser builds: sets are
+#: tracked by the cyclic collector, and one per node made a third of the objects
+#: it had to scan after a parse. pydantic copies it before changing it
+#: (``model_copy(update=…)``), and frozen nodes never change it.
+_FIELDS_SET: dict[type[Any], set[str]] = {}
 
 
 def _trusted(cls: type[Any], values: dict[str, Any]) -> Any:
     """A frozen model made from values the grammar has already validated, in field order.
 
     What ``model_construct`` does, without its generic handling of defaults and
-    aliases (which costs more than validating): the parser builds thousands of
-    nodes per file and the values are valid by construction (a ``NAME`` token
-    is a valid :class:`Name`, spans are 1-based …). ``values`` must hold every
-    field. ``tests/test_syntax_parser.py`` checks that parsed trees equal their
-    fully validated copies.
+    aliases (which costs more than validating), writing pydantic's four slots
+    through their descriptors: the parser builds thousands of nodes per file
+    and the values are valid by construction (a ``NAME`` token is a valid
+    :class:`Name`, spans are 1-based …). ``values`` must hold every field.
+    ``tests/test_syntax_parser.py`` checks that parsed trees equal their fully
+    validated copies.
     """
-    node = cls.__new__(cls)
-    _setattr(node, "__dict__", values)
-    _setattr(node, "__pydantic_fields_set__", set(values))
-    _setattr(node, "__pydantic_extra__", None)
-    _setattr(node, "__pydantic_private__", None)
+    node = _new(cls)
+    node.__dict__.update(values)
+    fields_set = _FIELDS_SET.get(cls)
+    if fields_set is None:
+        fields_set = _FIELDS_SET[cls] = set(values)
+    _set_fields_set(node, fields_set)
+    _set_extra(node, None)
+    _set_private(node, None)
     return node
 
 
@@ -388,6 +409,8 @@ class _TreeBuilder:
 
 
 _BUILDER = _TreeBuilder()
+#: The end of the input, for the lean driver (which reads only its type).
+_END = Lexeme("$END", "", 1, 1, 0, 0)
 #: Parses share the builder (its file name and depth table); one at a time.
 _LOCK = threading.Lock()
 
@@ -405,6 +428,11 @@ def lark_terminals() -> tuple[list[Any], list[str]]:
 @functools.cache
 def _scanner() -> Scanner:
     return Scanner.build(*lark_terminals())
+
+
+@functools.cache
+def _table() -> Table:
+    return compile_table(_lark(), _BUILDER)
 
 
 def _end_span(text: str, file: str | None) -> Span:
@@ -489,10 +517,26 @@ class _Parse:
                 )
         return Diagnostic(message=message, span=span, file=self.file, expected=items, hint=hint)
 
-    def run(self) -> tuple[Any, list[Any]]:
+    def run(self, lean: bool = True) -> tuple[Any, list[Any]]:
+        """The tree and comments, by the lean driver; lark's parser where that gives up.
+
+        ``lean=False`` goes straight to lark's parser (tests compare the two).
+        """
+        if lean:
+            tokens, comments = scan(self.text, _scanner(), places=False)
+            try:
+                return drive(_table(), tokens, self.start, _END), comments
+            except (Fallback, _RejectedError):
+                _BUILDER.depth.clear()
+        tokens, comments = scan(self.text, _scanner())
+        last = tokens[-1] if tokens else Lexeme("$END", "", 1, 1, 0, 0)
+        end = Lexeme("$END", "", last.line, last.end_column, last.end_pos, last.end_pos)
+        return self.run_lark(tokens, end), comments
+
+    def run_lark(self, tokens: list[Lexeme], end: Lexeme) -> Any:
+        """The tree by lark's own parser, recovering at statement ends; raises the errors."""
         from lark.exceptions import UnexpectedToken
 
-        tokens, comments = scan(self.text, _scanner())
         interactive = _lark().parse_interactive(None, self.start)
         state = interactive.parser_state
         checkpoint = (list(state.state_stack), list(state.value_stack))
@@ -529,17 +573,14 @@ class _Parse:
             i += 1
         if self.diagnostics:
             raise CbdslSyntaxError.from_diagnostics(self.diagnostics)
-        last = tokens[-1] if tokens else Lexeme("$END", "", 1, 1, 0, 0)
-        end = Lexeme("$END", "", last.line, last.end_column, last.end_pos, last.end_pos)
         try:
-            result = state.feed_token(end, True)
+            return state.feed_token(end, True)
         except UnexpectedToken:
             diagnostic = self._diagnose(end, interactive)
             raise CbdslSyntaxError.from_diagnostics([diagnostic]) from None
-        return result, comments
 
 
-def _run(text: str, file: str | None, start: str) -> tuple[Any, list[Any]]:
+def _run(text: str, file: str | None, start: str, lean: bool = True) -> tuple[Any, list[Any]]:
     # A parse allocates tens of thousands of small objects and no reference
     # cycles; pausing the cyclic collector meanwhile saves it from scanning them
     # over and over (a tenth to a fifth of the parse time).
@@ -549,7 +590,7 @@ def _run(text: str, file: str | None, start: str) -> tuple[Any, list[Any]]:
         _BUILDER.depth = {}
         gc.disable()
         try:
-            return _Parse(text, file, start).run()
+            return _Parse(text, file, start).run(lean)
         finally:
             if collecting:
                 gc.enable()
