@@ -164,3 +164,20 @@ def test_a_failed_first_step_fails_the_sequence() -> None:
 def test_malformed_sequences_are_rejected(links, timeouts, retries) -> None:
     with pytest.raises(ValueError):
         SequenceMachine(links=links, timeouts=timeouts, retries=retries)
+
+
+def test_each_retry_link_may_have_its_own_bound() -> None:
+    from cbdsl.composition.sequence import Link, SequenceMachine, StepOutcome
+
+    m = SequenceMachine(
+        links=[Link.THEN, Link.RETRY, Link.RETRY],
+        timeouts=[None, None, None],
+        retries=3,
+        step_retries=[None, 0, None],
+    )
+    m.start(0.0)
+    assert m.retry_bound(1) == 0 and m.retry_bound(2) == 3
+    m.tick(StepOutcome.CONVERGED, 1.0)
+    t = m.tick(StepOutcome.FAILED, 2.0, "no")
+    assert t is not None and t.event == "failed"
+    assert t.reason == "no; gave up on step 1 after 0 retries"

@@ -67,3 +67,37 @@ def test_bind_refuses_what_check_rejects() -> None:
             )
         )
     assert "no articulated Jacobian" in info.value.render()
+
+
+def test_a_step_timeout_of_its_own_overrides_the_option() -> None:
+    # the file-wide timeout is generous; step 0's own 0.2 s is what times it out
+    log, policy = run(
+        "M^<Manip>φ @ {timeout = 200 ms} → G^<Gripper>φ(close, expect=none)",
+        extra="option timeout = 20\n",
+    )
+    assert [s.timeout for s in policy.steps] == [0.2, 20.0]
+    assert log.outcome == "failed" and "step 0 timed out after 0.2 s" in log.reason
+    assert log.ticks[-1].time < 1.0
+
+
+def test_a_step_retry_bound_of_its_own_overrides_the_option() -> None:
+    log, policy = run(
+        "M^<Manip>φ ⇌ G^<Gripper>φ(close) @ {retries = 1}", extra="option retries = 4\n"
+    )
+    assert [s.retries for s in policy.steps] == [None, 1]
+    assert log.outcome == "failed"
+    assert [e.kind for e in log.events].count("retry") == 1
+    # the reason chain: each failure, the retry, then giving up with the step's own bound
+    assert log.reason.count("closed on nothing") == 2
+    assert "gave up on step 1 after 1 retries" in log.reason
+
+
+def test_a_timed_out_step_is_retried_within_its_own_bound() -> None:
+    log, _ = run(
+        "G^<Gripper>φ(open) ⇌ M^<Manip>φ @ {timeout = 0.3 s, retries = 2}",
+        extra="option retries = 5\n",
+    )
+    assert log.outcome == "failed"
+    assert [e.kind for e in log.events].count("retry") == 2
+    assert log.reason.count("step 1 timed out after 0.3 s") == 3
+    assert log.reason.endswith("gave up on step 1 after 2 retries")

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from cbdsl.errors import CbdslError
 from cbdsl.source import Span
 from cbdsl.syntax import (
+    AnnotatedStep,
     Call,
     Concurrent,
     Controller,
@@ -32,6 +33,7 @@ from cbdsl.syntax import (
     SeqOp,
     Sequence,
     Signature,
+    StepSetting,
     String,
     SubjectTo,
     Symbol,
@@ -50,6 +52,12 @@ KEYWORDS = {"robot", "world", "option", "main", "phi", "φ"}
 POLICY_TEXTS = [
     p.read_text(encoding="utf-8")
     for p in sorted((Path(__file__).resolve().parent.parent / "policies").glob("*.cb"))
+] + [
+    "robot pioneer2_edubot\nworld experiment2\noption retries = 3\n"
+    "reach(goal) = H^<Manip>φ(goal) @ {timeout = 20 s}\n"
+    "main = H^<Base>φ(B) ◁ H^<Manip>φ(stow) @ {timeout = 90}\n"
+    "    ⇌ reach(grasp) @ {timeout = 1.5 min, retries = 2}\n"
+    "    → G^<Gripper>φ(close)\n"
 ]
 BREAKS = "\r\n\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"
 
@@ -103,6 +111,23 @@ calls = st.builds(
 )
 
 
+units = st.one_of(st.none(), names)
+step_settings = st.builds(
+    lambda k, v, u: StepSetting(
+        key=k, value=v, unit=u if isinstance(v, Number) else None, span=HERE
+    ),
+    names,
+    values,
+    units,
+)
+
+
+def _annotated(step) -> AnnotatedStep:
+    return st.lists(step_settings, max_size=3).map(
+        lambda ss: AnnotatedStep(step=step, settings=tuple(ss), op_span=HERE, span=HERE)
+    )
+
+
 def _sequence(steps: list, ops: list[SeqOp]) -> Sequence:
     links = tuple(SeqLink(op=op, span=HERE) for op in ops)
     return Sequence(steps=tuple(steps), links=links, span=HERE)
@@ -118,6 +143,7 @@ def _composites(children: st.SearchStrategy) -> st.SearchStrategy:
         st.lists(children, min_size=2, max_size=3).map(
             lambda ms: Concurrent(members=tuple(ms), span=HERE)
         ),
+        children.flatmap(_annotated),
         st.lists(children, min_size=2, max_size=4).flatmap(
             lambda steps: st.lists(
                 st.sampled_from(SeqOp), min_size=len(steps) - 1, max_size=len(steps) - 1

@@ -36,6 +36,7 @@ from cbdsl.composition.tree import (
 )
 from cbdsl.errors import BindingError, CbdslError, CheckError, Severity
 from cbdsl.syntax import ast
+from cbdsl.syntax.checker import step_settings
 from cbdsl.syntax.formatter import format_expression
 
 __all__ = ["BRAKING", "BRAKING_BAND", "LIMIT_MARGIN", "actuation_of", "bind", "bind_file"]
@@ -120,6 +121,12 @@ def _limits(robot) -> PositionLimits:
     return PositionLimits(lower, upper, margin, braking=BRAKING, band=band)
 
 
+def _step_settings(main: ast.Expr) -> list[dict[str, float | int]]:
+    """Each top-level step's own settings (``@ {timeout = …, retries = …}``), checked."""
+    steps = main.steps if isinstance(main, ast.Sequence) else (main,)
+    return [step_settings(s) if isinstance(s, ast.AnnotatedStep) else {} for s in steps]
+
+
 def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
     """Bind a parsed policy; :class:`CheckError` with every diagnostic if a check fails.
 
@@ -142,13 +149,14 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
     options = ctx.options
     env = BindEnv(robot, ctx.world, options)
     steps = []
-    for expr in top_level_steps(ctx.main):
+    for expr, settings in zip(top_level_steps(ctx.main), _step_settings(ctx.main), strict=True):
         steps.append(
             BoundStep(
                 tree=_node(expr, env, ()),
                 label=format_expression(expr),
                 span=expr.span,
-                timeout=options.timeout,
+                timeout=settings.get("timeout", options.timeout),
+                retries=settings.get("retries"),  # type: ignore[arg-type]
             )
         )
     links = [Link.THEN]

@@ -25,12 +25,18 @@ __all__ = ["Actuation", "BoundPolicy", "BoundStep"]
 
 @dataclass(frozen=True)
 class BoundStep:
-    """One element of the top-level sequence: a ◁/; tree, its text and where it was written."""
+    """One element of the top-level sequence: a ◁/; tree, its text and where it was written.
+
+    ``timeout`` [s] bounds each activation (the step's own ``@ {timeout = …}``,
+    else ``option timeout``); ``retries`` is the step's own bound on how often
+    the ⇌ into it goes back (``None``: the policy's ``retries``).
+    """
 
     tree: Node
     label: str
     span: Span | None = None
     timeout: float | None = None
+    retries: int | None = None
 
     @property
     def controllers(self) -> list[Controller]:

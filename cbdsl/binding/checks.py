@@ -25,6 +25,7 @@ from cbdsl.errors import CbdslError, Diagnostic, Severity
 from cbdsl.robot.description import DEFAULT_SYMBOLS, DescriptionFile, ResourceSpec
 from cbdsl.source import Span
 from cbdsl.syntax.ast import (
+    AnnotatedStep,
     Concurrent,
     Controller,
     Expr,
@@ -175,8 +176,12 @@ def _options(policy: Policy) -> tuple[PolicyOptions, list[Diagnostic]]:
 
 
 def top_level_steps(main: Expr) -> list[Expr]:
-    """The steps of the top-level sequence (one step when ``main`` is not a sequence)."""
-    return list(main.steps) if isinstance(main, Sequence) else [main]
+    """The steps of the top-level sequence (one step when ``main`` is not a sequence).
+
+    A step's settings (``@ {…}``) are left off: these are the ◁/; trees.
+    """
+    steps = list(main.steps) if isinstance(main, Sequence) else [main]
+    return [s.step if isinstance(s, AnnotatedStep) else s for s in steps]
 
 
 def _nested_sequences(expr: Expr, inside: bool = False) -> Iterator[Sequence]:
@@ -191,6 +196,8 @@ def _nested_sequences(expr: Expr, inside: bool = False) -> Iterator[Sequence]:
     elif isinstance(expr, Concurrent):
         for m in expr.members:
             yield from _nested_sequences(m, True)
+    elif isinstance(expr, AnnotatedStep):
+        yield from _nested_sequences(expr.step, True)
 
 
 def _atoms(expr: Expr) -> Iterator[Controller]:
@@ -205,6 +212,8 @@ def _atoms(expr: Expr) -> Iterator[Controller]:
     elif isinstance(expr, Sequence):
         for s in expr.steps:
             yield from _atoms(s)
+    elif isinstance(expr, AnnotatedStep):
+        yield from _atoms(expr.step)
 
 
 # --------------------------------------------------------------------------- resources

@@ -17,7 +17,9 @@ The machine is fed, once per tick, the status of the *active* step and the time
   sequence fails, with the chain of reasons that led there.
 - A re-run step that fails is governed by its own incoming link in turn.
 - Retries are counted per link over the whole run and never reset, so every
-  run terminates: at most ``1 + Σ retries`` activations per step.
+  run terminates: at most ``1 + Σ retries`` activations per step. Each ``⇌``
+  link has the bound of the step it leads to (``step_retries[i]``, written
+  ``step @ {retries = 2}``), else the sequence's ``retries``.
 
 A step that is left is *halted* before the next one is activated, in the same
 tick: :class:`Transition` lists ``halt`` before ``activate``, and the scheduler
@@ -76,12 +78,15 @@ class SequenceMachine:
 
     ``links[i]`` joins step ``i`` to step ``i − 1`` (``links[0]`` is unused and
     must be ``THEN``). ``timeouts[i]`` [s] bounds each activation of step ``i``
-    (``None``: no bound); ``retries`` bounds each ``⇌`` link.
+    (``None``: no bound); ``retries`` bounds each ``⇌`` link, unless
+    ``step_retries[i]`` (one per step, or empty) gives the link into step ``i``
+    its own bound.
     """
 
     links: Sequence[Link]
     timeouts: Sequence[float | None]
     retries: int = 3
+    step_retries: Sequence[int | None] = ()
     active: int = 0
     state: SequenceState = SequenceState.RUNNING
     started_at: float = 0.0
@@ -98,11 +103,20 @@ class SequenceMachine:
             raise ValueError("the first step has no incoming link")
         if self.retries < 0:
             raise ValueError("retries must be >= 0")
+        if self.step_retries and len(self.step_retries) != len(self.links):
+            raise ValueError("one retry bound per step, or none")
+        if any(r is not None and r < 0 for r in self.step_retries):
+            raise ValueError("retries must be >= 0")
         self.retries_used = [0] * len(self.links)
 
     @property
     def steps(self) -> int:
         return len(self.links)
+
+    def retry_bound(self, step: int) -> int:
+        """How often the ⇌ into ``step`` may go back: the step's own bound, else ``retries``."""
+        own = self.step_retries[step] if self.step_retries else None
+        return self.retries if own is None else own
 
     def start(self, now: float = 0.0) -> Transition:
         """Activate the first step."""
@@ -144,7 +158,8 @@ class SequenceMachine:
         failed = self.active
         self.reasons.append(reason)
         link = self.links[failed]
-        if link is Link.RETRY and self.retries_used[failed] < self.retries:
+        bound = self.retry_bound(failed)
+        if link is Link.RETRY and self.retries_used[failed] < bound:
             self.retries_used[failed] += 1
             self._pending.append(failed)
             self.active, self.started_at = failed - 1, now
@@ -152,5 +167,5 @@ class SequenceMachine:
             return Transition("retry", halt=failed, activate=failed - 1, reason=why)
         self.state = SequenceState.FAILED
         if link is Link.RETRY:
-            self.reasons.append(f"gave up on step {failed} after {self.retries} retries")
+            self.reasons.append(f"gave up on step {failed} after {bound} retries")
         return Transition(event, halt=failed, reason="; ".join(self.reasons))

@@ -188,7 +188,10 @@ class Scheduler:
         pol, cfg = self.policy, self.settings
         log = RunLog(coordinates=pol.actuation.coordinates)
         machine = SequenceMachine(
-            links=pol.links, timeouts=[s.timeout for s in pol.steps], retries=pol.retries
+            links=pol.links,
+            timeouts=[s.timeout for s in pol.steps],
+            retries=pol.retries,
+            step_retries=[s.retries for s in pol.steps],
         )
         state = self.backend.reset(seed)
         obs = self._observe(state)

@@ -22,6 +22,7 @@ See ``docs/language.md`` for the notation and the grammar.
 """
 
 from cbdsl.syntax.ast import (
+    AnnotatedStep,
     Call,
     Comment,
     Concurrent,
@@ -41,6 +42,7 @@ from cbdsl.syntax.ast import (
     Sequence,
     Signature,
     Statement,
+    StepSetting,
     String,
     SubjectTo,
     Symbol,
@@ -57,6 +59,7 @@ from cbdsl.syntax.checker import (
     check_policy,
     errors_only,
     raise_for_errors,
+    step_settings,
 )
 from cbdsl.syntax.expand import expand, expand_expression
 from cbdsl.syntax.formatter import format_expression, format_policy
@@ -73,6 +76,7 @@ from cbdsl.syntax.registry import (
 )
 
 __all__ = [
+    "AnnotatedStep",
     "Call",
     "CheckPass",
     "Comment",
@@ -95,6 +99,7 @@ __all__ = [
     "Sequence",
     "Signature",
     "Statement",
+    "StepSetting",
     "String",
     "SubjectTo",
     "Symbol",
@@ -120,5 +125,6 @@ __all__ = [
     "register_symbol",
     "same_shape",
     "shape",
+    "step_settings",
     "symbol_names",
 ]

@@ -12,7 +12,9 @@ Expressions (:data:`Expr`):
   ``a ◁ b ◁ c`` is ``a ◁ (b ◁ c)`` and ``c`` is the most dominant);
 * :class:`Concurrent`, ``a ; b ; c`` (n-ary, at least two members);
 * :class:`Sequence`, ``a → b ⇌ c`` (n-ary, at least two steps), whose
-  :class:`SeqLink` between steps ``i`` and ``i+1`` carries its operator.
+  :class:`SeqLink` between steps ``i`` and ``i+1`` carries its operator;
+* :class:`AnnotatedStep`, ``step @ {timeout = 30 s, retries = 2}``, a sequence
+  step with its own settings (:class:`StepSetting`).
 
 A :class:`Policy` is the statements of a file in source order (robot and world
 headers, options, definitions, ``main``) and its comments. Nothing here checks
@@ -36,6 +38,7 @@ from cbdsl.source import Span
 from cbdsl.syntax.registry import resolve_symbol, symbol_spelling
 
 __all__ = [
+    "AnnotatedStep",
     "Call",
     "Comment",
     "Concurrent",
@@ -55,6 +58,7 @@ __all__ = [
     "Sequence",
     "Signature",
     "Statement",
+    "StepSetting",
     "String",
     "SubjectTo",
     "Symbol",
@@ -219,8 +223,34 @@ class Sequence(Node):
         return self
 
 
+class StepSetting(Node):
+    """``key = value [unit]`` in a step's settings: ``timeout = 30 s``, ``retries = 2``."""
+
+    kind: Literal["setting"] = "setting"
+    key: Name
+    value: Value
+    unit: Name | None = None
+
+
+class AnnotatedStep(Node):
+    """``step @ {key = value unit, …}``: a sequence step with settings of its own.
+
+    The settings (``timeout`` [s], ``retries``) override the file-wide options
+    for this step; ``op_span`` is where the ``@`` was written.
+    """
+
+    kind: Literal["annotated"] = "annotated"
+    step: Expr
+    settings: tuple[StepSetting, ...] = ()
+    op_span: Span
+
+    def setting(self, key: str) -> StepSetting | None:
+        """The (last) setting ``key``."""
+        return next((s for s in reversed(self.settings) if s.key.text == key), None)
+
+
 Expr = Annotated[
-    Union[Controller, Call, SubjectTo, Concurrent, Sequence],  # noqa: UP007
+    Union[Controller, Call, SubjectTo, Concurrent, Sequence, AnnotatedStep],  # noqa: UP007
     Field(discriminator="kind"),
 ]
 
@@ -335,7 +365,7 @@ class Policy(Node):
         return next((o for o in self.options if o.key.text == key), None)
 
 
-for _model in (SubjectTo, Concurrent, Sequence, Definition, MainDecl, Policy):
+for _model in (SubjectTo, Concurrent, Sequence, AnnotatedStep, Definition, MainDecl, Policy):
     _model.model_rebuild()
 
 
@@ -354,6 +384,8 @@ def iter_expressions(expr: Expr) -> Iterator[Expr]:
             stack.extend(reversed(node.members))
         elif isinstance(node, Sequence):
             stack.extend(reversed(node.steps))
+        elif isinstance(node, AnnotatedStep):
+            stack.append(node.step)
 
 
 #: Fields that say where, not what.

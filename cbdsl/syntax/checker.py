@@ -15,7 +15,9 @@ ones (:data:`DEFAULT_PASSES`) check
   would never end (:func:`check_recursion`);
 * controller atoms: a known type (:mod:`cbdsl.syntax.registry`), the number of
   resources that type binds, no resource or keyword twice, known σ/τ symbols
-  (:func:`check_controllers`).
+  (:func:`check_controllers`);
+* step settings ``@ {…}``: known keys, valid values and units, each once,
+  ``retries`` only after ⇌, and only on a sequence step (:func:`check_steps`).
 
 The binding stage adds its own passes (resources against the robot, targets
 against the world) with ``check_policy(policy, passes=(*DEFAULT_PASSES, …))``.
@@ -30,16 +32,22 @@ from typing import Any
 from cbdsl.errors import CheckError, Diagnostic, Severity, words
 from cbdsl.source import Span
 from cbdsl.syntax.ast import (
+    AnnotatedStep,
     Call,
+    Concurrent,
     Controller,
     Definition,
     Expr,
     Keyword,
     MainDecl,
     Name,
+    Number,
     Policy,
+    StepSetting,
+    SubjectTo,
     iter_expressions,
 )
+from cbdsl.syntax.ast import Sequence as SequenceNode
 from cbdsl.syntax.registry import (
     controller_type,
     controller_type_names,
@@ -51,6 +59,8 @@ from cbdsl.syntax.registry import (
 __all__ = [
     "CheckPass",
     "DEFAULT_PASSES",
+    "STEP_SETTINGS",
+    "TIME_UNITS",
     "check_controllers",
     "check_definitions",
     "check_expression",
@@ -58,9 +68,11 @@ __all__ = [
     "check_policy",
     "check_recursion",
     "check_references",
+    "check_steps",
     "errors_only",
     "raise_for_errors",
     "reference_diagnostics",
+    "step_settings",
 ]
 
 CheckPass = Callable[[Policy], Iterable[Diagnostic]]
@@ -443,6 +455,128 @@ def check_controllers(policy: Policy) -> Iterator[Diagnostic]:
     yield from _controller_diagnostics((body for _owner, body in _scopes(policy)), policy.file)
 
 
+# ---- step settings -------------------------------------------------------------------
+
+#: The settings a sequence step may carry in ``@ {…}``, and what each takes.
+STEP_SETTINGS = {
+    "timeout": "a positive duration: seconds, or a number with a unit (s, ms, min)",
+    "retries": "a whole number ≥ 0: how often ⇌ may go back before this step",
+}
+#: The units a ``timeout`` may be written in, and their length [s].
+TIME_UNITS = {"s": 1.0, "ms": 0.001, "min": 60.0}
+
+
+def _setting_diagnostics(setting: StepSetting, file: str | None) -> Iterator[Diagnostic]:
+    key, value, unit = setting.key.text, setting.value, setting.unit
+    if key not in STEP_SETTINGS:
+        yield _error(
+            f"unknown step setting {key!r}",
+            setting.key.span,
+            file,
+            choices=sorted(STEP_SETTINGS),
+            hint=_did_you_mean(key, STEP_SETTINGS),
+        )
+        return
+    if key == "timeout":
+        if not isinstance(value, Number) or not value.value > 0:
+            yield _error(f"timeout takes {STEP_SETTINGS['timeout']}", value.span, file)
+        elif unit is not None and unit.text not in TIME_UNITS:
+            yield _error(
+                f"unknown unit {unit.text!r} for timeout",
+                unit.span,
+                file,
+                choices=tuple(TIME_UNITS),
+                hint=_did_you_mean(unit.text, TIME_UNITS),
+            )
+    elif not isinstance(value, Number) or not isinstance(value.value, int) or value.value < 0:
+        yield _error(f"retries takes {STEP_SETTINGS['retries']}", value.span, file)
+    elif unit is not None:
+        yield _error("retries is a count and takes no unit", unit.span, file)
+
+
+def _annotation_diagnostics(
+    node: AnnotatedStep, file: str | None, after_retry: bool | None
+) -> Iterator[Diagnostic]:
+    """One annotated step's settings; ``after_retry``: whether ⇌ leads into it (None: unknown)."""
+    seen: set[str] = set()
+    for setting in node.settings:
+        yield from _setting_diagnostics(setting, file)
+        key = setting.key.text
+        if key in seen:
+            yield _error(f"step setting {key!r} is given twice", setting.key.span, file)
+        seen.add(key)
+        if key == "retries" and after_retry is False:
+            yield _error(
+                "retries bounds how often ⇌ goes back before a step, and this step is not "
+                "reached by ⇌",
+                setting.key.span,
+                file,
+                hint="write the step after '⇌' (ASCII '<->'), or drop its retries",
+            )
+
+
+def _misplaced(node: AnnotatedStep, inside: str, file: str | None) -> Diagnostic:
+    return _error(
+        f"step settings '@ {{…}}' belong to a step of a sequence (→, ⇌), not {inside}",
+        node.op_span,
+        file,
+        hint="put the settings after the whole step: step @ {timeout = 10 s}",
+    )
+
+
+def _step_walk(
+    expr: Expr, defs: dict[str, Definition], file: str | None, place: str | None, after: bool | None
+) -> Iterator[Diagnostic]:
+    """Settings diagnostics in ``expr``; ``place`` is None at a step, else what it stands inside."""
+    if isinstance(expr, AnnotatedStep):
+        if place is not None:
+            yield _misplaced(expr, place, file)
+        yield from _annotation_diagnostics(expr, file, after)
+        if not isinstance(expr.step, Call):  # a call's settings merge with its definition's
+            yield from _step_walk(expr.step, defs, file, "a step that already has settings", None)
+    elif isinstance(expr, SequenceNode):
+        for i, step in enumerate(expr.steps):
+            retry = i > 0 and expr.links[i - 1].op.value == "retry"
+            yield from _step_walk(step, defs, file, place, retry)
+    elif isinstance(expr, Call):
+        d = defs.get(expr.name.text)
+        if place is not None and d is not None and isinstance(d.body, AnnotatedStep):
+            yield _error(
+                f"{expr.name.text!r} is a step with settings ('@ {{…}}' in its definition) "
+                f"and cannot stand inside {place}",
+                expr.span,
+                file,
+            )
+    elif isinstance(expr, SubjectTo):
+        for child in (expr.subordinate, expr.dominant):
+            yield from _step_walk(child, defs, file, "inside ◁", None)
+    elif isinstance(expr, Concurrent):
+        for child in expr.members:
+            yield from _step_walk(child, defs, file, "inside ;", None)
+
+
+def check_steps(policy: Policy) -> Iterator[Diagnostic]:
+    """Step settings ``@ {…}``: known keys with valid values and units, only on sequence steps."""
+    defs = _first_definitions(policy)
+    for owner, body in _scopes(policy):
+        # a definition's body may be a step where it is used; main's only step has no ⇌
+        yield from _step_walk(body, defs, policy.file, None, None if owner else False)
+
+
+def step_settings(node: AnnotatedStep) -> dict[str, float | int]:
+    """The checked settings of a step: ``timeout`` [s] and ``retries``, as given."""
+    out: dict[str, float | int] = {}
+    for setting in node.settings:
+        value = setting.value
+        assert isinstance(value, Number)  # check_steps passed
+        if setting.key.text == "timeout":
+            unit = setting.unit.text if setting.unit is not None else "s"
+            out["timeout"] = float(value.value) * TIME_UNITS[unit]
+        else:
+            out["retries"] = int(value.value)
+    return out
+
+
 #: The passes :func:`check_policy` runs unless told otherwise, in order.
 DEFAULT_PASSES: tuple[CheckPass, ...] = (
     check_header,
@@ -450,6 +584,7 @@ DEFAULT_PASSES: tuple[CheckPass, ...] = (
     check_references,
     check_recursion,
     check_controllers,
+    check_steps,
 )
 
 

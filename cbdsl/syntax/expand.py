@@ -22,6 +22,7 @@ from typing import Any
 
 from cbdsl.errors import CheckError
 from cbdsl.syntax.ast import (
+    AnnotatedStep,
     Call,
     Concurrent,
     Controller,
@@ -103,6 +104,16 @@ class _Expander:
         if isinstance(expr, Concurrent):
             members = tuple(self.expr(m, env, depth + 1) for m in expr.members)
             return expr.model_copy(update={"members": members})
+        if isinstance(expr, AnnotatedStep):
+            inner = self.expr(expr.step, env, depth + 1)
+            if isinstance(inner, AnnotatedStep):
+                # a call with settings, to a definition whose body has its own: the call's win
+                keys = {s.key.text for s in expr.settings}
+                kept = tuple(s for s in inner.settings if s.key.text not in keys)
+                return expr.model_copy(
+                    update={"step": inner.step, "settings": kept + expr.settings}
+                )
+            return expr.model_copy(update={"step": inner})
         assert isinstance(expr, SequenceNode)
         steps = tuple(self.expr(s, env, depth + 1) for s in expr.steps)
         return expr.model_copy(update={"steps": steps})

@@ -33,6 +33,7 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 from cbdsl.syntax.ast import (
+    AnnotatedStep,
     Call,
     Comment,
     Concurrent,
@@ -49,6 +50,7 @@ from cbdsl.syntax.ast import (
     Sequence,
     Signature,
     Statement,
+    StepSetting,
     String,
     SubjectTo,
     Symbol,
@@ -64,7 +66,7 @@ LINE_WIDTH = 100
 INDENT = "    "
 
 # Precedence levels: the higher, the tighter it binds.
-_SEQUENCE, _CONCURRENT, _SUBJECT_TO, _ATOM = 1, 2, 3, 4
+_SEQUENCE, _STEP, _CONCURRENT, _SUBJECT_TO, _ATOM = 1, 2, 3, 4, 5
 
 
 class _Spelling(NamedTuple):
@@ -81,6 +83,8 @@ _ASCII = _Spelling("<|", "->", "<->", "phi")
 def _level(expr: Expr) -> int:
     if isinstance(expr, Sequence):
         return _SEQUENCE
+    if isinstance(expr, AnnotatedStep):
+        return _STEP
     if isinstance(expr, Concurrent):
         return _CONCURRENT
     if isinstance(expr, SubjectTo):
@@ -114,6 +118,11 @@ def _arguments(args: tuple[Any, ...], kwargs: tuple[Keyword, ...]) -> str:
     return f"({', '.join(parts)})" if parts else ""
 
 
+def _setting(setting: StepSetting) -> str:
+    unit = f" {setting.unit.text}" if setting.unit is not None else ""
+    return f"{setting.key.text} = {format_value(setting.value)}{unit}"
+
+
 def _format(expr: Expr, sp: _Spelling, ascii: bool) -> str:
     if isinstance(expr, Controller):
         resources = ",".join(r.text for r in expr.resources)
@@ -128,6 +137,9 @@ def _format(expr: Expr, sp: _Spelling, ascii: bool) -> str:
         return f"{sub} {sp.subject_to} {dom}"
     if isinstance(expr, Concurrent):
         return " ; ".join(_operand(m, _CONCURRENT + 1, sp, ascii) for m in expr.members)
+    if isinstance(expr, AnnotatedStep):
+        settings = ", ".join(_setting(s) for s in expr.settings)
+        return f"{_operand(expr.step, _CONCURRENT, sp, ascii)} @ {{{settings}}}"
     return _sequence_lines(expr, sp, ascii, broken=False)[0]
 
 
@@ -139,7 +151,7 @@ def _operand(expr: Expr, at_least: int, sp: _Spelling, ascii: bool) -> str:
 
 def _sequence_lines(seq: Sequence, sp: _Spelling, ascii: bool, broken: bool) -> list[str]:
     """The steps with their leading operators; one string, or one per step when ``broken``."""
-    steps = [_operand(s, _SEQUENCE + 1, sp, ascii) for s in seq.steps]
+    steps = [_operand(s, _STEP, sp, ascii) for s in seq.steps]
     ops = [sp.then if link.op.value == "then" else sp.retry for link in seq.links]
     if not broken:
         out = steps[0]

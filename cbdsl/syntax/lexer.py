@@ -7,8 +7,9 @@ hand-driven scanner is three times faster than lark's general one, and it does
 two jobs in the same pass:
 
 * **Line ends.** A statement ends at the end of its line. A line end is dropped
-  (the statement goes on) inside ``()``, ``[]`` and ``<>``, after an operator,
-  ``=``, ``,`` or ``^``, and before a line that begins with an operator, so a long
+  (the statement goes on) inside ``()``, ``[]``, ``<>`` and ``{}``, after an
+  operator, ``@``, ``=``, ``,`` or ``^``, and before a line that begins with an
+  operator or ``@``, so a long
   sequence can be written one step per line::
 
       main = move(pickup, stow)
@@ -36,10 +37,12 @@ __all__ = ["ERROR", "Lexeme", "OPERATORS", "RawComment", "Scan", "Scanner", "sca
 ERROR = "$ERROR"
 
 OPERATORS = frozenset({"SUBJECT_TO", "THEN", "RETRY", "_SEMICOLON"})
-_OPENERS = frozenset({"LPAREN", "LSQUARE", "_LANGLE"})
-_CLOSERS = frozenset({"RPAREN", "RSQUARE", "_RANGLE"})
+#: A line that begins with one of these goes on the statement before.
+_LEADING = OPERATORS | {"AT"}
+_OPENERS = frozenset({"LPAREN", "LSQUARE", "_LANGLE", "LBRACE"})
+_CLOSERS = frozenset({"RPAREN", "RSQUARE", "_RANGLE", "RBRACE"})
 #: After these a line end never ends the statement.
-_CONTINUE_AFTER = OPERATORS | _OPENERS | frozenset({"_EQUALS", "_COMMA", "_CARET", "SLASH"})
+_CONTINUE_AFTER = _LEADING | _OPENERS | frozenset({"_EQUALS", "_COMMA", "_CARET", "SLASH"})
 _CONTINUE_AFTER_OR_START = _CONTINUE_AFTER | {None}
 #: What str.splitlines() breaks lines at, besides "\n" and "\r\n" (which the grammar reads).
 _LINE_BREAKS = frozenset("\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029")
@@ -157,7 +160,7 @@ def scan(text: str, scanner: Scanner, *, places: bool = True) -> Scan:
     last_type: str | None = None  # no token yet: line ends before the first are dropped
     name_keywords = keywords.get("NAME", {})
     other_keywords = {k: v for k, v in keywords.items() if k != "NAME"}
-    openers, closers, operators = _OPENERS, _CLOSERS, OPERATORS
+    openers, closers, operators = _OPENERS, _CLOSERS, _LEADING
     for m in pattern.finditer(text):
         kind: Any = m.lastgroup
         start = m.start(kind)

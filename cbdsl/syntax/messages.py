@@ -44,6 +44,9 @@ _PLAIN = {
     "RSQUARE": "']'",
     "LPAREN": "'('",
     "RPAREN": "')'",
+    "AT": "'@'",
+    "LBRACE": "'{'",
+    "RBRACE": "'}'",
     "_COMMA": "','",
     "SLASH": "'/'",
     "_EQUALS": "'='",
@@ -67,17 +70,21 @@ _ORDER = (
     "PHI",
     "LSQUARE",
     "LPAREN",
+    "AT",
+    "LBRACE",
     "SLASH",
     "_EQUALS",
     "_COMMA",
     "_RANGLE",
     "RSQUARE",
     "RPAREN",
+    "RBRACE",
     "_NL",
     "$END",
 )
 
-_CLOSERS = {"RPAREN", "RSQUARE", "_RANGLE"}
+_CLOSERS = {"RPAREN", "RSQUARE", "_RANGLE", "RBRACE"}
+_OPENERS = ("_LANGLE", "LSQUARE", "LPAREN", "LBRACE")
 _STATEMENT_KEYWORDS = {"ROBOT", "WORLD", "OPTION", "MAIN"}
 
 
@@ -101,6 +108,8 @@ def _opener_role(stack: Sequence[Any], at: int) -> str:
     opener = stack[at]
     if opener.type == "_LANGLE":
         return "resource"
+    if opener.type == "LBRACE":
+        return "setting"
     if opener.type == "LSQUARE":
         return "symbol"
     below = stack[at - 1] if at >= 1 else None
@@ -121,6 +130,8 @@ def name_role(stack: Sequence[Any], start: str) -> str:
     if not stack or statement_boundary(stack[-1]):
         return "statement" if start == "policy" else "composition"
     top = stack[-1]
+    if type(top).__name__ == "Number":
+        return "unit"  # only a step setting's number may be followed by a name
     if isinstance(top, Lexeme):
         kind = top.type
         if kind in ("ROBOT", "WORLD"):
@@ -131,7 +142,7 @@ def name_role(stack: Sequence[Any], start: str) -> str:
             return "composition"
         if kind == "SLASH":
             return "symbol"
-        if kind in ("_LANGLE", "LSQUARE", "LPAREN"):
+        if kind in _OPENERS:
             return _opener_role(stack, len(stack) - 1)
         if kind == "_EQUALS":
             below = stack[-2] if len(stack) >= 2 else None
@@ -147,7 +158,7 @@ def name_role(stack: Sequence[Any], start: str) -> str:
                 item = stack[at]
                 if _is(item, *_CLOSERS):
                     depth += 1
-                elif _is(item, "_LANGLE", "LSQUARE", "LPAREN"):
+                elif _is(item, *_OPENERS):
                     if depth == 0:
                         return _opener_role(stack, at)
                     depth -= 1
@@ -171,6 +182,10 @@ def _name_words(role: str, expected: Collection[str], ascii: bool) -> str:
         return f"a {role} name or a quoted path"
     if role == "option":
         return "an option name"
+    if role == "setting":
+        return "a step setting (timeout or retries)"
+    if role == "unit":
+        return "a unit (s, ms or min)"
     return "a value (a name, a number or a quoted string)"
 
 
@@ -217,7 +232,7 @@ def describe_expected(
     for t in rest:
         word = "'phi'" if (t == "PHI" and ascii) else _PLAIN.get(t, t.lower())
         items.append(word)
-        optional_suffix = t in ("LPAREN", "LSQUARE", "_CARET") and bool(ops)
+        optional_suffix = t in ("LPAREN", "LSQUARE", "_CARET", "AT") and bool(ops)
         if not optional_suffix:
             headline.append(word)
     return headline or items, items
@@ -273,7 +288,7 @@ def after_text(stack: Sequence[Any], text: str, limit: int = 40) -> str:
         if isinstance(item, Lexeme):
             if item.type in _CLOSERS:
                 depth += 1
-            elif item.type in ("LPAREN", "LSQUARE", "_LANGLE"):
+            elif item.type in _OPENERS:
                 if depth == 0:
                     break
                 depth -= 1

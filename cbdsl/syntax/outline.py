@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from cbdsl.source import Span
 from cbdsl.syntax.ast import (
+    AnnotatedStep,
     Call,
     Concurrent,
     Controller,
@@ -51,6 +52,10 @@ def _expr_lines(expr: Expr, depth: int, ascii: bool, out: list[str]) -> None:
     elif isinstance(expr, Concurrent):
         out.append(_line(depth, "concurrent ;", expr.span))
         children = list(expr.members)
+    elif isinstance(expr, AnnotatedStep):
+        settings = format_expression(expr, ascii).rsplit(" @ ", 1)[1]
+        out.append(_line(depth, f"step @ {settings}", expr.span))
+        children = [expr.step]
     else:
         assert isinstance(expr, Sequence)
         ops = " ".join(link.op.ascii if ascii else link.op.symbol for link in expr.links)

@@ -27,6 +27,7 @@ from typing import Any, NamedTuple
 from cbdsl.errors import CbdslSyntaxError, Diagnostic, words
 from cbdsl.source import Span
 from cbdsl.syntax.ast import (
+    AnnotatedStep,
     Call,
     Comment,
     Concurrent,
@@ -44,6 +45,7 @@ from cbdsl.syntax.ast import (
     SeqOp,
     Sequence,
     Signature,
+    StepSetting,
     String,
     SubjectTo,
     Symbol,
@@ -348,6 +350,36 @@ class _TreeBuilder:
             {"span": self._span(c[0], c[-1]), "kind": "concurrent", "members": tuple(c)},
         )
         return self._nest(node, c)  # type: ignore[return-value]
+
+    def setting(self, c: list[Any]) -> StepSetting:
+        unit = c[2] if len(c) == 3 else None
+        return _trusted(
+            StepSetting,
+            {
+                "span": self._span(c[0], c[-1]),
+                "kind": "setting",
+                "key": c[0],
+                "value": c[1],
+                "unit": unit,
+            },
+        )
+
+    def settings(self, c: list[Any]) -> tuple[tuple[StepSetting, ...], Lexeme]:
+        return tuple(c[1:-1]), c[-1]
+
+    def step(self, c: list[Any]) -> AnnotatedStep:
+        inner, at, (settings, end) = c
+        node = _trusted(
+            AnnotatedStep,
+            {
+                "span": self._span(inner, end),
+                "kind": "annotated",
+                "step": inner,
+                "settings": settings,
+                "op_span": self._token_span(at),
+            },
+        )
+        return self._nest(node, (inner,))  # type: ignore[return-value]
 
     def sequence(self, c: list[Any]) -> Sequence:
         steps = tuple(c[0::2])
