@@ -224,6 +224,8 @@ def _plural(n: int, noun: str) -> str:
 
 
 def _check_call(call: Call, d: Definition, file: str | None) -> Iterator[Diagnostic]:
+    if not call.kwargs and len(call.args) == len(d.params):
+        return  # every parameter bound once, by position: the common case
     params = [p.text for p in d.params]
     name = call.name.text
     takes = f"{name!r} takes {_plural(len(params), 'argument')}" + (
@@ -425,9 +427,11 @@ def _controller_diagnostics(exprs: Iterable[Expr], file: str | None) -> Iterator
                         node.resources[0].span.cover(node.resources[-1].span),
                         file,
                     )
-            for text, span in _duplicates((r.text, r.span) for r in node.resources):
-                yield _error(f"resource {text!r} is listed twice", span, file)
-            yield from _keyword_diagnostics(node.kwargs, file)
+            if len(node.resources) > 1:
+                for text, span in _duplicates((r.text, r.span) for r in node.resources):
+                    yield _error(f"resource {text!r} is listed twice", span, file)
+            if len(node.kwargs) > 1:
+                yield from _keyword_diagnostics(node.kwargs, file)
             if node.signature is not None:
                 for side, symbols in (("σ", node.signature.sigma), ("τ", node.signature.tau)):
                     for sym in symbols:
@@ -524,35 +528,47 @@ def _misplaced(node: AnnotatedStep, inside: str, file: str | None) -> Diagnostic
     )
 
 
-def _step_walk(
-    expr: Expr, defs: dict[str, Definition], file: str | None, place: str | None, after: bool | None
-) -> Iterator[Diagnostic]:
-    """Settings diagnostics in ``expr``; ``place`` is None at a step, else what it stands inside."""
-    if isinstance(expr, AnnotatedStep):
-        if place is not None:
-            yield _misplaced(expr, place, file)
-        yield from _annotation_diagnostics(expr, file, after)
-        if not isinstance(expr.step, Call):  # a call's settings merge with its definition's
-            yield from _step_walk(expr.step, defs, file, "a step that already has settings", None)
-    elif isinstance(expr, SequenceNode):
-        for i, step in enumerate(expr.steps):
-            retry = i > 0 and expr.links[i - 1].op.value == "retry"
-            yield from _step_walk(step, defs, file, place, retry)
-    elif isinstance(expr, Call):
-        d = defs.get(expr.name.text)
-        if place is not None and d is not None and isinstance(d.body, AnnotatedStep):
-            yield _error(
-                f"{expr.name.text!r} is a step with settings ('@ {{…}}' in its definition) "
-                f"and cannot stand inside {place}",
-                expr.span,
-                file,
-            )
-    elif isinstance(expr, SubjectTo):
-        for child in (expr.subordinate, expr.dominant):
-            yield from _step_walk(child, defs, file, "inside ◁", None)
-    elif isinstance(expr, Concurrent):
-        for child in expr.members:
-            yield from _step_walk(child, defs, file, "inside ;", None)
+def _step_diagnostics(
+    body: Expr, defs: dict[str, Definition], file: str | None, after: bool | None
+) -> list[Diagnostic]:
+    """Settings diagnostics in one body; ``after``: whether ⇌ leads into it (None: unknown).
+
+    Walks with a stack of ``(expr, place, after)``: ``place`` is None where a
+    sequence step may stand, else what the expression stands inside.
+    """
+    found: list[Diagnostic] = []
+    stack: list[tuple[Any, str | None, bool | None]] = [(body, None, after)]
+    while stack:
+        expr, place, after = stack.pop()
+        if isinstance(expr, Controller):
+            continue
+        if isinstance(expr, AnnotatedStep):
+            if place is not None:
+                found.append(_misplaced(expr, place, file))
+            found.extend(_annotation_diagnostics(expr, file, after))
+            if not isinstance(expr.step, Call):  # a call's settings merge with its definition's
+                stack.append((expr.step, "a step that already has settings", None))
+        elif isinstance(expr, SequenceNode):
+            links = expr.links
+            for i, step in enumerate(expr.steps):
+                stack.append((step, place, i > 0 and links[i - 1].op.value == "retry"))
+        elif isinstance(expr, Call):
+            d = defs.get(expr.name.text)
+            if place is not None and d is not None and isinstance(d.body, AnnotatedStep):
+                found.append(
+                    _error(
+                        f"{expr.name.text!r} is a step with settings ('@ {{…}}' in its "
+                        f"definition) and cannot stand {place}",
+                        expr.span,
+                        file,
+                    )
+                )
+        elif isinstance(expr, SubjectTo):
+            stack.append((expr.dominant, "inside ◁", None))
+            stack.append((expr.subordinate, "inside ◁", None))
+        elif isinstance(expr, Concurrent):
+            stack.extend((m, "inside ;", None) for m in reversed(expr.members))
+    return found
 
 
 def check_steps(policy: Policy) -> Iterator[Diagnostic]:
@@ -560,7 +576,7 @@ def check_steps(policy: Policy) -> Iterator[Diagnostic]:
     defs = _first_definitions(policy)
     for owner, body in _scopes(policy):
         # a definition's body may be a step where it is used; main's only step has no ⇌
-        yield from _step_walk(body, defs, policy.file, None, None if owner else False)
+        yield from _step_diagnostics(body, defs, policy.file, None if owner else False)
 
 
 def step_settings(node: AnnotatedStep) -> dict[str, float | int]:
