@@ -141,8 +141,9 @@ def test_a_long_sequence_breaks_with_its_settings_on_each_step() -> None:
 
 
 def test_the_outline_shows_the_settings() -> None:
-    lines = outline_expression(parse_expression("a @ {timeout = 2 s}\n"))
-    assert lines.splitlines()[0].startswith("step @ {timeout = 2 s}")
+    lines = outline_expression(parse_expression('a(" @ x") @ {timeout = 2 s}\n'))
+    assert lines.splitlines()[0].startswith("step @ {timeout = 2 s}  ")
+    assert lines.splitlines()[1].lstrip().startswith('call a(" @ x")')
 
 
 # ---- checking ------------------------------------------------------------------------------
@@ -178,17 +179,19 @@ def test_well_formed_settings_check_clean_and_read_in_seconds() -> None:
         ("a ; (a @ {timeout = 1})", "not inside ;", "@", ()),
         ("(a @ {timeout = 1}) @ {timeout = 2}", "not a step that already has settings", "@", ()),
         ("a ◁ timed", "'timed' is a step with settings", "timed", ()),
+        ("a → twice", "'twice' has its own retries, and this step is not", "twice", ()),
     ],
 )
 def test_bad_settings_are_errors_at_their_place(body, message, at, choices) -> None:
-    text = policy(body, "a = H^<Manip>φ\ntimed = H^<Manip>φ @ {timeout = 1}\n")
+    defs = "a = H^<Manip>φ\ntimed = H^<Manip>φ @ {timeout = 1}\ntwice = a @ {retries = 2}\n"
+    text = policy(body, defs)
     found = [d for d in diagnostics(text) if message in d.message]
     assert found, [d.message for d in diagnostics(text)]
     (d,) = found
     column = len("main = ") + body.index(at) + 1
-    assert (d.span.line, d.span.column) == (5, column)
+    assert (d.span.line, d.span.column) == (6, column)
     assert d.choices == choices
-    assert d.render(text).startswith(f"p.cb:5:{column}: error: ")
+    assert d.render(text).startswith(f"p.cb:6:{column}: error: ")
 
 
 def test_a_misspelt_setting_gets_a_did_you_mean() -> None:

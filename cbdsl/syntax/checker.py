@@ -554,13 +554,25 @@ def _step_diagnostics(
                 stack.append((step, place, i > 0 and links[i - 1].op.value == "retry"))
         elif isinstance(expr, Call):
             d = defs.get(expr.name.text)
-            if place is not None and d is not None and isinstance(d.body, AnnotatedStep):
+            if d is None or not isinstance(d.body, AnnotatedStep):
+                continue
+            if place is not None:
                 found.append(
                     _error(
                         f"{expr.name.text!r} is a step with settings ('@ {{…}}' in its "
                         f"definition) and cannot stand {place}",
                         expr.span,
                         file,
+                    )
+                )
+            elif after is False and d.body.setting("retries") is not None:
+                found.append(
+                    _error(
+                        f"{expr.name.text!r} has its own retries, and this step is not "
+                        "reached by ⇌",
+                        expr.span,
+                        file,
+                        hint="write the step after '⇌' (ASCII '<->')",
                     )
                 )
         elif isinstance(expr, SubjectTo):

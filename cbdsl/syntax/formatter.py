@@ -58,7 +58,14 @@ from cbdsl.syntax.ast import (
 )
 from cbdsl.syntax.registry import symbol_spelling
 
-__all__ = ["INDENT", "LINE_WIDTH", "format_expression", "format_policy", "format_value"]
+__all__ = [
+    "INDENT",
+    "LINE_WIDTH",
+    "format_expression",
+    "format_policy",
+    "format_settings",
+    "format_value",
+]
 
 #: A statement longer than this is broken at its sequence links.
 LINE_WIDTH = 100
@@ -123,6 +130,11 @@ def _setting(setting: StepSetting) -> str:
     return f"{setting.key.text} = {format_value(setting.value)}{unit}"
 
 
+def format_settings(settings: tuple[StepSetting, ...]) -> str:
+    """A step's settings as written after its ``@``: ``{timeout = 30 s, retries = 2}``."""
+    return "{" + ", ".join(_setting(s) for s in settings) + "}"
+
+
 def _format(expr: Expr, sp: _Spelling, ascii: bool) -> str:
     if isinstance(expr, Controller):
         resources = ",".join(r.text for r in expr.resources)
@@ -138,8 +150,7 @@ def _format(expr: Expr, sp: _Spelling, ascii: bool) -> str:
     if isinstance(expr, Concurrent):
         return " ; ".join(_operand(m, _CONCURRENT + 1, sp, ascii) for m in expr.members)
     if isinstance(expr, AnnotatedStep):
-        settings = ", ".join(_setting(s) for s in expr.settings)
-        return f"{_operand(expr.step, _CONCURRENT, sp, ascii)} @ {{{settings}}}"
+        return f"{_operand(expr.step, _CONCURRENT, sp, ascii)} @ {format_settings(expr.settings)}"
     return _sequence_lines(expr, sp, ascii, broken=False)[0]
 
 

@@ -28,7 +28,7 @@ from cbdsl.syntax.ast import (
     Statement,
     SubjectTo,
 )
-from cbdsl.syntax.formatter import format_expression, format_policy
+from cbdsl.syntax.formatter import format_expression, format_policy, format_settings
 
 __all__ = ["outline_expression", "outline_policy"]
 
@@ -53,8 +53,7 @@ def _expr_lines(expr: Expr, depth: int, ascii: bool, out: list[str]) -> None:
         out.append(_line(depth, "concurrent ;", expr.span))
         children = list(expr.members)
     elif isinstance(expr, AnnotatedStep):
-        settings = format_expression(expr, ascii).rsplit(" @ ", 1)[1]
-        out.append(_line(depth, f"step @ {settings}", expr.span))
+        out.append(_line(depth, f"step @ {format_settings(expr.settings)}", expr.span))
         children = [expr.step]
     else:
         assert isinstance(expr, Sequence)
