@@ -49,8 +49,13 @@ class Table(NamedTuple):
 
     actions: list[dict[str, int]]
     """Per state: terminal → shift target (``>= 0``) or ``~rule`` (``< 0``); and the gotos."""
-    rules: list[tuple[int, str, Reducer]]
-    """Per rule: how many values it pops, its nonterminal, its reducer."""
+    rules: list[tuple[int, str, Reducer | None]]
+    """Per rule: how many values it pops, its nonterminal, its reducer.
+
+    The reducer is ``None`` for a ``?rule`` reduced from its one child (``?argument:
+    NAME``, ``?concurrent: subject_to`` …): the value is the child, unchanged, so
+    the loop only moves the state (most reductions are of this kind).
+    """
     start_states: dict[str, int]
     end_states: dict[str, int]
     terminal_callbacks: dict[str, Callable[[Any], Any]]
@@ -62,7 +67,7 @@ def _filtering_reducer(keep: Sequence[tuple[int, bool]], build: Reducer, expand1
     spliced_first = bool(keep) and keep[0][1] and keep[0][0] == 0
 
     if only is not None and expand1:
-        return lambda s: s[only]  # a ?rule with one child: the child itself
+        return lambda s: s[only]  # a ?rule with one child: the child itself (see _PASS)
     if only is not None:
         return lambda s: build([s[only]])
 
@@ -113,6 +118,19 @@ def _reducer(rule: Any, transformer: Any) -> Reducer:
     return _filtering_reducer(keep, build, expand1)
 
 
+def _passes_through(rule: Any) -> bool:
+    """Whether reducing ``rule`` leaves its one child's value as it is (a one-child ``?rule``)."""
+    (sym,) = rule.expansion if len(rule.expansion) == 1 else (None,)
+    if sym is None or not rule.options.expand1 or rule.alias:
+        return False
+    dropped = sym.is_term and sym.filter_out
+    return not dropped and not (not sym.is_term and sym.name.startswith("_"))
+
+
+def _reducer_or_pass(rule: Any, transformer: Any) -> Reducer | None:
+    return None if _passes_through(rule) else _reducer(rule, transformer)
+
+
 def compile_table(lark: Any, transformer: Any) -> Table:
     """Compile the LALR table of a ``lark.Lark`` (``parser="lalr"``) for :func:`drive`.
 
@@ -122,11 +140,11 @@ def compile_table(lark: Any, transformer: Any) -> Table:
     from lark.parsers.lalr_analysis import Shift
 
     table = lark.parser.parser.parser.parse_table
-    rules: list[tuple[int, str, Reducer]] = []
+    rules: list[tuple[int, str, Reducer | None]] = []
     index: dict[Any, int] = {}
     for rule in lark.rules:
         index[rule] = len(rules)
-        rules.append((len(rule.expansion), rule.origin.name, _reducer(rule, transformer)))
+        rules.append((len(rule.expansion), rule.origin.name, _reducer_or_pass(rule, transformer)))
     size = max(table.states) + 1
     actions: list[dict[str, int]] = [{} for _ in range(size)]
     for state, row in table.states.items():
@@ -169,6 +187,10 @@ def drive(table: Table, tokens: Sequence[Any], start: str, end_token: Any) -> An
                 push_value(tok if cb is None else cb(tok))
                 break
             n, origin, reduce = rules[~a]
+            if reduce is None:  # a one-child ?rule: the value stays, the state moves
+                state = states[-1] = actions[states[-2]][origin]
+                row = actions[state]
+                continue
             if n:
                 s = values[-n:]
                 del values[-n:]
@@ -186,6 +208,11 @@ def drive(table: Table, tokens: Sequence[Any], start: str, end_token: Any) -> An
         if a is None or a >= 0:
             raise Fallback
         n, origin, reduce = rules[~a]
+        if reduce is None:
+            state = states[-1] = actions[states[-2]][origin]
+            if state == end_state:
+                return values[-1]
+            continue
         if n:
             s = values[-n:]
             del values[-n:]
