@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from cbdsl.errors import CbdslError
 from cbdsl.source import Span
 from cbdsl.syntax import (
+    AnnotatedStep,
     Call,
     Concurrent,
     Controller,
@@ -32,6 +33,7 @@ from cbdsl.syntax import (
     SeqOp,
     Sequence,
     Signature,
+    StepSetting,
     String,
     SubjectTo,
     Symbol,
@@ -50,6 +52,12 @@ KEYWORDS = {"robot", "world", "option", "main", "phi", "φ"}
 POLICY_TEXTS = [
     p.read_text(encoding="utf-8")
     for p in sorted((Path(__file__).resolve().parent.parent / "policies").glob("*.cb"))
+] + [
+    "robot pioneer2_edubot\nworld experiment2\noption retries = 3\n"
+    "reach(goal) = H^<Manip>φ(goal) @ {timeout = 20 s}\n"
+    "main = H^<Base>φ(B) ◁ H^<Manip>φ(stow) @ {timeout = 90}\n"
+    "    ⇌ reach(grasp) @ {timeout = 1.5 min, retries = 2}\n"
+    "    → G^<Gripper>φ(close)\n"
 ]
 BREAKS = "\r\n\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"
 
@@ -103,6 +111,23 @@ calls = st.builds(
 )
 
 
+units = st.one_of(st.none(), names)
+step_settings = st.builds(
+    lambda k, v, u: StepSetting(
+        key=k, value=v, unit=u if isinstance(v, Number) else None, span=HERE
+    ),
+    names,
+    values,
+    units,
+)
+
+
+def _annotated(step) -> AnnotatedStep:
+    return st.lists(step_settings, max_size=3).map(
+        lambda ss: AnnotatedStep(step=step, settings=tuple(ss), op_span=HERE, span=HERE)
+    )
+
+
 def _sequence(steps: list, ops: list[SeqOp]) -> Sequence:
     links = tuple(SeqLink(op=op, span=HERE) for op in ops)
     return Sequence(steps=tuple(steps), links=links, span=HERE)
@@ -118,6 +143,7 @@ def _composites(children: st.SearchStrategy) -> st.SearchStrategy:
         st.lists(children, min_size=2, max_size=3).map(
             lambda ms: Concurrent(members=tuple(ms), span=HERE)
         ),
+        children.flatmap(_annotated),
         st.lists(children, min_size=2, max_size=4).flatmap(
             lambda steps: st.lists(
                 st.sampled_from(SeqOp), min_size=len(steps) - 1, max_size=len(steps) - 1
@@ -221,3 +247,51 @@ def test_random_expressions_only_raise_cbdsl_errors(text: str) -> None:
         assert all(d.span is not None for d in err.diagnostics)
         return
     assert same_shape(parse_expression(format_expression(expr)), expr)
+
+
+# ---- the lean driver and lark's own parser agree ------------------------------------------
+
+
+def _both_ways(text: str, start: str) -> tuple[object, object]:
+    """The result of the lean driver and of lark's parser (or the error each raised)."""
+    from cbdsl.syntax.parser import _run
+
+    out = []
+    for lean in (True, False):
+        try:
+            out.append(_run(text, "x.cb", start, lean=lean))
+        except CbdslError as err:
+            out.append(("error", [d.render(text) for d in err.diagnostics]))
+    return out[0], out[1]
+
+
+@given(policies, st.booleans())
+def test_lean_driver_builds_the_tree_lark_builds(policy: Policy, ascii: bool) -> None:
+    lean, lark = _both_ways(format_policy(policy, ascii=ascii), "policy")
+    assert lean == lark  # spans included: the very same tree, and the same comments
+
+
+@given(expressions, st.booleans())
+def test_lean_driver_agrees_with_lark_on_expressions(expr, ascii: bool) -> None:
+    lean, lark = _both_ways(format_expression(expr, ascii=ascii), "expression")
+    assert lean == lark
+
+
+@settings(max_examples=300)
+@given(mutated_policies())
+def test_lean_driver_agrees_with_lark_on_mutated_policies(text: str) -> None:
+    lean, lark = _both_ways(text, "policy")
+    assert lean == lark  # the same tree, or the same messages
+
+
+def test_lean_driver_runs_the_table_lark_generated() -> None:
+    from cbdsl.syntax.parser import _lark, _table
+
+    lark_table = _lark().parser.parser.parser.parse_table
+    table = _table()
+    assert table.start_states == dict(lark_table.start_states)
+    assert len(table.rules) == len(_lark().rules)
+    for state, row in lark_table.states.items():
+        assert set(table.actions[state]) == set(row)
+    for text in POLICY_TEXTS:
+        assert _both_ways(text, "policy")[0] == _both_ways(text, "policy")[1]

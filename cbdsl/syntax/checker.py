@@ -15,7 +15,9 @@ ones (:data:`DEFAULT_PASSES`) check
   would never end (:func:`check_recursion`);
 * controller atoms: a known type (:mod:`cbdsl.syntax.registry`), the number of
   resources that type binds, no resource or keyword twice, known σ/τ symbols
-  (:func:`check_controllers`).
+  (:func:`check_controllers`);
+* step settings ``@ {…}``: known keys, valid values and units, each once,
+  ``retries`` only after ⇌, and only on a sequence step (:func:`check_steps`).
 
 The binding stage adds its own passes (resources against the robot, targets
 against the world) with ``check_policy(policy, passes=(*DEFAULT_PASSES, …))``.
@@ -30,16 +32,22 @@ from typing import Any
 from cbdsl.errors import CheckError, Diagnostic, Severity, words
 from cbdsl.source import Span
 from cbdsl.syntax.ast import (
+    AnnotatedStep,
     Call,
+    Concurrent,
     Controller,
     Definition,
     Expr,
     Keyword,
     MainDecl,
     Name,
+    Number,
     Policy,
+    StepSetting,
+    SubjectTo,
     iter_expressions,
 )
+from cbdsl.syntax.ast import Sequence as SequenceNode
 from cbdsl.syntax.registry import (
     controller_type,
     controller_type_names,
@@ -51,6 +59,8 @@ from cbdsl.syntax.registry import (
 __all__ = [
     "CheckPass",
     "DEFAULT_PASSES",
+    "STEP_SETTINGS",
+    "TIME_UNITS",
     "check_controllers",
     "check_definitions",
     "check_expression",
@@ -58,9 +68,11 @@ __all__ = [
     "check_policy",
     "check_recursion",
     "check_references",
+    "check_steps",
     "errors_only",
     "raise_for_errors",
     "reference_diagnostics",
+    "step_settings",
 ]
 
 CheckPass = Callable[[Policy], Iterable[Diagnostic]]
@@ -212,6 +224,8 @@ def _plural(n: int, noun: str) -> str:
 
 
 def _check_call(call: Call, d: Definition, file: str | None) -> Iterator[Diagnostic]:
+    if not call.kwargs and len(call.args) == len(d.params):
+        return  # every parameter bound once, by position: the common case
     params = [p.text for p in d.params]
     name = call.name.text
     takes = f"{name!r} takes {_plural(len(params), 'argument')}" + (
@@ -413,9 +427,11 @@ def _controller_diagnostics(exprs: Iterable[Expr], file: str | None) -> Iterator
                         node.resources[0].span.cover(node.resources[-1].span),
                         file,
                     )
-            for text, span in _duplicates((r.text, r.span) for r in node.resources):
-                yield _error(f"resource {text!r} is listed twice", span, file)
-            yield from _keyword_diagnostics(node.kwargs, file)
+            if len(node.resources) > 1:
+                for text, span in _duplicates((r.text, r.span) for r in node.resources):
+                    yield _error(f"resource {text!r} is listed twice", span, file)
+            if len(node.kwargs) > 1:
+                yield from _keyword_diagnostics(node.kwargs, file)
             if node.signature is not None:
                 for side, symbols in (("σ", node.signature.sigma), ("τ", node.signature.tau)):
                     for sym in symbols:
@@ -443,6 +459,152 @@ def check_controllers(policy: Policy) -> Iterator[Diagnostic]:
     yield from _controller_diagnostics((body for _owner, body in _scopes(policy)), policy.file)
 
 
+# ---- step settings -------------------------------------------------------------------
+
+#: The settings a sequence step may carry in ``@ {…}``, and what each takes.
+STEP_SETTINGS = {
+    "timeout": "a positive duration: seconds, or a number with a unit (s, ms, min)",
+    "retries": "a whole number ≥ 0: how often ⇌ may go back before this step",
+}
+#: The units a ``timeout`` may be written in, and their length [s].
+TIME_UNITS = {"s": 1.0, "ms": 0.001, "min": 60.0}
+
+
+def _setting_diagnostics(setting: StepSetting, file: str | None) -> Iterator[Diagnostic]:
+    key, value, unit = setting.key.text, setting.value, setting.unit
+    if key not in STEP_SETTINGS:
+        yield _error(
+            f"unknown step setting {key!r}",
+            setting.key.span,
+            file,
+            choices=sorted(STEP_SETTINGS),
+            hint=_did_you_mean(key, STEP_SETTINGS),
+        )
+        return
+    if key == "timeout":
+        if not isinstance(value, Number) or not value.value > 0:
+            yield _error(f"timeout takes {STEP_SETTINGS['timeout']}", value.span, file)
+        elif unit is not None and unit.text not in TIME_UNITS:
+            yield _error(
+                f"unknown unit {unit.text!r} for timeout",
+                unit.span,
+                file,
+                choices=tuple(TIME_UNITS),
+                hint=_did_you_mean(unit.text, TIME_UNITS),
+            )
+    elif not isinstance(value, Number) or not isinstance(value.value, int) or value.value < 0:
+        yield _error(f"retries takes {STEP_SETTINGS['retries']}", value.span, file)
+    elif unit is not None:
+        yield _error("retries is a count and takes no unit", unit.span, file)
+
+
+def _annotation_diagnostics(
+    node: AnnotatedStep, file: str | None, after_retry: bool | None
+) -> Iterator[Diagnostic]:
+    """One annotated step's settings; ``after_retry``: whether ⇌ leads into it (None: unknown)."""
+    seen: set[str] = set()
+    for setting in node.settings:
+        yield from _setting_diagnostics(setting, file)
+        key = setting.key.text
+        if key in seen:
+            yield _error(f"step setting {key!r} is given twice", setting.key.span, file)
+        seen.add(key)
+        if key == "retries" and after_retry is False:
+            yield _error(
+                "retries bounds how often ⇌ goes back before a step, and this step is not "
+                "reached by ⇌",
+                setting.key.span,
+                file,
+                hint="write the step after '⇌' (ASCII '<->'), or drop its retries",
+            )
+
+
+def _misplaced(node: AnnotatedStep, inside: str, file: str | None) -> Diagnostic:
+    return _error(
+        f"step settings '@ {{…}}' belong to a step of a sequence (→, ⇌), not {inside}",
+        node.op_span,
+        file,
+        hint="put the settings after the whole step: step @ {timeout = 10 s}",
+    )
+
+
+def _step_diagnostics(
+    body: Expr, defs: dict[str, Definition], file: str | None, after: bool | None
+) -> list[Diagnostic]:
+    """Settings diagnostics in one body; ``after``: whether ⇌ leads into it (None: unknown).
+
+    Walks with a stack of ``(expr, place, after)``: ``place`` is None where a
+    sequence step may stand, else what the expression stands inside.
+    """
+    found: list[Diagnostic] = []
+    stack: list[tuple[Any, str | None, bool | None]] = [(body, None, after)]
+    while stack:
+        expr, place, after = stack.pop()
+        if isinstance(expr, Controller):
+            continue
+        if isinstance(expr, AnnotatedStep):
+            if place is not None:
+                found.append(_misplaced(expr, place, file))
+            found.extend(_annotation_diagnostics(expr, file, after))
+            if not isinstance(expr.step, Call):  # a call's settings merge with its definition's
+                stack.append((expr.step, "a step that already has settings", None))
+        elif isinstance(expr, SequenceNode):
+            links = expr.links
+            for i, step in enumerate(expr.steps):
+                stack.append((step, place, i > 0 and links[i - 1].op.value == "retry"))
+        elif isinstance(expr, Call):
+            d = defs.get(expr.name.text)
+            if d is None or not isinstance(d.body, AnnotatedStep):
+                continue
+            if place is not None:
+                found.append(
+                    _error(
+                        f"{expr.name.text!r} is a step with settings ('@ {{…}}' in its "
+                        f"definition) and cannot stand {place}",
+                        expr.span,
+                        file,
+                    )
+                )
+            elif after is False and d.body.setting("retries") is not None:
+                found.append(
+                    _error(
+                        f"{expr.name.text!r} has its own retries, and this step is not "
+                        "reached by ⇌",
+                        expr.span,
+                        file,
+                        hint="write the step after '⇌' (ASCII '<->')",
+                    )
+                )
+        elif isinstance(expr, SubjectTo):
+            stack.append((expr.dominant, "inside ◁", None))
+            stack.append((expr.subordinate, "inside ◁", None))
+        elif isinstance(expr, Concurrent):
+            stack.extend((m, "inside ;", None) for m in reversed(expr.members))
+    return found
+
+
+def check_steps(policy: Policy) -> Iterator[Diagnostic]:
+    """Step settings ``@ {…}``: known keys with valid values and units, only on sequence steps."""
+    defs = _first_definitions(policy)
+    for owner, body in _scopes(policy):
+        # a definition's body may be a step where it is used; main's only step has no ⇌
+        yield from _step_diagnostics(body, defs, policy.file, None if owner else False)
+
+
+def step_settings(node: AnnotatedStep) -> dict[str, float | int]:
+    """The checked settings of a step: ``timeout`` [s] and ``retries``, as given."""
+    out: dict[str, float | int] = {}
+    for setting in node.settings:
+        value = setting.value
+        assert isinstance(value, Number)  # check_steps passed
+        if setting.key.text == "timeout":
+            unit = setting.unit.text if setting.unit is not None else "s"
+            out["timeout"] = float(value.value) * TIME_UNITS[unit]
+        else:
+            out["retries"] = int(value.value)
+    return out
+
+
 #: The passes :func:`check_policy` runs unless told otherwise, in order.
 DEFAULT_PASSES: tuple[CheckPass, ...] = (
     check_header,
@@ -450,6 +612,7 @@ DEFAULT_PASSES: tuple[CheckPass, ...] = (
     check_references,
     check_recursion,
     check_controllers,
+    check_steps,
 )
 
 

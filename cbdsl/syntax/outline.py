@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from cbdsl.source import Span
 from cbdsl.syntax.ast import (
+    AnnotatedStep,
     Call,
     Concurrent,
     Controller,
@@ -27,7 +28,7 @@ from cbdsl.syntax.ast import (
     Statement,
     SubjectTo,
 )
-from cbdsl.syntax.formatter import format_expression, format_policy
+from cbdsl.syntax.formatter import format_expression, format_policy, format_settings
 
 __all__ = ["outline_expression", "outline_policy"]
 
@@ -51,6 +52,9 @@ def _expr_lines(expr: Expr, depth: int, ascii: bool, out: list[str]) -> None:
     elif isinstance(expr, Concurrent):
         out.append(_line(depth, "concurrent ;", expr.span))
         children = list(expr.members)
+    elif isinstance(expr, AnnotatedStep):
+        out.append(_line(depth, f"step @ {format_settings(expr.settings)}", expr.span))
+        children = [expr.step]
     else:
         assert isinstance(expr, Sequence)
         ops = " ".join(link.op.ascii if ascii else link.op.symbol for link in expr.links)
