@@ -60,6 +60,9 @@ def test_statements_are_told_from_expressions(text: str, key: str | None) -> Non
         ("a <-> b", False),
         ("a -> b  # a comment ending in an operator ->", False),
         ("move(to) =\n  H^<Base>φ(to)", False),
+        ("move(B) @", True),
+        ("move(B) @ {timeout = 30 s,", True),
+        ("move(B) @ {timeout = 30 s}", False),
     ],
 )
 def test_unfinished_input_continues(text: str, more: bool) -> None:
@@ -193,6 +196,14 @@ def test_views(session) -> None:
     assert session.handle(":help run").text.startswith(":run [--max-time S]")
 
 
+def test_steps_take_their_own_settings(session) -> None:
+    reply = session.handle("H^<Base>φ(B) @ {timeout = 30 s} → G^<Gripper>φ(open)")
+    assert reply.ok, reply.text
+    assert reply.text == "main = H^<Base>φ(B) @ {timeout = 30 s} → G^<Gripper>φ(open)"
+    reply = session.handle("H^<Base>φ(B) @ {timeout = 30 s, wait = 2} → G^<Gripper>φ(open)")
+    assert not reply.ok and "wait" in reply.text
+
+
 def test_ascii_echo(session) -> None:
     assert session.handle(":ascii on").ok
     assert session.handle(EXPERIMENT1).text == (
@@ -265,6 +276,7 @@ def test_run_refuses_a_session_with_errors(session) -> None:
         ("G^<Gripper>φ(c", ["close"]),
         ("", ["G", "H", "M", "main", "option", "robot", "world"]),
         (":run --", []),
+        ("H^<Base>φ(B) @ {ti", ["timeout"]),
     ],
 )
 def test_completions(session, before: str, expected: list[str]) -> None:

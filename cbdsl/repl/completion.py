@@ -5,6 +5,7 @@ What is offered depends on where the cursor is:
 * after ``:`` at the start of the line: the command names;
 * inside ``^<…>``: the robot's resource names (and aliases);
 * inside an atom's or a call's ``(…)``: the world's target names and the gripper actions;
+* inside a step's ``@ {…}``: the setting keys;
 * elsewhere: controller types, definitions, and the statement keywords.
 
 The vocabulary comes from the session's robot and world files each time, so
@@ -32,6 +33,8 @@ __all__ = ["SessionCompleter", "completions"]
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
 _KEYWORDS = ("main", "option", "robot", "world")
 _GRIPPER_ACTIONS = ("close", "open")
+#: The keys of a step's own settings, ``step @ {timeout = 30 s, retries = 2}``.
+_STEP_SETTINGS = ("retries", "timeout")
 
 
 def _context_names(session: ReplSession) -> tuple[list[str], list[str]]:
@@ -71,7 +74,9 @@ def completions(session: ReplSession, before: str) -> list[str]:
     prefix = m.group(0) if m else ""
     head = before[: len(before) - len(prefix)]
     resources, targets = _context_names(session)
-    if _inside(head, "^<", ">"):
+    if _inside(head, "{", "}"):
+        pool = list(_STEP_SETTINGS)
+    elif _inside(head, "^<", ">"):
         pool = resources
     elif _inside(head, "(", ")"):
         pool = [*targets, *_GRIPPER_ACTIONS, "hold"]

@@ -40,7 +40,7 @@ _STATEMENT = re.compile(
 #: Multi-character operators, removed before brackets are counted.
 _OPERATORS = re.compile(r"<->|<\||->")
 #: What a line may end with when the statement goes on on the next line.
-_TRAILING = ("◁", ";", "→", "⇌", "<|", "->", "<->", "=", ",", "^")
+_TRAILING = ("◁", ";", "→", "⇌", "<|", "->", "<->", "=", ",", "^", "@")
 
 
 def statement_key(text: str) -> str | None:
@@ -56,10 +56,11 @@ def statement_key(text: str) -> str | None:
 
 
 def needs_more(text: str) -> bool:
-    """Whether ``text`` is unfinished: open brackets, or a last line ending in an operator."""
+    """Whether ``text`` is unfinished: open brackets (``( [ < {``), or a last line ending in
+    an operator, ``=``, ``,``, ``^`` or a step's ``@``."""
     body = "\n".join(line.split("#", 1)[0] for line in text.splitlines())
     bare = _OPERATORS.sub(" ", body)
-    depth = sum(bare.count(o) - bare.count(c) for o, c in ("()", "[]", "<>"))
+    depth = sum(bare.count(o) - bare.count(c) for o, c in ("()", "[]", "<>", "{}"))
     return depth > 0 or body.rstrip().endswith(_TRAILING)
 
 
