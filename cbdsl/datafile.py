@@ -76,7 +76,18 @@ def key_index(text: str) -> dict[KeyPath, tuple[int, int, int]]:
 def locate(
     index: Mapping[KeyPath, tuple[int, int, int]], loc: Sequence[str | int], file: str | None
 ) -> Span | None:
-    """The span of the longest prefix of ``loc`` that was written in the file."""
+    """The span of the longest prefix of ``loc`` that was written in the file.
+
+    Parts of ``loc`` that name no key of the file at that place are passed over:
+    pydantic puts a discriminated union's tag into the path
+    (``('events', 0, 'saturation', 'factor')`` for ``events[0].factor``).
+    """
+    prefixes = {key[:n] for key in index for n in range(1, len(key) + 1)}
+    kept: list[str | int] = []
+    for part in loc:
+        if (*kept, part) in prefixes:
+            kept.append(part)
+    loc = kept
     for n in range(len(loc), 0, -1):
         hit = index.get(tuple(loc[:n]))
         if hit:
@@ -106,9 +117,16 @@ def validation_diagnostics(error: ValidationError, text: str, file: str | None) 
         if message.startswith("Value error, "):
             message = message[len("Value error, ") :]
         choices: tuple[str, ...] = ()
-        expected = (e.get("ctx") or {}).get("expected")
-        if isinstance(expected, str) and e["type"] in ("literal_error", "enum"):
+        ctx = e.get("ctx") or {}
+        expected = ctx.get("expected") or ctx.get("expected_tags")
+        if isinstance(expected, str) and e["type"] in (
+            "literal_error",
+            "enum",
+            "union_tag_invalid",
+        ):
             choices = tuple(re.findall(r"'([^']*)'", expected))
+        if e["type"] in ("union_tag_invalid", "union_tag_not_found") and ctx.get("discriminator"):
+            loc.append(str(ctx["discriminator"]).strip("'"))  # at the tag's key, e.g. kind = …
         where = _dotted(loc)
         out.append(
             Diagnostic(

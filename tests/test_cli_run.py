@@ -58,7 +58,10 @@ def test_run_rejects_an_unknown_robot_or_world_with_choices(tmp_path, capsys) ->
     assert "--robot: unknown robot 'nosuch'" in err
     assert "pioneer2_edubot, so100_rover, tiago" in err
     assert main(["run", str(policy), "--world", "nosuch"]) == 2
-    assert "experiment1, experiment1_obstacle, experiment2, open" in capsys.readouterr().err
+    assert (
+        "experiment1, experiment1_disturbed, experiment1_obstacle, experiment2, open"
+        in capsys.readouterr().err
+    )
 
 
 def test_run_writes_logs_and_a_plot(tmp_path, capsys) -> None:

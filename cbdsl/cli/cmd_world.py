@@ -134,4 +134,8 @@ def summary(w: World, base_height: float) -> str:
     for name, obj in w.objects.items():
         lines.append(f"  {name:<{width}}  {obj.describe()}")
     lines.append(f"start: {w.start.describe()}")
+    faults = w.perturbations.describe()
+    if faults:
+        lines.append(f"perturbations: {len(w.perturbations.events)} timed")
+        lines.extend(f"  {line}" for line in faults)
     return "\n".join(lines)

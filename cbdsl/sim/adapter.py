@@ -19,9 +19,11 @@ from cbdsl.sim.spec import (
     DifferentialBaseSpec,
     GripperSpec,
     HolonomicBaseSpec,
+    JointDisplacement,
     ObjectSpec,
     ObstacleSpec,
     PerturbationSpec,
+    SensorNoise,
     SimSpec,
 )
 from cbdsl.world.world import World
@@ -115,6 +117,32 @@ def _objects(world: World) -> tuple[ObjectSpec, ...]:
     return tuple(out)
 
 
+def _perturbations(
+    robot: RobotModel, world: World, extra: PerturbationSpec | None
+) -> PerturbationSpec:
+    """The world's perturbations with ``extra``'s (a run's options) added.
+
+    ``extra``'s sensor noise replaces the world's when it sets any; the timed
+    events of both apply. A world's ``joint_displacement`` must name a joint of
+    this robot's arm (the world file cannot know it): otherwise a BindingError at
+    its key, with the joints there are.
+    """
+    own = world.perturbations
+    joints = tuple(robot.manip.coordinates) if robot.find_resource("Manip") is not None else ()
+    for k, event in enumerate(own.events):
+        if isinstance(event, JointDisplacement) and event.joint not in joints:
+            raise BindingError(
+                f"perturbations.events[{k}]: joint_displacement names {event.joint!r}, "
+                f"which the {robot.name} arm does not have",
+                span=world.span_of("perturbations", "events", k, "joint"),
+                choices=joints,
+            )
+    if extra is None:
+        return own
+    noise = extra.noise if extra.noise != SensorNoise() else own.noise
+    return PerturbationSpec(noise=noise, events=(*own.events, *extra.events))
+
+
 def spec_from(
     robot: RobotModel,
     world: World,
@@ -168,7 +196,7 @@ def spec_from(
         start_pose=tuple(float(v) for v in start.pose),
         start_arm=start_arm,
         start_gripper=start_gripper,
-        perturbations=perturbations or PerturbationSpec(),
+        perturbations=_perturbations(robot, world, perturbations),
         seed=seed,
         dt=dt,
     )

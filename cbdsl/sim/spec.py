@@ -12,7 +12,9 @@ meets a negative mass or an arm whose joint limits cross.
   ``ee_position``, that give the arm's capsules and end effector in the world.
 * :class:`GripperSpec`, :class:`ObstacleSpec` (a prism: polygon × [z_min, z_max]),
   :class:`ObjectSpec` (a graspable box).
-* :class:`PerturbationSpec`: sensor noise and timed faults (:data:`Perturbation`).
+* :class:`PerturbationSpec`: sensor noise and timed faults (:data:`Perturbation`),
+  defined with the world files (:mod:`cbdsl.world.perturbations`, a world may list
+  its own) and re-exported here as part of the port.
 * :class:`SimSpec` bundles them with the bounds, start state, seed and step.
 
 :class:`QLayout` says where each resource sits in the control-coordinate vector
@@ -39,6 +41,15 @@ from cbdsl.sim.polygon import (
     is_convex,
     is_simple,
     polygon_moment,
+)
+from cbdsl.world.perturbations import (
+    BaseImpulse,
+    JointDisplacement,
+    ObjectMove,
+    Perturbation,
+    PerturbationSpec,
+    Saturation,
+    SensorNoise,
 )
 
 __all__ = [
@@ -356,83 +367,6 @@ class ObjectSpec(BaseModel):
 
 
 # ---------------------------------------------------------------------------- faults
-
-
-class SensorNoise(BaseModel):
-    """Gaussian noise on the measured ``q`` (zero-mean, standard deviations); the truth is kept."""
-
-    model_config = _FROZEN
-
-    base_xy: NonNegative = 0.0
-    """On the base's x and y [m]."""
-    base_theta: NonNegative = 0.0
-    """On the base's heading [rad]."""
-    joints: NonNegative = 0.0
-    """On every arm joint [rad] (the Edubot's servos gave no feedback: 0)."""
-    gripper: NonNegative = 0.0
-    """On the gripper opening [m]."""
-
-
-class _Timed(BaseModel):
-    model_config = _FROZEN
-
-    time: NonNegative
-    """When the fault strikes [s]; it applies at the first physics step at or after it."""
-
-
-class BaseImpulse(_Timed):
-    """A shove on the base: a world-frame impulse through its centre and a twist."""
-
-    kind: Literal["base_impulse"] = "base_impulse"
-    impulse: tuple[float, float]
-    """(Jx, Jy) [N·s], world frame."""
-    angular_impulse: float = 0.0
-    """[N·m·s], counter-clockwise positive."""
-
-
-class JointDisplacement(_Timed):
-    """An arm joint knocked by ``delta`` [rad] (clamped to its limits)."""
-
-    kind: Literal["joint_displacement"] = "joint_displacement"
-    joint: str
-    delta: float
-    """[rad]"""
-
-
-class ObjectMove(_Timed):
-    """An object picked up by someone else and put at ``position`` (released if it was held)."""
-
-    kind: Literal["object_move"] = "object_move"
-    object: str
-    position: tuple[float, float] | tuple[float, float, float]
-    """New centre (x, y) [m] (resting on what is beneath) or (x, y, z) [m]."""
-
-
-class Saturation(_Timed):
-    """Actuators weakened: from ``time`` on, the target's speed limits are × ``factor``.
-
-    Not cumulative: each saturation sets the factor relative to the nominal limits
-    (``factor = 1`` restores them, ``0`` stalls the actuator).
-    """
-
-    kind: Literal["saturation"] = "saturation"
-    target: Literal["all", "arm", "base", "gripper"]
-    factor: float = Field(ge=0, le=1)
-
-
-#: One timed fault, told apart by ``kind``.
-Perturbation = Annotated[
-    BaseImpulse | JointDisplacement | ObjectMove | Saturation, Field(discriminator="kind")
-]
-
-
-class PerturbationSpec(BaseModel):
-    """Sensor noise for the whole run and the timed faults, all drawn from the run's seed."""
-
-    model_config = _FROZEN
-
-    noise: SensorNoise = SensorNoise()
-    events: tuple[Perturbation, ...] = ()
 
 
 # ---------------------------------------------------------------------------- layout

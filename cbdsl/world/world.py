@@ -1,4 +1,5 @@
-"""The world a policy runs in: bounds, obstacles, targets, objects and the start state.
+"""The world a policy runs in: bounds, obstacles, targets, objects, the start state and
+the scenario's perturbations (:mod:`~cbdsl.world.perturbations`).
 
 A world file (``policies/worlds/NAME.toml``) is validated into a frozen
 :class:`World`. Validation happens at construction, whether from a file or from
@@ -10,7 +11,8 @@ Python, in two layers:
   :mod:`~cbdsl.world.objects`;
 * the world as a whole here: names unique across targets, objects and obstacles
   (one namespace, so a policy's ``B`` means one thing), targets, objects and the
-  start inside the bounds and not inside an obstacle, the start posture defined.
+  start inside the bounds and not inside an obstacle, the start posture defined,
+  a perturbation's object one of the world's and its new place inside the bounds.
 
 Whole-world problems are raised as pydantic errors at the key they concern, so
 the file loader reports each one at its line (``experiment1.toml:14:1: error:
@@ -48,6 +50,7 @@ from cbdsl.source import Span
 from cbdsl.world import polygon
 from cbdsl.world.objects import GraspObject
 from cbdsl.world.obstacles import Obstacle, affects_base
+from cbdsl.world.perturbations import ObjectMove, PerturbationSpec
 from cbdsl.world.targets import (
     BaseTarget,
     BoxTarget,
@@ -176,6 +179,7 @@ class World(BaseModel):
     targets: dict[str, Target] = {}
     objects: dict[str, GraspObject] = {}
     start: StartState
+    perturbations: PerturbationSpec = PerturbationSpec()
 
     _source: Path | None = PrivateAttr(default=None)
     _index: dict | None = PrivateAttr(default=None)
@@ -196,6 +200,7 @@ class World(BaseModel):
             *self._target_problems(),
             *self._object_problems(),
             *self._start_problems(),
+            *self._perturbation_problems(),
         ]
         if problems:
             raise ValidationError.from_exception_data(
@@ -319,6 +324,37 @@ class World(BaseModel):
             if hit:
                 what = "lies" if isinstance(t, PointTarget) else "has its centre"
                 out.append((loc, f"{label} ({t.describe()}) {what} inside obstacle {hit!r}", {}))
+        return out
+
+    def _perturbation_problems(self) -> list[tuple[Loc, str, dict]]:
+        """An ``object_move`` names one of the world's objects and lands inside the bounds."""
+        out: list[tuple[Loc, str, dict]] = []
+        for k, event in enumerate(self.perturbations.events):
+            if not isinstance(event, ObjectMove):
+                continue
+            loc: Loc = ("perturbations", "events", k)
+            if event.object not in self.objects:
+                names = ", ".join(self.objects) or "none"
+                out.append(
+                    (
+                        (*loc, "object"),
+                        f"object_move names {event.object!r}, but the world's objects are: {names}",
+                        {},
+                    )
+                )
+            x, y = event.position[:2]
+            if not (
+                self.bounds.x[0] <= x <= self.bounds.x[1]
+                and self.bounds.y[0] <= y <= self.bounds.y[1]
+            ):
+                out.append(
+                    (
+                        (*loc, "position"),
+                        f"object_move puts {event.object!r} outside the world's bounds "
+                        f"({self.bounds.describe()})",
+                        {},
+                    )
+                )
         return out
 
     def _object_problems(self) -> list[tuple[Loc, str, dict]]:
