@@ -7,13 +7,19 @@ field is made, before anything large is allocated.
 
 from __future__ import annotations
 
+import math
+
 from cbdsl.errors import ParameterError
 from cbdsl.fields.grid import GridSpec
+from cbdsl.fields.redblack import padded_shape
 from cbdsl.fields.settings import RelaxSettings
 
 __all__ = ["MIB", "check_budget", "estimate_bytes", "per_cell_bytes"]
 
 MIB = 1024**2
+
+# bytes per cell of the padded red-black layout's values and counts
+_RB_SLOT = 9
 
 #: Bytes per cell of what every field holds or allocates, by purpose.
 _COMMON = {
@@ -23,8 +29,8 @@ _COMMON = {
     "search queue (while classifying)": 8,
     "fixed values and initial guess (while relaxing)": 16,
     "relaxation counts": 2,
-    "red-black layout: slot map and masks": 10,
-    "red-black values and counts (while relaxing)": 9,
+    "red-black layout: slot map": 8,
+    "red-black values and counts (while relaxing, per padded slot)": _RB_SLOT,
     "completeness check (while checking)": 19,
 }
 #: Bytes per cell of one relaxed boundary problem (Dirichlet or Neumann).
@@ -43,8 +49,13 @@ def per_cell_bytes(settings: RelaxSettings) -> dict[str, int]:
 
 
 def estimate_bytes(grid: GridSpec, settings: RelaxSettings) -> int:
-    """Peak bytes of a field on ``grid`` with ``settings``."""
-    return grid.size * sum(per_cell_bytes(settings).values())
+    """Peak bytes of a field on ``grid`` with ``settings``.
+
+    The red-black layout's ghost cells (:func:`~cbdsl.fields.redblack.padded_shape`)
+    cost its values and counts too.
+    """
+    ghosts = math.prod(padded_shape(grid.cells)) - grid.size
+    return grid.size * sum(per_cell_bytes(settings).values()) + ghosts * _RB_SLOT
 
 
 def check_budget(grid: GridSpec, settings: RelaxSettings) -> int:

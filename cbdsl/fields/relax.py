@@ -128,6 +128,8 @@ class Solution:
     status: np.ndarray
     #: per cell: 0 if held fixed, else the number of terms of its average
     cnt: np.ndarray
+    #: the largest relative residual at the end, when the solver measured it
+    residual: float | None = None
 
 
 @nb.njit(cache=True)
@@ -293,7 +295,8 @@ def _solve_redblack(
     neumann: bool,
     limit: bool,
     budget: int,
-) -> tuple[int, bool]:
+) -> tuple[int, bool, float]:
+    """``(sweeps, settled, residual)``; ``m`` gets the relaxed values."""
     layout = geom.layout
     vals, counts = redblack.pack(layout, m, cnt)
     inv = 1.0 / (2 * geom.ndim)
@@ -308,8 +311,9 @@ def _solve_redblack(
         sweeps, settled = redblack.sweep_loop(
             layout, vals, counts, omega, tol, inv, neumann, limit, budget
         )
+    residual = redblack.max_relative_residual(layout, vals, counts, inv, neumann)
     redblack.unpack(layout, vals, m)
-    return sweeps, settled
+    return sweeps, settled, residual
 
 
 def _fast_attempts(neumann: bool) -> tuple[bool, ...]:
@@ -344,13 +348,13 @@ def solve(
         for limit in _fast_attempts(neumann):
             m, _, cnt = _prepare(geom, cls, neumann, warm, wide=False)
             budget = _rb_budget(geom.grid, cls.dmax, max_sweeps - sweeps)
-            k, settled = _solve_redblack(geom, m, cnt, rb_omega, tol, neumann, limit, budget)
+            k, settled, res = _solve_redblack(geom, m, cnt, rb_omega, tol, neumann, limit, budget)
             sweeps += k
             in_range = _min_relaxed(m, cnt) > _FLOAT_FLOOR
             if settled and in_range:
-                return Solution(m, None, sweeps, "red-black", True, cls.status, cnt)
+                return Solution(m, None, sweeps, "red-black", True, cls.status, cnt, res)
             if sweeps >= max_sweeps:
-                return Solution(m, None, sweeps, "red-black", False, cls.status, cnt)
+                return Solution(m, None, sweeps, "red-black", False, cls.status, cnt, res)
         warm = None  # restart on the wide-range path from the guess
     m, e, cnt = _prepare(geom, cls, neumann, warm, wide=True)
     assert e is not None
@@ -446,7 +450,12 @@ def _residual_parallel(M, E, ext, cnt, bits, strides, inv, neumann, chunks):
 def max_relative_residual(
     geom: Geometry, cls: Classification, sol: Solution, neumann: bool
 ) -> float:
-    """``max |GS(V)ᵢ − Vᵢ| / GS(V)ᵢ`` over the relaxed cells of a solution (0 if none)."""
+    """``max |GS(V)ᵢ − Vᵢ| / GS(V)ᵢ`` over the relaxed cells of a solution (0 if none).
+
+    Taken from the solution when its solver measured it (the red-black path).
+    """
+    if sol.residual is not None:
+        return sol.residual
     cnt = sol.cnt
     E = sol.e if sol.e is not None else np.zeros(1, np.int32)
     args = (sol.m, E, sol.e is not None, cnt, geom.bits, geom.strides, 1.0 / (2 * geom.ndim))
