@@ -280,9 +280,8 @@ def run(quick: bool) -> list[BenchRecord]:
 
 def _sweep_time(field: HarmonicField, scenario: Scenario, repeats: int) -> float:
     """Seconds per red-black sweep on the field's grid (a fixed 20-sweep run)."""
-    from cbdsl.fields import redblack
-
     geom = field._geom
+    redblack = geom.kernels  # the layout's module: padded or compact
     layout = geom.layout
     status = np.asarray(field.status).ravel()
     cnt = (status == 2).astype(np.uint8) * (2 * scenario.grid.ndim)

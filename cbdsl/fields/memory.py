@@ -11,7 +11,7 @@ import math
 
 from cbdsl.errors import ParameterError
 from cbdsl.fields.grid import GridSpec
-from cbdsl.fields.redblack import padded_shape
+from cbdsl.fields.padded import padded_shape, suits
 from cbdsl.fields.settings import RelaxSettings
 
 __all__ = ["MIB", "check_budget", "estimate_bytes", "per_cell_bytes"]
@@ -29,7 +29,7 @@ _COMMON = {
     "search queue (while classifying)": 8,
     "fixed values and initial guess (while relaxing)": 16,
     "relaxation counts": 2,
-    "red-black layout: slot map": 8,
+    "red-black layout: slot map (and masks)": 10,
     "red-black values and counts (while relaxing, per padded slot)": _RB_SLOT,
     "completeness check (while checking)": 19,
 }
@@ -51,10 +51,10 @@ def per_cell_bytes(settings: RelaxSettings) -> dict[str, int]:
 def estimate_bytes(grid: GridSpec, settings: RelaxSettings) -> int:
     """Peak bytes of a field on ``grid`` with ``settings``.
 
-    The red-black layout's ghost cells (:func:`~cbdsl.fields.redblack.padded_shape`)
-    cost its values and counts too.
+    The padded red-black layout's ghost cells (:func:`~cbdsl.fields.padded.padded_shape`)
+    cost its values and counts too, where it is used.
     """
-    ghosts = math.prod(padded_shape(grid.cells)) - grid.size
+    ghosts = math.prod(padded_shape(grid.cells)) - grid.size if suits(grid.cells) else 0
     return grid.size * sum(per_cell_bytes(settings).values()) + ghosts * _RB_SLOT
 
 

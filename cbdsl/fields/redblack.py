@@ -1,4 +1,12 @@
-"""The fast path: red-black SOR on a padded, compressed layout, vectorised and parallel.
+"""The fast path: red-black SOR on a compressed layout, vectorised and parallel.
+
+This module holds the *compact* layout, with a neighbour mask per slot, and the
+pieces both layouts share (:data:`PARALLEL_MIN_CELLS`, :func:`relax_counts`).
+Grids whose padding is cheap use the mask-free padded layout of
+:mod:`cbdsl.fields.padded` instead (see :func:`cbdsl.fields.padded.suits`):
+the masks cost about half of the update where the values sit in cache (the arm
+grid), while on grids far larger than the cache the sweep is bound by memory
+traffic and the padding's extra bytes cost more than the masks.
 
 A cell is *red* when the sum of its coordinates is even, *black* when it is odd;
 every axis neighbour of a red cell is black and vice versa, so all cells of one
@@ -6,28 +14,21 @@ colour can be updated at once (in any order, on any number of threads) and a
 sweep is deterministic. This is the classical red-black ordering, which is
 *consistently ordered*: SOR's optimal-ω theory applies to it.
 
-Layout. The grid is embedded in a *padded* grid whose extents along every
-dimension but the first are odd and larger than the grid's (``s + 1`` for even
-``s``, ``s + 2`` for odd), plus one plane more along the first. Padded cells
-(*ghosts*) hold the boundary value 0 and are never relaxed. Two facts make the
-update loop free of masks and branches:
+Layout. The values of each colour are stored in their own array, line by line
+along the last dimension: a line of ``L`` cells keeps its ``H = ⌈L/2⌉`` red
+cells in one array and its black cells in the other, at the same slot ``i``.
+Then, for a red cell in slot ``q``,
 
-* every stride ``S_k`` of the padded grid is odd, so a flat index's parity is
-  the parity of its coordinate sum: the red cells are the even flat indices,
-  the black cells the odd ones, and each colour is stored in its own array at
-  slot ``pad + ⌊index / 2⌋``. A red cell's neighbours along dimension ``k`` are
-  then the black slots ``q + h_k`` and ``q − h_k − 1`` (``h_k = (S_k − 1)/2``),
-  a black cell's the red slots ``q + h_k + 1`` and ``q − h_k``: fixed offsets,
-  contiguous vector loads;
-* a step off the grid lands on a ghost (one step past the last index along
-  dimension ``k`` is the ghost at ``s_k``; one step before the first is the
-  ghost at the end of the previous row), or in the zero padding at either end
-  of the colour arrays.
+* its neighbours along dimension ``k < n−1`` are black cells at slots
+  ``q ± o_k`` (``o_k = stride_k / L · H``), and
+* its neighbours along the last dimension are the black cells at ``q−1`` and
+  ``q`` or at ``q`` and ``q+1``, depending on the parity of the line,
 
-The padding costs memory (``×1.39`` slots for the thesis arm grid, ``×1.06``
-for 49 × 49, ``×1.95`` for 10⁷ cells over seven dimensions), but the masked
-loads it replaces cost about half of the update (measured: 2.9 ms against 1.5
-ms per arm sweep on one core).
+so every load in the update loop is a contiguous vector load. A 16-bit mask per
+slot says which of those neighbours exist (the others are the artificial
+boundary and contribute the obstacle value 0); the loop uses selects, not
+branches. Slots past the end of an odd line and the zero padding at both ends
+of each array are fixed cells.
 
 The update is SOR on ``V = 1 − U`` (goals 1, obstacles and boundary 0), with
 two safeguards that leave the fixed point unchanged and keep relative precision
@@ -67,9 +68,7 @@ __all__ = [
     "PARALLEL_MIN_CELLS",
     "RedBlackLayout",
     "build_layout",
-    "max_relative_residual",
     "pack",
-    "padded_shape",
     "relax_counts",
     "sweep",
     "sweep_loop",
@@ -82,140 +81,156 @@ PARALLEL_MIN_CELLS = 1 << 15
 _FREE = np.uint8(CellStatus.FREE)
 _OBSTACLE = np.uint8(CellStatus.OBSTACLE)
 
+# same-line neighbour bits (slot q−1, q, q+1) sit above the 12 bits of six line dimensions
+_LINE_BITS = 12
+
 
 @dataclass(frozen=True)
 class RedBlackLayout:
-    """Geometry of the padded red-black layout of one grid shape (independent of the masks)."""
+    """Geometry of the compressed layout of one grid shape (independent of the masks)."""
 
     shape: tuple[int, ...]
-    #: extents of the padded grid (odd beyond the first dimension)
-    padded: tuple[int, ...]
     #: slots per colour array, padding included
     slots: int
     #: zero padding at each end of a colour array (covers the largest offset)
     pad: int
-    #: ``where[c]``: the padded flat index of natural cell ``c`` (colour = parity)
-    where: np.ndarray
-    #: ``h_k = (S_k − 1) / 2`` for the odd padded strides ``S_k``
-    halves: tuple[int, ...]
+    #: ``perm[colour, q]``: the flat cell index held in slot ``q``, or −1
+    perm: np.ndarray
+    #: ``bits[colour, q]``: which neighbours of slot ``q`` exist
+    bits: np.ndarray
+    #: slot offsets of the neighbours along the first ``n−1`` dimensions (at least one)
+    offsets: tuple[int, ...]
 
     @property
     def nbytes(self) -> int:
-        return int(self.where.nbytes)
-
-
-def padded_shape(shape: tuple[int, ...]) -> tuple[int, ...]:
-    """The padded extents: the first plus one, every other the next odd number above it."""
-    rest = tuple(s + 1 if s % 2 == 0 else s + 2 for s in shape[1:])
-    return (shape[0] + 1, *rest)
+        return int(self.perm.nbytes + self.bits.nbytes)
 
 
 @nb.njit(cache=True)
-def _where(shape: np.ndarray, pstrides: np.ndarray) -> np.ndarray:
+def _layout(shape: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray]:
     n = shape.size
+    L = shape[n - 1]
+    H = (L + 1) // 2
     size = 1
     for s in shape:
         size *= s
-    out = np.empty(size, np.int64)
-    coord = np.zeros(n, np.int64)
-    for c in range(size):
-        pc = 0
-        for k in range(n):
-            pc += coord[k] * pstrides[k]
-        out[c] = pc
-        k = n - 1
+    nlines = size // L
+    slots = nlines * H + 2 * pad
+    perm = np.full((2, slots), -1, np.int64)
+    bits = np.zeros((2, slots), np.uint16)
+    coord = np.zeros(max(n - 1, 1), np.int64)
+    for line in range(nlines):
+        parity = 0
+        line_mask = 0
+        for k in range(n - 1):
+            parity += coord[k]
+            if coord[k] > 0:
+                line_mask |= 1 << (2 * k)
+            if coord[k] < shape[k] - 1:
+                line_mask |= 1 << (2 * k + 1)
+        parity &= 1
+        for j in range(L):
+            colour = (parity + j) & 1
+            q = pad + line * H + j // 2
+            # the same-line neighbours j−1 and j+1 sit at slots q+σ and q+σ+1
+            sigma = parity - 1 if colour == 0 else -parity
+            m = line_mask
+            if j > 0:
+                m |= 1 << (_LINE_BITS + sigma + 1)
+            if j < L - 1:
+                m |= 1 << (_LINE_BITS + sigma + 2)
+            perm[colour, q] = line * L + j
+            bits[colour, q] = m
+        k = n - 2
         while k >= 0:
             coord[k] += 1
             if coord[k] < shape[k]:
                 break
             coord[k] = 0
             k -= 1
-    return out
+    return perm, bits
 
 
 def build_layout(shape: tuple[int, ...]) -> RedBlackLayout:
-    """The padded red-black layout of a grid of ``shape`` (1 to 7 dimensions)."""
-    padded = padded_shape(tuple(shape))
+    """The compressed red-black layout of a grid of ``shape`` (1 to 7 dimensions)."""
     n = len(shape)
-    pstrides = [1] * n
+    L = shape[-1]
+    H = (L + 1) // 2
+    strides = [1] * n
     for d in range(n - 2, -1, -1):
-        pstrides[d] = pstrides[d + 1] * padded[d + 1]
-    halves = tuple((st - 1) // 2 for st in pstrides)
-    pad = max(halves) + 2
-    total = pstrides[0] * padded[0]
-    where = _where(np.asarray(shape, np.int64), np.asarray(pstrides, np.int64))
+        strides[d] = strides[d + 1] * shape[d + 1]
+    offsets = tuple(strides[k] // L * H for k in range(n - 1)) or (0,)
+    pad = max(offsets) + 2
+    perm, bits = _layout(np.asarray(shape, np.int64), pad)
     return RedBlackLayout(
         shape=tuple(shape),
-        padded=padded,
-        slots=(total + 1) // 2 + 2 * pad,
+        slots=perm.shape[1],
         pad=pad,
-        where=where,
-        halves=halves,
+        perm=perm,
+        bits=bits,
+        offsets=offsets,
     )
 
 
 @nb.njit(cache=True)
-def _pack_range(where, pad, values, counts, out_values, out_counts, lo, hi):
-    for c in range(lo, hi):
-        pc = where[c]
-        q = pad + (pc >> 1)
-        out_values[pc & 1, q] = values[c]
-        out_counts[pc & 1, q] = counts[c]
+def _pack_range(perm, values, counts, out_values, out_counts, lo, hi):
+    for colour in range(2):
+        for q in range(lo, hi):
+            c = perm[colour, q]
+            if c >= 0:
+                out_values[colour, q] = values[c]
+                out_counts[colour, q] = counts[c]
+            else:
+                out_values[colour, q] = 0.0
+                out_counts[colour, q] = 0
 
 
 @nb.njit(cache=True, parallel=True)
-def _pack_parallel(where, pad, values, counts, out_values, out_counts, chunks):
-    n = where.size
+def _pack_parallel(perm, values, counts, out_values, out_counts, chunks):
+    n = perm.shape[1]
     for t in nb.prange(chunks):
         _pack_range(
-            where,
-            pad,
-            values,
-            counts,
-            out_values,
-            out_counts,
-            n * t // chunks,
-            n * (t + 1) // chunks,
+            perm, values, counts, out_values, out_counts, n * t // chunks, n * (t + 1) // chunks
         )
 
 
 def pack(
     layout: RedBlackLayout, values: np.ndarray, counts: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Natural-order values and relaxation counts → ``(vals[2, slots], cnt[2, slots])``.
-
-    Ghosts and padding get the value 0 and the count 0 (held fixed).
-    """
-    out_values = np.zeros((2, layout.slots))
-    out_counts = np.zeros((2, layout.slots), np.uint8)
-    args = (layout.where, layout.pad, values, counts, out_values, out_counts)
+    """Natural-order values and relaxation counts → ``(vals[2, slots], cnt[2, slots])``."""
+    out_values = np.empty((2, layout.slots))
+    out_counts = np.empty((2, layout.slots), np.uint8)
     if values.size >= PARALLEL_MIN_CELLS:
-        _pack_parallel(*args, 32 * nb.get_num_threads())
+        _pack_parallel(
+            layout.perm, values, counts, out_values, out_counts, 32 * nb.get_num_threads()
+        )
     else:
-        _pack_range(*args, 0, values.size)
+        _pack_range(layout.perm, values, counts, out_values, out_counts, 0, layout.slots)
     return out_values, out_counts
 
 
 @nb.njit(cache=True)
-def _unpack_range(where, pad, vals, out, lo, hi):
-    for c in range(lo, hi):
-        pc = where[c]
-        out[c] = vals[pc & 1, pad + (pc >> 1)]
+def _unpack_range(perm, vals, out, lo, hi):
+    for colour in range(2):
+        for q in range(lo, hi):
+            c = perm[colour, q]
+            if c >= 0:
+                out[c] = vals[colour, q]
 
 
 @nb.njit(cache=True, parallel=True)
-def _unpack_parallel(where, pad, vals, out, chunks):
-    n = where.size
+def _unpack_parallel(perm, vals, out, chunks):
+    n = perm.shape[1]
     for t in nb.prange(chunks):
-        _unpack_range(where, pad, vals, out, n * t // chunks, n * (t + 1) // chunks)
+        _unpack_range(perm, vals, out, n * t // chunks, n * (t + 1) // chunks)
 
 
 def unpack(layout: RedBlackLayout, vals: np.ndarray, out: np.ndarray) -> None:
     """Write the compressed values back into the natural-order array ``out``."""
     if out.size >= PARALLEL_MIN_CELLS:
-        _unpack_parallel(layout.where, layout.pad, vals, out, 32 * nb.get_num_threads())
+        _unpack_parallel(layout.perm, vals, out, 32 * nb.get_num_threads())
     else:
-        _unpack_range(layout.where, layout.pad, vals, out, 0, out.size)
+        _unpack_range(layout.perm, vals, out, 0, layout.slots)
 
 
 @nb.njit(cache=True)
@@ -252,126 +267,83 @@ def relax_counts(
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _colour_range(X, Y, cnt, lo, hi, halves, shift, omega, tol, inv, neumann, limit):
-    """Update the slots ``lo … hi−1`` of colour array ``X`` from the other colour ``Y``.
-
-    ``shift`` is 0 for red (neighbours at ``q + h`` and ``q − h − 1``), 1 for black.
-    """
+def _colour_range(X, Y, bits, cnt, lo, hi, offs, omega, tol, inv, neumann, limit):
+    """Update the slots ``lo … hi−1`` of colour array ``X`` from the other colour ``Y``."""
     unsettled = 0
     u1 = np.uint64(1)
     for qq in range(lo, hi):
-        p = np.uint64(qq)
-        q = p + shift
+        q = np.uint64(qq)
+        m = bits[q]
         s = 0.0
         mx = 0.0
-        for k in range(len(halves)):
-            h = halves[k]
-            a = Y[q + h]
+        for k in range(len(offs)):
+            o = offs[k]
+            a = Y[q - o]
+            a = a if m & (1 << (2 * k)) else 0.0
             s += a
             mx = a if a > mx else mx
-            a = Y[q - h - u1]
+            a = Y[q + o]
+            a = a if m & (1 << (2 * k + 1)) else 0.0
             s += a
             mx = a if a > mx else mx
-        c = cnt[p]
+        a = Y[q - u1]
+        a = a if m & (1 << _LINE_BITS) else 0.0
+        s += a
+        mx = a if a > mx else mx
+        a = Y[q]
+        a = a if m & (1 << (_LINE_BITS + 1)) else 0.0
+        s += a
+        mx = a if a > mx else mx
+        a = Y[q + u1]
+        a = a if m & (1 << (_LINE_BITS + 2)) else 0.0
+        s += a
+        mx = a if a > mx else mx
+        c = cnt[q]
         relaxed = c != 0
         gs = s / np.float64(c + np.uint8(c == 0)) if neumann else s * inv
-        old = X[p]
+        old = X[q]
         r = gs - old if relaxed else 0.0
         om = omega if (omega * mx <= s or not limit) else 1.0
         new = old + om * r
         floor = 0.5 * gs
-        X[p] = new if (new > floor or not relaxed) else floor
+        X[q] = new if (new > floor or not relaxed) else floor
         unsettled += np.int64(abs(r) > tol * gs)
     return unsettled
 
 
 @nb.njit(cache=True, parallel=True)
-def _colour_parallel(X, Y, cnt, halves, shift, omega, tol, inv, neumann, limit, pad, chunks):
+def _colour_parallel(X, Y, bits, cnt, offs, omega, tol, inv, neumann, limit, pad, chunks):
     n = X.size - 2 * pad
     part = np.zeros(chunks, np.int64)
     for t in nb.prange(chunks):
         lo = pad + n * t // chunks
         hi = pad + n * (t + 1) // chunks
-        part[t] = _colour_range(X, Y, cnt, lo, hi, halves, shift, omega, tol, inv, neumann, limit)
+        part[t] = _colour_range(X, Y, bits, cnt, lo, hi, offs, omega, tol, inv, neumann, limit)
     return part.sum()
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _residual_range(X, Y, cnt, lo, hi, halves, shift, inv, neumann):
-    """``max |GS(V) − V| / GS(V)`` over the relaxed slots ``lo … hi−1`` of colour array ``X``."""
-    worst = 0.0
-    u1 = np.uint64(1)
-    for qq in range(lo, hi):
-        p = np.uint64(qq)
-        q = p + shift
-        s = 0.0
-        for k in range(len(halves)):
-            h = halves[k]
-            s += Y[q + h] + Y[q - h - u1]
-        c = cnt[p]
-        gs = s / np.float64(c + np.uint8(c == 0)) if neumann else s * inv
-        r = abs(gs - X[p]) / gs if c != 0 else 0.0
-        worst = r if r > worst else worst
-    return worst
-
-
-@nb.njit(cache=True, parallel=True)
-def _residual_chunks(vals, cnt, halves, inv, neumann, pad, chunks):
-    n = vals.shape[1] - 2 * pad
-    part = np.zeros(2 * chunks)
-    for i in nb.prange(2 * chunks):
-        colour = i % 2
-        t = i // 2
-        part[i] = _residual_range(
-            vals[colour],
-            vals[1 - colour],
-            cnt[colour],
-            pad + n * t // chunks,
-            pad + n * (t + 1) // chunks,
-            halves,
-            np.uint64(colour),
-            inv,
-            neumann,
-        )
-    return part.max()
-
-
-def max_relative_residual(
-    layout: RedBlackLayout, vals: np.ndarray, cnt: np.ndarray, inv: float, neumann: bool
-) -> float:
-    """The largest relative residual ``|GS(V) − V| / GS(V)`` over the relaxed cells (0 if none).
-
-    The same quantity as :func:`cbdsl.fields.relax.max_relative_residual`,
-    measured on the packed arrays (no unpacking, contiguous loads).
-    """
-    chunks = 32 * nb.get_num_threads() if vals.shape[1] >= PARALLEL_MIN_CELLS else 1
-    return float(_residual_chunks(vals, cnt, _halves(layout), inv, neumann, layout.pad, chunks))
-
-
 @nb.njit(cache=True)
-def _sweep_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, pad):
+def _sweep_serial(vals, bits, cnt, offs, omega, tol, inv, neumann, limit, pad):
     hi = vals.shape[1] - pad
-    u0 = np.uint64(0)
-    u1 = np.uint64(1)
     unsettled = _colour_range(
-        vals[0], vals[1], cnt[0], pad, hi, halves, u0, omega, tol, inv, neumann, limit
+        vals[0], vals[1], bits[0], cnt[0], pad, hi, offs, omega, tol, inv, neumann, limit
     )
     unsettled += _colour_range(
-        vals[1], vals[0], cnt[1], pad, hi, halves, u1, omega, tol, inv, neumann, limit
+        vals[1], vals[0], bits[1], cnt[1], pad, hi, offs, omega, tol, inv, neumann, limit
     )
     return unsettled
 
 
 @nb.njit(cache=True)
-def _loop_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, pad, max_sweeps):
+def _loop_serial(vals, bits, cnt, offs, omega, tol, inv, neumann, limit, pad, max_sweeps):
     for k in range(1, max_sweeps + 1):
-        if _sweep_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, pad) == 0:
+        if _sweep_serial(vals, bits, cnt, offs, omega, tol, inv, neumann, limit, pad) == 0:
             return k, True
     return max_sweeps, False
 
 
-def _halves(layout: RedBlackLayout) -> tuple:
-    return tuple(np.uint64(h) for h in layout.halves)
+def _offsets(layout: RedBlackLayout) -> tuple:
+    return tuple(np.uint64(o) for o in layout.offsets)
 
 
 def sweep(
@@ -386,7 +358,7 @@ def sweep(
     chunks: int,
 ) -> int:
     """One red-black sweep (red then black) in place; returns the unsettled count."""
-    halves = _halves(layout)
+    offs = _offsets(layout)
     if chunks > 1:
         # one parallel region per colour: the red cells must all be done before any black one
         unsettled = 0
@@ -394,9 +366,9 @@ def sweep(
             unsettled += _colour_parallel(
                 vals[colour],
                 vals[1 - colour],
+                layout.bits[colour],
                 cnt[colour],
-                halves,
-                np.uint64(colour),
+                offs,
                 omega,
                 tol,
                 inv,
@@ -406,7 +378,9 @@ def sweep(
                 chunks,
             )
         return int(unsettled)
-    return int(_sweep_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, layout.pad))
+    return int(
+        _sweep_serial(vals, layout.bits, cnt, offs, omega, tol, inv, neumann, limit, layout.pad)
+    )
 
 
 def sweep_loop(
@@ -421,7 +395,8 @@ def sweep_loop(
     max_sweeps: int,
 ) -> tuple[int, bool]:
     """Single-threaded sweeps until settled or ``max_sweeps``; ``(sweeps, settled)``."""
+    offs = _offsets(layout)
     k, ok = _loop_serial(
-        vals, cnt, _halves(layout), omega, tol, inv, neumann, limit, layout.pad, max_sweeps
+        vals, layout.bits, cnt, offs, omega, tol, inv, neumann, limit, layout.pad, max_sweeps
     )
     return int(k), bool(ok)

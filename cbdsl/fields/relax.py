@@ -23,12 +23,13 @@ Every loop is bounded by the sweep budget of :class:`~cbdsl.fields.settings.Rela
 from __future__ import annotations
 
 import math
+import types
 from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
 
-from cbdsl.fields import extended, levels, redblack
+from cbdsl.fields import extended, levels, padded, redblack
 from cbdsl.fields.grid import GridSpec
 from cbdsl.fields.settings import optimal_omega
 from cbdsl.fields.topology import CellStatus, neighbour_bits
@@ -76,7 +77,7 @@ class Geometry:
     shape: np.ndarray = field(init=False)
     strides: np.ndarray = field(init=False)
     bits: np.ndarray = field(init=False)
-    _layout: redblack.RedBlackLayout | None = field(init=False, default=None)
+    _layout: redblack.RedBlackLayout | padded.PaddedLayout | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
         self.shape = np.asarray(self.grid.cells, np.int64)
@@ -88,10 +89,15 @@ class Geometry:
         return self.grid.ndim
 
     @property
-    def layout(self) -> redblack.RedBlackLayout:
+    def kernels(self) -> types.ModuleType:
+        """The module of the red-black layout this grid uses (same functions in both)."""
+        return padded if padded.suits(self.grid.cells) else redblack
+
+    @property
+    def layout(self) -> redblack.RedBlackLayout | padded.PaddedLayout:
         """The red-black layout, built on first use."""
         if self._layout is None:
-            self._layout = redblack.build_layout(self.grid.shape)
+            self._layout = self.kernels.build_layout(self.grid.shape)
         return self._layout
 
     @property
@@ -295,24 +301,31 @@ def _solve_redblack(
     neumann: bool,
     limit: bool,
     budget: int,
-) -> tuple[int, bool, float]:
-    """``(sweeps, settled, residual)``; ``m`` gets the relaxed values."""
+) -> tuple[int, bool, float | None]:
+    """``(sweeps, settled, residual)``; ``m`` gets the relaxed values.
+
+    The residual is measured on the packed arrays where the layout can (padded);
+    ``None`` leaves it to :func:`max_relative_residual`.
+    """
     layout = geom.layout
-    vals, counts = redblack.pack(layout, m, cnt)
+    rb = geom.kernels
+    vals, counts = rb.pack(layout, m, cnt)
     inv = 1.0 / (2 * geom.ndim)
     if geom.parallel:
         chunks = _chunks()
         sweeps, settled = budget, False
         for k in range(1, budget + 1):
-            if redblack.sweep(layout, vals, counts, omega, tol, inv, neumann, limit, chunks) == 0:
+            if rb.sweep(layout, vals, counts, omega, tol, inv, neumann, limit, chunks) == 0:
                 sweeps, settled = k, True
                 break
     else:
-        sweeps, settled = redblack.sweep_loop(
+        sweeps, settled = rb.sweep_loop(
             layout, vals, counts, omega, tol, inv, neumann, limit, budget
         )
-    residual = redblack.max_relative_residual(layout, vals, counts, inv, neumann)
-    redblack.unpack(layout, vals, m)
+    residual = None
+    if rb is padded:
+        residual = padded.max_relative_residual(layout, vals, counts, inv, neumann)
+    rb.unpack(layout, vals, m)
     return sweeps, settled, residual
 
 

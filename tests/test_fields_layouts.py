@@ -1,14 +1,15 @@
-"""The padded red-black layout: a sweep on it is the textbook red-black SOR sweep."""
+"""Both red-black layouts (padded and compact): a sweep on either is the textbook sweep."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from cbdsl.fields import redblack
+from cbdsl.fields import padded, redblack
 from cbdsl.fields.relax import Geometry
 from cbdsl.fields.topology import CellStatus
 
+LAYOUTS = [padded, redblack]
 SHAPES = [(7,), (12,), (5, 4), (6, 7), (3, 4, 5), (4, 4, 4), (2, 3, 2, 5), (3, 2, 2, 2, 4)]
 
 
@@ -37,14 +38,14 @@ def _reference_sweep(values, counts, shape, omega, neumann, limit):
     cnt = counts.reshape(shape)
     parity = np.indices(shape).sum(axis=0) % 2
     for colour in (0, 1):
-        padded = np.pad(v, 1)
+        ext = np.pad(v, 1)
         s = np.zeros(shape)
         mx = np.zeros(shape)
         for k in range(len(shape)):
             for side in (-1, 1):
                 sl = [slice(1, -1)] * len(shape)
-                sl[k] = slice(1 + side, padded.shape[k] - 1 + side)
-                a = padded[tuple(sl)]
+                sl[k] = slice(1 + side, ext.shape[k] - 1 + side)
+                a = ext[tuple(sl)]
                 s += a
                 mx = np.maximum(mx, a)
         relaxed = (cnt != 0) & (parity == colour)
@@ -55,48 +56,49 @@ def _reference_sweep(values, counts, shape, omega, neumann, limit):
     return v.ravel()
 
 
+@pytest.mark.parametrize("rb", LAYOUTS, ids=["padded", "compact"])
 @pytest.mark.parametrize("shape", SHAPES, ids=lambda s: "x".join(map(str, s)))
 @pytest.mark.parametrize("neumann", [False, True], ids=["dirichlet", "neumann"])
-def test_a_layout_sweep_is_the_textbook_red_black_sweep(shape, neumann) -> None:
+def test_a_layout_sweep_is_the_textbook_red_black_sweep(rb, shape, neumann) -> None:
     values, counts = _case(shape, seed=len(shape) * 31 + sum(shape), neumann=neumann)
-    layout = redblack.build_layout(shape)
-    vals, cnt = redblack.pack(layout, values, counts)
+    layout = rb.build_layout(shape)
+    vals, cnt = rb.pack(layout, values, counts)
     expected = values.copy()
     for _ in range(3):
         expected = _reference_sweep(expected, counts, shape, 1.7, neumann, limit=True)
-        redblack.sweep(layout, vals, cnt, 1.7, 1e-9, 1.0 / (2 * len(shape)), neumann, True, 1)
+        rb.sweep(layout, vals, cnt, 1.7, 1e-9, 1.0 / (2 * len(shape)), neumann, True, 1)
     out = np.empty_like(values)
-    redblack.unpack(layout, vals, out)
+    rb.unpack(layout, vals, out)
     np.testing.assert_allclose(out, expected, rtol=1e-13, atol=0.0)
 
 
+@pytest.mark.parametrize("rb", LAYOUTS, ids=["padded", "compact"])
 @pytest.mark.parametrize("shape", SHAPES, ids=lambda s: "x".join(map(str, s)))
-def test_parallel_chunks_and_the_serial_loop_agree_exactly(shape) -> None:
+def test_parallel_chunks_and_the_serial_loop_agree_exactly(rb, shape) -> None:
     values, counts = _case(shape, seed=7, neumann=False)
-    layout = redblack.build_layout(shape)
-    a, cnt = redblack.pack(layout, values, counts)
+    layout = rb.build_layout(shape)
+    a, cnt = rb.pack(layout, values, counts)
     b = a.copy()
     ua = sum(
-        redblack.sweep(layout, a, cnt, 1.5, 1e-9, 0.5 / len(shape), False, True, 5)
-        for _ in range(4)
+        rb.sweep(layout, a, cnt, 1.5, 1e-9, 0.5 / len(shape), False, True, 5) for _ in range(4)
     )
-    sweeps, _ = redblack.sweep_loop(layout, b, cnt, 1.5, 1e-9, 0.5 / len(shape), False, True, 4)
+    sweeps, _ = rb.sweep_loop(layout, b, cnt, 1.5, 1e-9, 0.5 / len(shape), False, True, 4)
     assert sweeps == 4 and ua > 0
     assert np.array_equal(a, b)
 
 
 @pytest.mark.parametrize("shape", SHAPES, ids=lambda s: "x".join(map(str, s)))
 def test_padding_holds_zeros_and_every_cell_has_its_own_slot(shape) -> None:
-    layout = redblack.build_layout(shape)
+    layout = padded.build_layout(shape)
     assert all(p % 2 == 1 and p > s for p, s in zip(layout.padded[1:], shape[1:], strict=True))
     assert layout.padded[0] == shape[0] + 1
     size = int(np.prod(shape))
     values = np.arange(1.0, size + 1.0)
-    vals, cnt = redblack.pack(layout, values, np.ones(size, np.uint8))
+    vals, cnt = padded.pack(layout, values, np.ones(size, np.uint8))
     assert np.count_nonzero(vals) == size and np.count_nonzero(cnt) == size
     assert np.unique(layout.where).size == size
     out = np.zeros(size)
-    redblack.unpack(layout, vals, out)
+    padded.unpack(layout, vals, out)
     assert np.array_equal(out, values)
     # colour = parity of the coordinate sum
     coords = np.indices(shape).reshape(len(shape), -1).sum(axis=0) % 2
@@ -122,3 +124,12 @@ def test_the_packed_residual_is_the_natural_order_residual(scenario, k) -> None:
             field._geom, field._cls, dataclasses.replace(sol, residual=None), neumann
         )
         assert sol.residual == pytest.approx(natural, rel=1e-9)
+
+
+def test_the_padded_layout_is_chosen_where_its_ghosts_are_few() -> None:
+    from cbdsl.fields.scenarios import arm_boxes, base_boxes, tiago_boxes
+
+    for sc, expected in ((arm_boxes(), True), (base_boxes(), True), (tiago_boxes(), False)):
+        ratio = np.prod(padded.padded_shape(sc.grid.cells)) / sc.grid.size
+        assert padded.suits(sc.grid.cells) is expected
+        assert bool(ratio <= padded.MAX_GROWTH) is expected

@@ -1,0 +1,389 @@
+"""The fast path's padded layout: red-black SOR without neighbour masks.
+
+A cell is *red* when the sum of its coordinates is even, *black* when it is odd;
+every axis neighbour of a red cell is black and vice versa, so all cells of one
+colour can be updated at once (in any order, on any number of threads) and a
+sweep is deterministic. This is the classical red-black ordering, which is
+*consistently ordered*: SOR's optimal-ω theory applies to it.
+
+Layout. The grid is embedded in a *padded* grid whose extents along every
+dimension but the first are odd and larger than the grid's (``s + 1`` for even
+``s``, ``s + 2`` for odd), plus one plane more along the first. Padded cells
+(*ghosts*) hold the boundary value 0 and are never relaxed. Two facts make the
+update loop free of masks and branches:
+
+* every stride ``S_k`` of the padded grid is odd, so a flat index's parity is
+  the parity of its coordinate sum: the red cells are the even flat indices,
+  the black cells the odd ones, and each colour is stored in its own array at
+  slot ``pad + ⌊index / 2⌋``. A red cell's neighbours along dimension ``k`` are
+  then the black slots ``q + h_k`` and ``q − h_k − 1`` (``h_k = (S_k − 1)/2``),
+  a black cell's the red slots ``q + h_k + 1`` and ``q − h_k``: fixed offsets,
+  contiguous vector loads;
+* a step off the grid lands on a ghost (one step past the last index along
+  dimension ``k`` is the ghost at ``s_k``; one step before the first is the
+  ghost at the end of the previous row), or in the zero padding at either end
+  of the colour arrays.
+
+The padding costs memory (``×1.39`` slots for the thesis arm grid, ``×1.06``
+for 49 × 49, ``×1.95`` for 10⁷ cells over seven dimensions), but the masked
+loads it replaces cost about half of the update (measured: 2.9 ms against 1.5
+ms per arm sweep on one core).
+
+The update is SOR on ``V = 1 − U`` (goals 1, obstacles and boundary 0), with
+two safeguards that leave the fixed point unchanged and keep relative precision
+in small values (see ``docs/fields.md``): the over-relaxation factor is capped by
+the *drift limit*: a cell whose largest neighbour carries more than ``1/ω`` of
+the neighbour sum (a narrow corridor, where the potential decays fast) takes a
+plain Gauss–Seidel step, which keeps SOR from amplifying relative errors along
+the corridor, and a new value is never
+set below half its Gauss–Seidel value, so values stay positive.
+
+Convergence is measured without a division: a cell is *unsettled* when its
+residual exceeds ``tol`` times its Gauss–Seidel value; a sweep returns how many
+cells were unsettled. Numba's ``error_model='numpy'`` removes the zero-division
+checks that would otherwise stop the loop from vectorising.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from cbdsl.fields.redblack import PARALLEL_MIN_CELLS
+
+__all__ = [
+    "MAX_GROWTH",
+    "PaddedLayout",
+    "build_layout",
+    "max_relative_residual",
+    "pack",
+    "padded_shape",
+    "suits",
+    "sweep",
+    "sweep_loop",
+    "unpack",
+]
+
+
+@dataclass(frozen=True)
+class PaddedLayout:
+    """Geometry of the padded red-black layout of one grid shape (independent of the masks)."""
+
+    shape: tuple[int, ...]
+    #: extents of the padded grid (odd beyond the first dimension)
+    padded: tuple[int, ...]
+    #: slots per colour array, padding included
+    slots: int
+    #: zero padding at each end of a colour array (covers the largest offset)
+    pad: int
+    #: ``where[c]``: the padded flat index of natural cell ``c`` (colour = parity)
+    where: np.ndarray
+    #: ``h_k = (S_k − 1) / 2`` for the odd padded strides ``S_k``
+    halves: tuple[int, ...]
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.where.nbytes)
+
+
+#: The padded layout is used while its cells are at most this multiple of the grid's
+#: (arm grid 1.39, 49 × 49 1.06; 7 joints × 10 cells, 1.95, keeps the compact layout).
+MAX_GROWTH = 1.5
+
+
+def suits(shape: tuple[int, ...]) -> bool:
+    """Whether a grid of ``shape`` sweeps on the padded layout rather than the compact one."""
+    return math.prod(padded_shape(tuple(shape))) <= MAX_GROWTH * math.prod(shape)
+
+
+def padded_shape(shape: tuple[int, ...]) -> tuple[int, ...]:
+    """The padded extents: the first plus one, every other the next odd number above it."""
+    rest = tuple(s + 1 if s % 2 == 0 else s + 2 for s in shape[1:])
+    return (shape[0] + 1, *rest)
+
+
+@nb.njit(cache=True)
+def _where(shape: np.ndarray, pstrides: np.ndarray) -> np.ndarray:
+    n = shape.size
+    size = 1
+    for s in shape:
+        size *= s
+    out = np.empty(size, np.int64)
+    coord = np.zeros(n, np.int64)
+    for c in range(size):
+        pc = 0
+        for k in range(n):
+            pc += coord[k] * pstrides[k]
+        out[c] = pc
+        k = n - 1
+        while k >= 0:
+            coord[k] += 1
+            if coord[k] < shape[k]:
+                break
+            coord[k] = 0
+            k -= 1
+    return out
+
+
+def build_layout(shape: tuple[int, ...]) -> PaddedLayout:
+    """The padded red-black layout of a grid of ``shape`` (1 to 7 dimensions)."""
+    padded = padded_shape(tuple(shape))
+    n = len(shape)
+    pstrides = [1] * n
+    for d in range(n - 2, -1, -1):
+        pstrides[d] = pstrides[d + 1] * padded[d + 1]
+    halves = tuple((st - 1) // 2 for st in pstrides)
+    pad = max(halves) + 2
+    total = pstrides[0] * padded[0]
+    where = _where(np.asarray(shape, np.int64), np.asarray(pstrides, np.int64))
+    return PaddedLayout(
+        shape=tuple(shape),
+        padded=padded,
+        slots=(total + 1) // 2 + 2 * pad,
+        pad=pad,
+        where=where,
+        halves=halves,
+    )
+
+
+@nb.njit(cache=True)
+def _pack_range(where, pad, values, counts, out_values, out_counts, lo, hi):
+    for c in range(lo, hi):
+        pc = where[c]
+        q = pad + (pc >> 1)
+        out_values[pc & 1, q] = values[c]
+        out_counts[pc & 1, q] = counts[c]
+
+
+@nb.njit(cache=True, parallel=True)
+def _pack_parallel(where, pad, values, counts, out_values, out_counts, chunks):
+    n = where.size
+    for t in nb.prange(chunks):
+        _pack_range(
+            where,
+            pad,
+            values,
+            counts,
+            out_values,
+            out_counts,
+            n * t // chunks,
+            n * (t + 1) // chunks,
+        )
+
+
+def pack(
+    layout: PaddedLayout, values: np.ndarray, counts: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Natural-order values and relaxation counts → ``(vals[2, slots], cnt[2, slots])``.
+
+    Ghosts and padding get the value 0 and the count 0 (held fixed).
+    """
+    out_values = np.zeros((2, layout.slots))
+    out_counts = np.zeros((2, layout.slots), np.uint8)
+    args = (layout.where, layout.pad, values, counts, out_values, out_counts)
+    if values.size >= PARALLEL_MIN_CELLS:
+        _pack_parallel(*args, 32 * nb.get_num_threads())
+    else:
+        _pack_range(*args, 0, values.size)
+    return out_values, out_counts
+
+
+@nb.njit(cache=True)
+def _unpack_range(where, pad, vals, out, lo, hi):
+    for c in range(lo, hi):
+        pc = where[c]
+        out[c] = vals[pc & 1, pad + (pc >> 1)]
+
+
+@nb.njit(cache=True, parallel=True)
+def _unpack_parallel(where, pad, vals, out, chunks):
+    n = where.size
+    for t in nb.prange(chunks):
+        _unpack_range(where, pad, vals, out, n * t // chunks, n * (t + 1) // chunks)
+
+
+def unpack(layout: PaddedLayout, vals: np.ndarray, out: np.ndarray) -> None:
+    """Write the compressed values back into the natural-order array ``out``."""
+    if out.size >= PARALLEL_MIN_CELLS:
+        _unpack_parallel(layout.where, layout.pad, vals, out, 32 * nb.get_num_threads())
+    else:
+        _unpack_range(layout.where, layout.pad, vals, out, 0, out.size)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _colour_range(X, Y, cnt, lo, hi, halves, shift, omega, tol, inv, neumann, limit):
+    """Update the slots ``lo … hi−1`` of colour array ``X`` from the other colour ``Y``.
+
+    ``shift`` is 0 for red (neighbours at ``q + h`` and ``q − h − 1``), 1 for black.
+    """
+    unsettled = 0
+    u1 = np.uint64(1)
+    for qq in range(lo, hi):
+        p = np.uint64(qq)
+        q = p + shift
+        s = 0.0
+        mx = 0.0
+        for k in range(len(halves)):
+            h = halves[k]
+            a = Y[q + h]
+            s += a
+            mx = a if a > mx else mx
+            a = Y[q - h - u1]
+            s += a
+            mx = a if a > mx else mx
+        c = cnt[p]
+        relaxed = c != 0
+        gs = s / np.float64(c + np.uint8(c == 0)) if neumann else s * inv
+        old = X[p]
+        r = gs - old if relaxed else 0.0
+        om = omega if (omega * mx <= s or not limit) else 1.0
+        new = old + om * r
+        floor = 0.5 * gs
+        X[p] = new if (new > floor or not relaxed) else floor
+        unsettled += np.int64(abs(r) > tol * gs)
+    return unsettled
+
+
+@nb.njit(cache=True, parallel=True)
+def _colour_parallel(X, Y, cnt, halves, shift, omega, tol, inv, neumann, limit, pad, chunks):
+    n = X.size - 2 * pad
+    part = np.zeros(chunks, np.int64)
+    for t in nb.prange(chunks):
+        lo = pad + n * t // chunks
+        hi = pad + n * (t + 1) // chunks
+        part[t] = _colour_range(X, Y, cnt, lo, hi, halves, shift, omega, tol, inv, neumann, limit)
+    return part.sum()
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _residual_range(X, Y, cnt, lo, hi, halves, shift, inv, neumann):
+    """``max |GS(V) − V| / GS(V)`` over the relaxed slots ``lo … hi−1`` of colour array ``X``."""
+    worst = 0.0
+    u1 = np.uint64(1)
+    for qq in range(lo, hi):
+        p = np.uint64(qq)
+        q = p + shift
+        s = 0.0
+        for k in range(len(halves)):
+            h = halves[k]
+            s += Y[q + h] + Y[q - h - u1]
+        c = cnt[p]
+        gs = s / np.float64(c + np.uint8(c == 0)) if neumann else s * inv
+        r = abs(gs - X[p]) / gs if c != 0 else 0.0
+        worst = r if r > worst else worst
+    return worst
+
+
+@nb.njit(cache=True, parallel=True)
+def _residual_chunks(vals, cnt, halves, inv, neumann, pad, chunks):
+    n = vals.shape[1] - 2 * pad
+    part = np.zeros(2 * chunks)
+    for i in nb.prange(2 * chunks):
+        colour = i % 2
+        t = i // 2
+        part[i] = _residual_range(
+            vals[colour],
+            vals[1 - colour],
+            cnt[colour],
+            pad + n * t // chunks,
+            pad + n * (t + 1) // chunks,
+            halves,
+            np.uint64(colour),
+            inv,
+            neumann,
+        )
+    return part.max()
+
+
+def max_relative_residual(
+    layout: PaddedLayout, vals: np.ndarray, cnt: np.ndarray, inv: float, neumann: bool
+) -> float:
+    """The largest relative residual ``|GS(V) − V| / GS(V)`` over the relaxed cells (0 if none).
+
+    The same quantity as :func:`cbdsl.fields.relax.max_relative_residual`,
+    measured on the packed arrays (no unpacking, contiguous loads).
+    """
+    chunks = 32 * nb.get_num_threads() if vals.shape[1] >= PARALLEL_MIN_CELLS else 1
+    return float(_residual_chunks(vals, cnt, _halves(layout), inv, neumann, layout.pad, chunks))
+
+
+@nb.njit(cache=True)
+def _sweep_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, pad):
+    hi = vals.shape[1] - pad
+    u0 = np.uint64(0)
+    u1 = np.uint64(1)
+    unsettled = _colour_range(
+        vals[0], vals[1], cnt[0], pad, hi, halves, u0, omega, tol, inv, neumann, limit
+    )
+    unsettled += _colour_range(
+        vals[1], vals[0], cnt[1], pad, hi, halves, u1, omega, tol, inv, neumann, limit
+    )
+    return unsettled
+
+
+@nb.njit(cache=True)
+def _loop_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, pad, max_sweeps):
+    for k in range(1, max_sweeps + 1):
+        if _sweep_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, pad) == 0:
+            return k, True
+    return max_sweeps, False
+
+
+def _halves(layout: PaddedLayout) -> tuple:
+    return tuple(np.uint64(h) for h in layout.halves)
+
+
+def sweep(
+    layout: PaddedLayout,
+    vals: np.ndarray,
+    cnt: np.ndarray,
+    omega: float,
+    tol: float,
+    inv: float,
+    neumann: bool,
+    limit: bool,
+    chunks: int,
+) -> int:
+    """One red-black sweep (red then black) in place; returns the unsettled count."""
+    halves = _halves(layout)
+    if chunks > 1:
+        # one parallel region per colour: the red cells must all be done before any black one
+        unsettled = 0
+        for colour in (0, 1):
+            unsettled += _colour_parallel(
+                vals[colour],
+                vals[1 - colour],
+                cnt[colour],
+                halves,
+                np.uint64(colour),
+                omega,
+                tol,
+                inv,
+                neumann,
+                limit,
+                layout.pad,
+                chunks,
+            )
+        return int(unsettled)
+    return int(_sweep_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, layout.pad))
+
+
+def sweep_loop(
+    layout: PaddedLayout,
+    vals: np.ndarray,
+    cnt: np.ndarray,
+    omega: float,
+    tol: float,
+    inv: float,
+    neumann: bool,
+    limit: bool,
+    max_sweeps: int,
+) -> tuple[int, bool]:
+    """Single-threaded sweeps until settled or ``max_sweeps``; ``(sweeps, settled)``."""
+    k, ok = _loop_serial(
+        vals, cnt, _halves(layout), omega, tol, inv, neumann, limit, layout.pad, max_sweeps
+    )
+    return int(k), bool(ok)
