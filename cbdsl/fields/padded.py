@@ -298,6 +298,14 @@ def _residual_chunks(vals, cnt, halves, inv, neumann, pad, chunks):
     return part.max()
 
 
+@nb.njit(cache=True)
+def _residual_serial(vals, cnt, halves, inv, neumann, pad):
+    hi = vals.shape[1] - pad
+    red = _residual_range(vals[0], vals[1], cnt[0], pad, hi, halves, np.uint64(0), inv, neumann)
+    black = _residual_range(vals[1], vals[0], cnt[1], pad, hi, halves, np.uint64(1), inv, neumann)
+    return max(red, black)
+
+
 def max_relative_residual(
     layout: PaddedLayout, vals: np.ndarray, cnt: np.ndarray, inv: float, neumann: bool
 ) -> float:
@@ -306,8 +314,10 @@ def max_relative_residual(
     The same quantity as :func:`cbdsl.fields.relax.max_relative_residual`,
     measured on the packed arrays (no unpacking, contiguous loads).
     """
-    chunks = 32 * nb.get_num_threads() if vals.shape[1] >= PARALLEL_MIN_CELLS else 1
-    return float(_residual_chunks(vals, cnt, _halves(layout), inv, neumann, layout.pad, chunks))
+    args = (vals, cnt, _halves(layout), inv, neumann, layout.pad)
+    if layout.where.size >= PARALLEL_MIN_CELLS:
+        return float(_residual_chunks(*args, 32 * nb.get_num_threads()))
+    return float(_residual_serial(*args))
 
 
 @nb.njit(cache=True)
