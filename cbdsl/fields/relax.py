@@ -11,7 +11,9 @@ for one boundary condition, cold or warm-started from a previous solution:
    goal and ``ρₙ = n − √(n² − 1)`` the decay per cell along a corridor one cell
    wide, so early iterates already descend toward the goal. A warm start keeps
    the previous values and resets only the cells whose status changed.
-3. The method: the vectorised red-black sweep (:mod:`cbdsl.fields.redblack`),
+3. The method: the vectorised red-black sweep (on the mask-free padded layout of
+   :mod:`cbdsl.fields.padded` where its ghosts are few, else the compact layout of
+   :mod:`cbdsl.fields.redblack`),
    unless the guess says values would fall below about ``2⁻³⁰⁰`` — then, and
    whenever the fast path does not settle within its budget or its values leave
    float64's comfortable range, the distance-ordered sweep with per-cell
