@@ -8,7 +8,8 @@ Figures (medians over repeated calls on one process; the machine is shared):
 * the 49 × 49 spiral maze (values down to 10⁻⁷¹³; no float64 reference can
   represent it, so there is no ratio);
 * the thesis arm grid (32 × 16 × 16 × 16 × 8), cold until complete, with its
-  sweeps and time per sweep, against CG and pyamg;
+  sweeps and time per sweep (two threads, wall clock; and one thread's CPU time,
+  which a busy machine does not inflate), against CG and pyamg;
 * the arm field warm-started after its goal and obstacles shift by one cell
   (emulating a base move), against a cold relaxation of the same masks;
 * the peak memory of relaxing the arm field;
@@ -235,6 +236,10 @@ def run(quick: bool) -> list[BenchRecord]:
     records.append(
         BenchRecord.compare("fields.arm_5d.per_sweep", per_sweep * 1e3, "ms", target=0.5)
     )
+    cpu_sweep = _sweep_time(field, arm, repeats, one_core=True)
+    records.append(
+        BenchRecord.compare("fields.arm_5d.per_sweep_one_core_cpu", cpu_sweep * 1e3, "ms")
+    )
 
     warm_t, cold_t, warm_sweeps, cold_sweeps = _warm(arm, repeats)
     records.append(
@@ -278,8 +283,15 @@ def run(quick: bool) -> list[BenchRecord]:
     return records
 
 
-def _sweep_time(field: HarmonicField, scenario: Scenario, repeats: int) -> float:
-    """Seconds per red-black sweep on the field's grid (a fixed 20-sweep run)."""
+def _sweep_time(
+    field: HarmonicField, scenario: Scenario, repeats: int, one_core: bool = False
+) -> float:
+    """Seconds per red-black sweep on the field's grid (a fixed 20-sweep run).
+
+    ``one_core``: the CPU time of single-threaded sweeps (``time.thread_time``),
+    which waiting for a busy core does not inflate — a figure that stays
+    comparable between runs on a shared machine.
+    """
     geom = field._geom
     redblack = geom.kernels  # the layout's module: padded or compact
     layout = geom.layout
@@ -293,4 +305,13 @@ def _sweep_time(field: HarmonicField, scenario: Scenario, repeats: int) -> float
         for _ in range(20):
             redblack.sweep(layout, vals, counts, 1.6, 1e-6, inv, False, True, chunks)
 
-    return median_time(twenty, repeats) / 20
+    if not one_core:
+        return median_time(twenty, repeats) / 20
+    chunks = 1
+    twenty()
+    cpu = []
+    for _ in range(repeats):
+        t0 = time.thread_time()
+        twenty()
+        cpu.append(time.thread_time() - t0)
+    return statistics.median(cpu) / 20
