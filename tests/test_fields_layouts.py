@@ -133,3 +133,39 @@ def test_the_padded_layout_is_chosen_where_its_ghosts_are_few() -> None:
         ratio = np.prod(padded.padded_shape(sc.grid.cells)) / sc.grid.size
         assert padded.suits(sc.grid.cells) is expected
         assert bool(ratio <= padded.MAX_GROWTH) is expected
+
+
+class _FakeSweeps:
+    """Sweeps that settle after ``settle_at`` calls and cost ``cost[parallel?]`` fake seconds."""
+
+    def __init__(self, settle_at: int, cost: dict[bool, float]) -> None:
+        self.settle_at, self.cost, self.now, self.modes = settle_at, cost, 0.0, []
+
+    def clock(self) -> float:
+        return self.now
+
+    def __call__(self, chunks: int) -> int:
+        parallel = chunks > 1
+        self.modes.append(parallel)
+        self.now += self.cost[parallel]
+        return 0 if len(self.modes) >= self.settle_at else 5
+
+
+@pytest.mark.parametrize(("parallel_cost", "expected"), [(1.0, True), (3.0, False)])
+def test_adaptive_sweeps_run_in_the_faster_mode_and_probe_the_other(
+    parallel_cost, expected
+) -> None:
+    from cbdsl.fields.relax import sweep_adaptively
+
+    fake = _FakeSweeps(settle_at=60, cost={True: parallel_cost, False: 2.0})
+    sweeps, settled = sweep_adaptively(fake, 64, 100, probe_every=24, clock=fake.clock)
+    assert (sweeps, settled) == (60, True) and len(fake.modes) == 60
+    other = [k for k, mode in enumerate(fake.modes, start=1) if mode is not expected]
+    assert other == ([2, 26, 50] if expected else [1, 26, 50])
+
+
+def test_adaptive_sweeps_stop_at_the_budget_unsettled() -> None:
+    from cbdsl.fields.relax import sweep_adaptively
+
+    fake = _FakeSweeps(settle_at=10**9, cost={True: 1.0, False: 1.0})
+    assert sweep_adaptively(fake, 8, 30, clock=fake.clock) == (30, False)

@@ -25,7 +25,9 @@ Every loop is bounded by the sweep budget of :class:`~cbdsl.fields.settings.Rela
 from __future__ import annotations
 
 import math
+import time
 import types
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numba as nb
@@ -45,12 +47,14 @@ __all__ = [
     "Geometry",
     "LEVELS_OMEGA",
     "OMEGA_SCALE",
+    "PROBE_EVERY",
     "Solution",
     "WIDE_RANGE_BITS",
     "corridor_decay",
     "default_omega",
     "max_relative_residual",
     "solve",
+    "sweep_adaptively",
 ]
 
 #: Guessed ranges beyond ``2^-WIDE_RANGE_BITS`` take the distance-ordered wide-range path.
@@ -61,6 +65,9 @@ LEVELS_OMEGA = 1.5
 
 #: Measured correction of Young's optimal ω for the red-black sweep (see ``default_omega``).
 OMEGA_SCALE = 0.92
+
+#: A relaxation on several cores times the single-core sweep once every this many sweeps.
+PROBE_EVERY = 24
 
 # values below this leave the fast path (subnormals lose relative precision)
 _FLOAT_FLOOR = 2.0**-960
@@ -314,12 +321,11 @@ def _solve_redblack(
     vals, counts = rb.pack(layout, m, cnt)
     inv = 1.0 / (2 * geom.ndim)
     if geom.parallel:
-        chunks = _chunks()
-        sweeps, settled = budget, False
-        for k in range(1, budget + 1):
-            if rb.sweep(layout, vals, counts, omega, tol, inv, neumann, limit, chunks) == 0:
-                sweeps, settled = k, True
-                break
+
+        def sweep(chunks: int) -> int:
+            return rb.sweep(layout, vals, counts, omega, tol, inv, neumann, limit, chunks)
+
+        sweeps, settled = sweep_adaptively(sweep, _chunks(), budget)
     else:
         sweeps, settled = rb.sweep_loop(
             layout, vals, counts, omega, tol, inv, neumann, limit, budget
@@ -329,6 +335,39 @@ def _solve_redblack(
         residual = padded.max_relative_residual(layout, vals, counts, inv, neumann)
     rb.unpack(layout, vals, m)
     return sweeps, settled, residual
+
+
+def sweep_adaptively(
+    sweep: Callable[[int], int],
+    chunks: int,
+    budget: int,
+    probe_every: int = PROBE_EVERY,
+    clock: Callable[[], float] = time.perf_counter,
+) -> tuple[int, bool]:
+    """Sweep until no cell is unsettled or ``budget`` sweeps; ``(sweeps, settled)``.
+
+    ``sweep(chunks)`` runs one sweep on all cores (``chunks > 1``) or on one
+    (``chunks = 1``) and returns its unsettled count; both give the same values bit
+    for bit, so the choice only changes the time. Each sweep runs in the mode that
+    was faster lately (wall clock, smoothed); every ``probe_every`` sweeps the other
+    mode is timed once. Where other processes hold the cores, a parallel sweep waits
+    for its slowest thread: on the arm grid at load average 4, 3.5–4.1 ms against
+    2.0–2.8 ms serial; idle, parallel is about twice as fast. ``clock`` [s].
+    """
+    seconds = {True: 0.0, False: math.inf}  # smoothed wall time per sweep, by "parallel?"
+    parallel = True
+    for k in range(1, budget + 1):
+        use = parallel if k % probe_every != 2 else not parallel
+        t0 = clock()
+        unsettled = sweep(chunks if use else 1)
+        dt = clock() - t0
+        seconds[use] = (
+            dt if not math.isfinite(seconds[use]) or k == 1 else 0.5 * (seconds[use] + dt)
+        )
+        parallel = seconds[True] <= seconds[False]
+        if unsettled == 0:
+            return k, True
+    return budget, False
 
 
 def _fast_attempts(neumann: bool) -> tuple[bool, ...]:
