@@ -1,5 +1,13 @@
 """The fast path: red-black SOR on a compressed layout, vectorised and parallel.
 
+This module holds the *compact* layout, with a neighbour mask per slot, and the
+pieces both layouts share (:data:`PARALLEL_MIN_CELLS`, :func:`relax_counts`).
+Grids whose padding is cheap use the mask-free padded layout of
+:mod:`cbdsl.fields.padded` instead (see :func:`cbdsl.fields.padded.suits`):
+the masks cost about half of the update where the values sit in cache (the arm
+grid), while on grids far larger than the cache the sweep is bound by memory
+traffic and the padding's extra bytes cost more than the masks.
+
 A cell is *red* when the sum of its coordinates is even, *black* when it is odd;
 every axis neighbour of a red cell is black and vice versa, so all cells of one
 colour can be updated at once (in any order, on any number of threads) and a

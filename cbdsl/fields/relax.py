@@ -11,7 +11,9 @@ for one boundary condition, cold or warm-started from a previous solution:
    goal and ``ρₙ = n − √(n² − 1)`` the decay per cell along a corridor one cell
    wide, so early iterates already descend toward the goal. A warm start keeps
    the previous values and resets only the cells whose status changed.
-3. The method: the vectorised red-black sweep (:mod:`cbdsl.fields.redblack`),
+3. The method: the vectorised red-black sweep (on the mask-free padded layout of
+   :mod:`cbdsl.fields.padded` where its ghosts are few, else the compact layout of
+   :mod:`cbdsl.fields.redblack`),
    unless the guess says values would fall below about ``2⁻³⁰⁰`` — then, and
    whenever the fast path does not settle within its budget or its values leave
    float64's comfortable range, the distance-ordered sweep with per-cell
@@ -23,12 +25,15 @@ Every loop is bounded by the sweep budget of :class:`~cbdsl.fields.settings.Rela
 from __future__ import annotations
 
 import math
+import time
+import types
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
 
-from cbdsl.fields import extended, levels, redblack
+from cbdsl.fields import extended, levels, padded, redblack
 from cbdsl.fields.grid import GridSpec
 from cbdsl.fields.settings import optimal_omega
 from cbdsl.fields.topology import CellStatus, neighbour_bits
@@ -42,12 +47,14 @@ __all__ = [
     "Geometry",
     "LEVELS_OMEGA",
     "OMEGA_SCALE",
+    "PROBE_EVERY",
     "Solution",
     "WIDE_RANGE_BITS",
     "corridor_decay",
     "default_omega",
     "max_relative_residual",
     "solve",
+    "sweep_adaptively",
 ]
 
 #: Guessed ranges beyond ``2^-WIDE_RANGE_BITS`` take the distance-ordered wide-range path.
@@ -58,6 +65,9 @@ LEVELS_OMEGA = 1.5
 
 #: Measured correction of Young's optimal ω for the red-black sweep (see ``default_omega``).
 OMEGA_SCALE = 0.92
+
+#: A relaxation on several cores times the single-core sweep once every this many sweeps.
+PROBE_EVERY = 24
 
 # values below this leave the fast path (subnormals lose relative precision)
 _FLOAT_FLOOR = 2.0**-960
@@ -76,7 +86,7 @@ class Geometry:
     shape: np.ndarray = field(init=False)
     strides: np.ndarray = field(init=False)
     bits: np.ndarray = field(init=False)
-    _layout: redblack.RedBlackLayout | None = field(init=False, default=None)
+    _layout: redblack.RedBlackLayout | padded.PaddedLayout | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
         self.shape = np.asarray(self.grid.cells, np.int64)
@@ -88,10 +98,15 @@ class Geometry:
         return self.grid.ndim
 
     @property
-    def layout(self) -> redblack.RedBlackLayout:
+    def kernels(self) -> types.ModuleType:
+        """The module of the red-black layout this grid uses (same functions in both)."""
+        return padded if padded.suits(self.grid.cells) else redblack
+
+    @property
+    def layout(self) -> redblack.RedBlackLayout | padded.PaddedLayout:
         """The red-black layout, built on first use."""
         if self._layout is None:
-            self._layout = redblack.build_layout(self.grid.shape)
+            self._layout = self.kernels.build_layout(self.grid.shape)
         return self._layout
 
     @property
@@ -128,6 +143,8 @@ class Solution:
     status: np.ndarray
     #: per cell: 0 if held fixed, else the number of terms of its average
     cnt: np.ndarray
+    #: the largest relative residual at the end, when the solver measured it
+    residual: float | None = None
 
 
 @nb.njit(cache=True)
@@ -293,23 +310,64 @@ def _solve_redblack(
     neumann: bool,
     limit: bool,
     budget: int,
-) -> tuple[int, bool]:
+) -> tuple[int, bool, float | None]:
+    """``(sweeps, settled, residual)``; ``m`` gets the relaxed values.
+
+    The residual is measured on the packed arrays where the layout can (padded);
+    ``None`` leaves it to :func:`max_relative_residual`.
+    """
     layout = geom.layout
-    vals, counts = redblack.pack(layout, m, cnt)
+    rb = geom.kernels
+    vals, counts = rb.pack(layout, m, cnt)
     inv = 1.0 / (2 * geom.ndim)
     if geom.parallel:
-        chunks = _chunks()
-        sweeps, settled = budget, False
-        for k in range(1, budget + 1):
-            if redblack.sweep(layout, vals, counts, omega, tol, inv, neumann, limit, chunks) == 0:
-                sweeps, settled = k, True
-                break
+
+        def sweep(chunks: int) -> int:
+            return rb.sweep(layout, vals, counts, omega, tol, inv, neumann, limit, chunks)
+
+        sweeps, settled = sweep_adaptively(sweep, _chunks(), budget)
     else:
-        sweeps, settled = redblack.sweep_loop(
+        sweeps, settled = rb.sweep_loop(
             layout, vals, counts, omega, tol, inv, neumann, limit, budget
         )
-    redblack.unpack(layout, vals, m)
-    return sweeps, settled
+    residual = None
+    if rb is padded:
+        residual = padded.max_relative_residual(layout, vals, counts, inv, neumann)
+    rb.unpack(layout, vals, m)
+    return sweeps, settled, residual
+
+
+def sweep_adaptively(
+    sweep: Callable[[int], int],
+    chunks: int,
+    budget: int,
+    probe_every: int = PROBE_EVERY,
+    clock: Callable[[], float] = time.perf_counter,
+) -> tuple[int, bool]:
+    """Sweep until no cell is unsettled or ``budget`` sweeps; ``(sweeps, settled)``.
+
+    ``sweep(chunks)`` runs one sweep on all cores (``chunks > 1``) or on one
+    (``chunks = 1``) and returns its unsettled count; both give the same values bit
+    for bit, so the choice only changes the time. Each sweep runs in the mode that
+    was faster lately (wall clock, smoothed); every ``probe_every`` sweeps the other
+    mode is timed once. Where other processes hold the cores, a parallel sweep waits
+    for its slowest thread: on the arm grid at load average 4, 3.5–4.1 ms against
+    2.0–2.8 ms serial; idle, parallel is about twice as fast. ``clock`` [s].
+    """
+    seconds = {True: 0.0, False: math.inf}  # smoothed wall time per sweep, by "parallel?"
+    parallel = True
+    for k in range(1, budget + 1):
+        use = parallel if k % probe_every != 2 else not parallel
+        t0 = clock()
+        unsettled = sweep(chunks if use else 1)
+        dt = clock() - t0
+        seconds[use] = (
+            dt if not math.isfinite(seconds[use]) or k == 1 else 0.5 * (seconds[use] + dt)
+        )
+        parallel = seconds[True] <= seconds[False]
+        if unsettled == 0:
+            return k, True
+    return budget, False
 
 
 def _fast_attempts(neumann: bool) -> tuple[bool, ...]:
@@ -344,13 +402,13 @@ def solve(
         for limit in _fast_attempts(neumann):
             m, _, cnt = _prepare(geom, cls, neumann, warm, wide=False)
             budget = _rb_budget(geom.grid, cls.dmax, max_sweeps - sweeps)
-            k, settled = _solve_redblack(geom, m, cnt, rb_omega, tol, neumann, limit, budget)
+            k, settled, res = _solve_redblack(geom, m, cnt, rb_omega, tol, neumann, limit, budget)
             sweeps += k
             in_range = _min_relaxed(m, cnt) > _FLOAT_FLOOR
             if settled and in_range:
-                return Solution(m, None, sweeps, "red-black", True, cls.status, cnt)
+                return Solution(m, None, sweeps, "red-black", True, cls.status, cnt, res)
             if sweeps >= max_sweeps:
-                return Solution(m, None, sweeps, "red-black", False, cls.status, cnt)
+                return Solution(m, None, sweeps, "red-black", False, cls.status, cnt, res)
         warm = None  # restart on the wide-range path from the guess
     m, e, cnt = _prepare(geom, cls, neumann, warm, wide=True)
     assert e is not None
@@ -446,7 +504,12 @@ def _residual_parallel(M, E, ext, cnt, bits, strides, inv, neumann, chunks):
 def max_relative_residual(
     geom: Geometry, cls: Classification, sol: Solution, neumann: bool
 ) -> float:
-    """``max |GS(V)ᵢ − Vᵢ| / GS(V)ᵢ`` over the relaxed cells of a solution (0 if none)."""
+    """``max |GS(V)ᵢ − Vᵢ| / GS(V)ᵢ`` over the relaxed cells of a solution (0 if none).
+
+    Taken from the solution when its solver measured it (the red-black path).
+    """
+    if sol.residual is not None:
+        return sol.residual
     cnt = sol.cnt
     E = sol.e if sol.e is not None else np.zeros(1, np.int32)
     args = (sol.m, E, sol.e is not None, cnt, geom.bits, geom.strides, 1.0 / (2 * geom.ndim))
