@@ -30,7 +30,9 @@ import numpy as np
 __all__ = [
     "first_admissible",
     "nnls",
+    "nullspace_basis",
     "project_to_cone",
+    "project_to_feasible",
     "project_to_nullspace",
     "project_to_polyhedron",
 ]
@@ -111,6 +113,34 @@ def project_to_polyhedron(u: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.nda
     if abs(r[-1]) < 1e-14:  # infeasible: cannot happen with b ≥ 0, kept as a guard
         return np.zeros_like(u)
     return u - r[:-1] / r[-1]
+
+
+def nullspace_basis(equalities: np.ndarray) -> np.ndarray:
+    """An orthonormal basis (columns) of the null space of the rows of ``equalities``."""
+    _, s, vt = np.linalg.svd(np.atleast_2d(equalities))
+    rank = int(np.sum(s > 1e-10 * max(s.max(initial=0.0), 1.0)))
+    return vt[rank:].T
+
+
+def project_to_feasible(
+    u: np.ndarray, equalities: np.ndarray, inequalities: np.ndarray, bounds: np.ndarray
+) -> np.ndarray:
+    """The step nearest ``u`` with ``E u = 0`` and ``G u ≤ h`` (``h ≥ 0``).
+
+    The equalities (a holding dominant's task, a base's no-sideslip row) are
+    eliminated by the null space ``N`` of ``E``; the inequalities (dominants'
+    half-spaces, position limits) are then met by :func:`project_to_polyhedron`
+    of ``Nᵀu`` against ``G N``. This is the NumPy reference of the compiled
+    :func:`cbdsl.composition.kernels.restrict_step`, which composition uses.
+    """
+    if len(equalities):
+        N = nullspace_basis(equalities)
+        if N.shape[1] == 0:
+            return np.zeros_like(u)
+        if len(inequalities) == 0:
+            return N @ (N.T @ u)
+        return N @ project_to_polyhedron(N.T @ u, inequalities @ N, bounds)
+    return project_to_polyhedron(u, inequalities, bounds) if len(inequalities) else u.copy()
 
 
 def project_to_nullspace(u: np.ndarray, jacobians: Sequence[np.ndarray]) -> np.ndarray:

@@ -31,11 +31,8 @@ from enum import StrEnum
 
 import numpy as np
 
-from cbdsl.composition.constraints import (
-    first_admissible,
-    project_to_nullspace,
-    project_to_polyhedron,
-)
+from cbdsl.composition.constraints import first_admissible, project_to_nullspace
+from cbdsl.composition.kernels import restrict_step
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 
 __all__ = [
@@ -124,6 +121,22 @@ def leaves(node: Node) -> list[Controller]:
     return [c for m in node.members for c in leaves(m)]
 
 
+#: flattened trees by ``id`` of the tree given (with the tree, so the id stays its own)
+_FLAT: dict[int, tuple[Node, Node]] = {}
+
+
+def _flat(node: Node) -> Node:
+    """:func:`_flatten`, once per tree (a policy's trees are evaluated every tick)."""
+    hit = _FLAT.get(id(node))
+    if hit is not None and hit[0] is node:
+        return hit[1]
+    flat = _flatten(node)
+    if len(_FLAT) > 256:
+        _FLAT.clear()
+    _FLAT[id(node)] = (node, flat)
+    return flat
+
+
 def _flatten(node: Node) -> Node:
     if isinstance(node, Concurrent):
         flat: list[Node] = []
@@ -201,25 +214,25 @@ class NoSideslip:
         return row
 
 
-def _nullspace(equalities: np.ndarray) -> np.ndarray:
-    """An orthonormal basis (columns) of the null space of the rows of ``equalities``."""
-    _, s, vt = np.linalg.svd(np.atleast_2d(equalities))
-    rank = int(np.sum(s > 1e-10 * max(s.max(initial=0.0), 1.0)))
-    return vt[rank:].T
+def _f64(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 def _project(
     u: np.ndarray, equalities: np.ndarray, inequalities: np.ndarray, bounds: np.ndarray
 ) -> np.ndarray:
-    """The step nearest ``u`` with ``E u = 0`` and ``G u ≤ h`` (``h ≥ 0``)."""
-    if len(equalities):
-        N = _nullspace(equalities)
-        if N.shape[1] == 0:
-            return np.zeros_like(u)
-        if len(inequalities) == 0:
-            return N @ (N.T @ u)
-        return N @ project_to_polyhedron(N.T @ u, inequalities @ N, bounds)
-    return project_to_polyhedron(u, inequalities, bounds) if len(inequalities) else u.copy()
+    """The step nearest ``u`` with ``E u = 0`` and ``G u ≤ h`` (``h ≥ 0``).
+
+    One compiled call (:func:`cbdsl.composition.kernels.restrict_step`);
+    :func:`cbdsl.composition.constraints.project_to_feasible` is its NumPy reference.
+    """
+    n = len(u)
+    return restrict_step(
+        _f64(u),
+        _f64(equalities).reshape(-1, n),
+        _f64(inequalities).reshape(-1, n),
+        _f64(bounds).reshape(-1),
+    )
 
 
 def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], tick: _Tick):
@@ -249,15 +262,18 @@ def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], ti
     if tick.mode is not Mode.PROJECTION or not doms:
         return _project(u, hard, limits, limit_b)
     # projection: holding dominants pin their task (null space); the others are half-spaces
-    held = [
-        np.atleast_2d(d.evaluation.task_jacobian)
-        for d in doms
-        if d.evaluation.holding and d.evaluation.task_jacobian is not None
-    ]
-    gradients = np.array([d.evaluation.gradient for d in doms if not d.evaluation.holding])
-    gradients = gradients.reshape(-1, n)
-    inequalities = np.vstack([gradients, limits.reshape(-1, n)])
-    bounds = np.concatenate([np.zeros(len(gradients)), limit_b])
+    held: list[np.ndarray] = []
+    gradients: list[np.ndarray] = []
+    for d in doms:
+        e = d.evaluation
+        if not e.holding:
+            gradients.append(e.gradient)
+        elif e.task_jacobian is not None:
+            held.append(np.atleast_2d(e.task_jacobian))
+    inequalities, bounds = limits, limit_b
+    if gradients:
+        inequalities = np.vstack([*gradients, limits.reshape(-1, n)])
+        bounds = np.concatenate([np.zeros(len(gradients)), limit_b])
     equalities = np.vstack([*held, hard.reshape(-1, n)]) if held else hard
     return _project(u, equalities, inequalities, bounds)
 
@@ -305,7 +321,7 @@ def evaluate_tree(
     member fails. A stalled member keeps it running; the scheduler's step
     monitor fails the step when the stall persists.
     """
-    node = _flatten(node)
+    node = _flat(node)
     evaluations = {id(c): c.evaluate(obs) for c in leaves(node)}
     q = np.asarray(obs.q, dtype=float)
     rows, bounds = limits.rows(q) if limits is not None else (np.zeros((0, len(q))), np.zeros(0))
@@ -313,8 +329,8 @@ def evaluate_tree(
     tick = _Tick(q, Mode(mode), dt, tolerance, evaluations, [], rows, bounds, hard)
     _visit(node, (), tick)
     members = tuple(tick.members)
-    steps = np.array([m.step for m in members])
-    command = np.array([math.fsum(col) for col in steps.T])
+    columns = zip(*(np.asarray(m.step, dtype=float).tolist() for m in members), strict=True)
+    command = np.array([math.fsum(col) for col in columns])
     failed = [m for m in members if m.evaluation.status is Status.FAILED]
     if failed:
         m = failed[0]
