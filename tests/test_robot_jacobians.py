@@ -221,3 +221,22 @@ def test_gradient_formula_on_random_revolute_chains(seed: int, n: int) -> None:
         qm[k] -= 1e-6
         fd[k] = (manipulability(jac(qp)[:3]) - manipulability(jac(qm)[:3])) / 2e-6
     np.testing.assert_allclose(grad, fd, atol=1e-5 * max(1.0, w))
+
+
+def test_repeated_requests_at_one_configuration_share_one_pass_and_stay_exact(
+    robot: RobotModel, rng: np.random.Generator
+) -> None:
+    """The per-configuration cache: any order of requests gives a fresh instance's answers."""
+    fresh = RobotModel.from_file(robot.path)
+    qs = [random_q(robot, rng) for _ in range(3)]
+    for q in [qs[0], qs[1], qs[0], qs[2], qs[2], qs[1]]:
+        fk = robot.frame_kinematics(q, "ee")
+        position, rotation = robot.frame_pose(q, "ee")  # forward kinematics, never cached
+        np.testing.assert_allclose(fk.position, position, atol=1e-12)
+        np.testing.assert_allclose(fk.rotation, rotation, atol=1e-12)
+        np.testing.assert_allclose(
+            robot.jacobian(q, "ee", "Manip"), fk.jacobian[:, robot.dofs("Manip")], atol=0
+        )
+        np.testing.assert_array_equal(fk.jacobian, fresh.frame_kinematics(q, "ee").jacobian)
+        with pytest.raises(ValueError):
+            fk.position[0] = 1.0  # the cached pass is read-only: no caller can corrupt it

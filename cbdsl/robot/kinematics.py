@@ -23,6 +23,13 @@ have Jω = 0). With the singular value decomposition J = U Σ Vᵀ, w = Π σ_j 
 ∂w/∂q_k = Σ_i (Π_{j≠i} σ_j) u_iᵀ (∂J/∂q_k) v_i, which equals w·tr(J⁺ ∂J/∂q_k) where J
 has full rank and stays finite at singularities. Both kernels are numba-compiled; a
 warm evaluation takes a few microseconds (``cbdsl bench --only robot``).
+
+**One Pinocchio pass per configuration and frame.** Within a scheduler tick several
+controllers ask for the same frame at the same ``q`` (the arm's goal residual, the
+manipulability gradient, a held frame's compensation). :class:`Kinematics` keeps the
+last configuration's Pinocchio Jacobian and placement of each frame asked for
+(read-only copies) and serves repeated requests at the same ``q`` from them; a new
+``q`` starts afresh. The cache is exact: it is keyed on ``q``'s bytes.
 """
 
 from __future__ import annotations
@@ -151,6 +158,10 @@ class Kinematics:
         self.before = np.ascontiguousarray(before, dtype=np.bool_)
         self._moves_with_base = [coords.has_base and f.parentJoint != 0 for f in model.frames]
         self._selections: dict[bytes, tuple[ColumnSelection, np.ndarray]] = {}
+        #: the configuration (bytes) the entries of ``_passes`` were computed at
+        self._q_key: bytes | None = None
+        #: frame id → (Pinocchio's 6×nv world-aligned Jacobian, 4×4 placement), read-only
+        self._passes: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def _selection(self, dofs: np.ndarray) -> tuple[ColumnSelection, np.ndarray]:
         key = dofs.tobytes()
@@ -161,9 +172,25 @@ class Kinematics:
             self._selections[key] = hit
         return hit
 
+    def _pass(self, q: np.ndarray, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio's Jacobian and the placement of a frame at ``q``, once per configuration."""
+        key = q.tobytes()
+        if key != self._q_key:
+            self._q_key = key
+            self._passes.clear()
+        hit = self._passes.get(frame_id)
+        if hit is None:
+            q_pin = self.coords.to_pinocchio_unchecked(q)
+            J_pin = pin.computeFrameJacobian(self.model, self.data, q_pin, frame_id, _LWA)
+            H = self.data.oMf[frame_id].homogeneous
+            J_pin.setflags(write=False)
+            H.setflags(write=False)
+            hit = (J_pin, H)
+            self._passes[frame_id] = hit
+        return hit
+
     def _jacobian(self, q: np.ndarray, frame_id: int, sel: ColumnSelection) -> np.ndarray:
-        q_pin = self.coords.to_pinocchio_unchecked(q)
-        J_pin = pin.computeFrameJacobian(self.model, self.data, q_pin, frame_id, _LWA)
+        J_pin = self._pass(q, frame_id)[0]
         return CoordinateMap.columns(J_pin, sel, self._moves_with_base[frame_id])
 
     def pose(self, q: np.ndarray, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
@@ -176,8 +203,8 @@ class Kinematics:
     def frame_kinematics(self, q: np.ndarray, frame_id: int, dofs: np.ndarray) -> FrameKinematics:
         """Position, rotation and 6×len(dofs) Jacobian of a frame, in one pass."""
         sel, _ = self._selection(dofs)
-        J = self._jacobian(q, frame_id, sel)
-        H = self.data.oMf[frame_id].homogeneous
+        J_pin, H = self._pass(q, frame_id)
+        J = CoordinateMap.columns(J_pin, sel, self._moves_with_base[frame_id])
         return FrameKinematics(position=H[:3, 3], rotation=H[:3, :3], jacobian=J, dofs=sel.dofs)
 
     def jacobian(self, q: np.ndarray, frame_id: int, dofs: np.ndarray) -> np.ndarray:
