@@ -178,3 +178,15 @@ def test_the_table_is_compact_and_read_only(lookup) -> None:
     with pytest.raises(ValueError, match="read-only"):
         lookup.point_table[0, 0, 0] = 1.0
     assert lookup.voxel_grid == VoxelGrid()
+
+
+def test_the_arm_maps_flat_cell_is_the_lookups(lookup, rng) -> None:
+    from cbdsl.controllers.harmonic_maps import _FlatCell
+
+    flat = _FlatCell(lookup.grid)
+    lo, hi = np.array(lookup.grid.lower), np.array(lookup.grid.upper)
+    span = hi - lo
+    for x in rng.uniform(lo - 0.1 * span, hi + 0.1 * span, size=(200, len(lo))):
+        assert flat(x) == lookup.flat_index(lookup.grid.cell_of(x))
+    for x in (lo, hi, lo + lookup.grid.spacing):  # edges and cell boundaries
+        assert flat(x) == lookup.flat_index(lookup.grid.cell_of(x))

@@ -82,3 +82,42 @@ def test_unknown_frame_fails_at_construction(robot) -> None:
     with pytest.raises(BindingError) as info:
         HoldFrame(BaseMover(robot, [0, 0, 0]), robot, "hand", None)
     assert "no frame 'hand'" in str(info.value) and "base" in info.value.diagnostics[0].choices
+
+
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 3), n=st.integers(1, 9))
+def test_compiled_damped_pinv_is_the_formula(seed: int, m: int, n: int) -> None:
+    A = np.random.default_rng(seed).normal(size=(m, n))
+    lam = 1e-3
+    ref = A.T @ np.linalg.solve(A @ A.T + lam**2 * np.eye(m), np.eye(m))
+    # with more rows than columns A Aᵀ + λ²I has condition ~1/λ²: rounding grows with it
+    np.testing.assert_allclose(damped_pinv(A, lam), ref, rtol=1e-7, atol=1e-9)
+
+
+def test_compensation_is_the_numpy_formula_and_keeps_every_other_field(robot) -> None:
+    import dataclasses
+
+    rng = np.random.default_rng(7)
+    proj = line_projector([1.0, 0.5, 0.0])
+    hold = HoldFrame(BaseMover(robot, [0.2, -0.1, 0.3]), robot, "ee", proj)
+    arm = robot.dofs("Manip")
+    other = np.setdiff1d(np.arange(robot.nq), arm)
+    for _ in range(20):
+        q = robot.neutral.copy()
+        q[arm] = rng.uniform(robot.lower[arm], robot.upper[arm])
+        q[2] = rng.uniform(-np.pi, np.pi)
+        step = rng.normal(size=robot.nq)
+        fk = robot.frame_kinematics(q, "ee")
+        J, P = fk.jacobian[:3], proj(fk.position)
+        drift = P @ (J[:, other] @ step[other])
+        ref = step.copy()
+        ref[arm] += -(P @ J[:, arm]).T @ np.linalg.solve(
+            (P @ J[:, arm]) @ (P @ J[:, arm]).T + 1e-6 * np.eye(3), drift
+        )
+        np.testing.assert_allclose(hold.compensate(q, step), ref, atol=1e-9)
+    inner = hold.inner.evaluate(Observation(q=q))
+    ev = hold.evaluate(Observation(q=q))
+    for f in dataclasses.fields(Evaluation):
+        if f.name not in ("step", "candidates"):
+            assert getattr(ev, f.name) is getattr(inner, f.name) or np.array_equal(
+                getattr(ev, f.name), getattr(inner, f.name)
+            ), f.name

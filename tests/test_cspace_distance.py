@@ -103,3 +103,14 @@ def test_wrong_shapes_and_kinds_are_errors() -> None:
 
 def test_closest_on_a_degenerate_segment_is_its_point() -> None:
     assert closest_on_segment([[5.0, 5.0]], [1.0, 1.0], [1.0, 1.0]).tolist() == [[1.0, 1.0]]
+
+
+@given(point3, point3, st.integers(0, 2**32 - 1))
+def test_closest_point_fn_is_goal_distances_closest_point(a, b, seed) -> None:
+    from cbdsl.cspace.distance import closest_point_fn
+
+    targets = [PointTarget(point=a)] + ([LineTarget(line=(a, b))] if a != b else [])
+    for target in targets:
+        closest = closest_point_fn(target)
+        for p in query_points(seed, n=10):
+            np.testing.assert_array_equal(closest(p), goal_distance(target, p)[1])

@@ -14,13 +14,16 @@ directions the goal constrains (``I − ddᵀ`` for a line of direction ``d``, `
 for a point, ``0`` inside a region). The pseudo-inverse is damped near
 singularities. The wrapped controller's potential, gradient and status are
 unchanged: only where its output goes changes.
+
+Both the damped inverse and the compensation are small numba kernels: they run
+every tick, on 3 × 5 matrices, where NumPy's per-call overhead would dominate.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
 
+import numba
 import numpy as np
 
 from cbdsl.controllers.controller import Controller, Evaluation, Observation
@@ -31,11 +34,33 @@ __all__ = ["HoldFrame", "damped_pinv"]
 #: Projector onto the constrained directions at a frame position (3,) → (3, 3).
 Projector = Callable[[np.ndarray], np.ndarray]
 
+_EYE3 = np.eye(3)
 
-def damped_pinv(A: np.ndarray, damping: float = 1e-3) -> np.ndarray:
-    """``Aᵀ (A Aᵀ + λ² I)⁻¹``: the damped least-squares inverse, finite at singularities."""
+
+#: The damping λ of :func:`damped_pinv` (in the units of A's entries, [m/rad] for a Jacobian).
+DAMPING = 1e-3
+
+
+@numba.njit(cache=True, nogil=True)
+def _damped_pinv(A, damping):  # pragma: no cover - compiled
     m = A.shape[0]
-    return A.T @ np.linalg.solve(A @ A.T + damping**2 * np.eye(m), np.eye(m))
+    eye = np.eye(m)
+    return A.T @ np.linalg.solve(A @ A.T + damping**2 * eye, eye)
+
+
+@numba.njit(cache=True, nogil=True)
+def _compensate(J, P, step, arm, other, damping):  # pragma: no cover - compiled
+    drift = P @ (np.ascontiguousarray(J[:, other]) @ step[other])
+    out = step.copy()
+    fix = _damped_pinv(P @ np.ascontiguousarray(J[:, arm]), damping) @ drift
+    for c in range(arm.shape[0]):
+        out[arm[c]] -= fix[c]
+    return out
+
+
+def damped_pinv(A: np.ndarray, damping: float = DAMPING) -> np.ndarray:
+    """``Aᵀ (A Aᵀ + λ² I)⁻¹``: the damped least-squares inverse, finite at singularities."""
+    return _damped_pinv(np.ascontiguousarray(A, dtype=np.float64), float(damping))
 
 
 class HoldFrame(Controller):
@@ -55,20 +80,23 @@ class HoldFrame(Controller):
         self.projector = projector
         self.label = label or inner.label
         self.seeks_goal = inner.seeks_goal
-        self._arm = robot.dofs("Manip")
-        self._other = np.setdiff1d(np.arange(robot.nq), self._arm)
+        self._arm = np.asarray(robot.dofs("Manip"), dtype=np.int64)
+        self._other = np.setdiff1d(np.arange(robot.nq), self._arm).astype(np.int64)
         self.outputs = np.union1d(inner.outputs, self._arm)
         robot.frame_id(frame)  # unknown frames fail at binding, not in the first tick
 
     def compensate(self, q: np.ndarray, step: np.ndarray) -> np.ndarray:
         """``step`` plus the arm motion that keeps the frame on its manifold to first order."""
         fk = self.robot.frame_kinematics(q, self.frame)  # position and Jacobian in one pass
-        J = fk.jacobian[:3]
-        P = np.eye(3) if self.projector is None else self.projector(fk.position)
-        drift = P @ (J[:, self._other] @ step[self._other])
-        out = step.copy()
-        out[self._arm] += -damped_pinv(P @ J[:, self._arm]) @ drift
-        return out
+        P = _EYE3 if self.projector is None else self.projector(fk.position)
+        return _compensate(
+            np.ascontiguousarray(fk.jacobian[:3]),
+            np.ascontiguousarray(P, dtype=np.float64),
+            np.ascontiguousarray(step, dtype=np.float64),
+            self._arm,
+            self._other,
+            DAMPING,
+        )
 
     def evaluate(self, obs: Observation) -> Evaluation:
         ev = self.inner.evaluate(obs)
@@ -76,7 +104,17 @@ class HoldFrame(Controller):
         cands = ev.candidates
         if cands is not None:
             cands = np.array([self.compensate(obs.q, c) for c in cands])
-        return replace(ev, step=step, candidates=cands)
+        # every field of ``ev`` but the step and the candidates (dataclasses.replace is slow)
+        return Evaluation(
+            potential=ev.potential,
+            gradient=ev.gradient,
+            step=step,
+            status=ev.status,
+            reason=ev.reason,
+            task_jacobian=ev.task_jacobian,
+            holding=ev.holding,
+            candidates=cands,
+        )
 
     def potential_at(self, q: np.ndarray) -> float:
         return self.inner.potential_at(q)

@@ -31,6 +31,7 @@ towards obstacles; the controller never seeks, it only keeps its resource clear.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -71,6 +72,11 @@ class Terminal:
     #: the point is within tolerance (a differential base cannot do both at once)
     heading_error: float | None = None
     heading_tolerance: float = 0.05
+
+
+def _norm(v: np.ndarray) -> float:
+    """``‖v‖₂`` of a vector, as ``np.linalg.norm`` computes it (√(v·v)), without its overhead."""
+    return math.sqrt(float(v @ v))
 
 
 class CSpaceMap(Protocol):
@@ -126,6 +132,8 @@ class HarmonicController(Controller):
         sel = np.zeros((len(cspace.coords), n))
         sel[np.arange(len(cspace.coords)), cspace.coords] = 1.0
         self._selection = sel
+        #: where each σ coordinate sits among the outputs (σ are outputs for base and arm fields)
+        self._sigma_pos = np.searchsorted(self.outputs, cspace.coords)
 
     # ------------------------------------------------------------- the field
 
@@ -150,7 +158,7 @@ class HarmonicController(Controller):
 
     def potential_at(self, q: np.ndarray) -> float:
         term = self.cspace.terminal(q)
-        if term is not None and np.linalg.norm(term.r) <= term.zone:
+        if term is not None and _norm(term.r) <= term.zone:
             return 0.5 * float(term.r @ term.r) / term.zone**2
         return self._far(q)[0]
 
@@ -158,7 +166,7 @@ class HarmonicController(Controller):
 
     def _near(self, q: np.ndarray, term: Terminal) -> Evaluation:
         z2 = term.zone**2
-        dist = float(np.linalg.norm(term.r))
+        dist = _norm(term.r)
         potential = 0.5 * dist**2 / z2
         gradient = term.jacobian.T @ term.r / z2
         done = dist <= term.tolerance
@@ -172,12 +180,12 @@ class HarmonicController(Controller):
             step = self.cspace.turn(q, -NEAR_GAIN * err)
         elif term.planar:
             v = -NEAR_GAIN * term.r
-            over = np.max(np.abs(v) / self.speed[: len(v)], initial=0.0)
+            over = float((np.abs(v) / self.speed[: len(v)]).max(initial=0.0))
             step = self.cspace.steer(q, v / over if over > 1.0 else v)
         else:
             J = term.jacobian[:, self.outputs]
             rate = -NEAR_GAIN * (damped_pinv(J) @ term.r)
-            over = np.max(np.abs(rate) / self.speed, initial=0.0)
+            over = float((np.abs(rate) / self.speed).max(initial=0.0))
             step[self.outputs] = rate / over if over > 1.0 else rate
         return Evaluation(
             potential=potential,
@@ -189,7 +197,7 @@ class HarmonicController(Controller):
         )
 
     def _far_step(self, q: np.ndarray, grad: np.ndarray) -> np.ndarray:
-        norm = float(np.linalg.norm(grad))
+        norm = _norm(grad)
         if norm > FLAT:
             direction = -grad / norm
         else:
@@ -198,9 +206,7 @@ class HarmonicController(Controller):
                 return np.zeros(self._n)
             direction = np.asarray(moves[0].direction, dtype=float)
             direction /= np.linalg.norm(direction)
-        # σ coordinates are outputs for both base and arm fields
-        pos = np.searchsorted(self.outputs, self.cspace.coords)
-        return self.cspace.steer(q, direction * self.speed[pos])
+        return self.cspace.steer(q, direction * self.speed[self._sigma_pos])
 
     def _escape(self, q: np.ndarray) -> np.ndarray | None:
         """Out of an obstacle cell, towards the free axis neighbour of lowest potential."""
@@ -226,7 +232,7 @@ class HarmonicController(Controller):
         q = np.asarray(obs.q, dtype=float)
         self.refresh(q)
         term = self.cspace.terminal(q)
-        if term is not None and np.linalg.norm(term.r) <= term.zone:
+        if term is not None and _norm(term.r) <= term.zone:
             return self._near(q, term)
         if term is not None and not self.field.has_goals:
             # out of reach from here (the arm's goal cells move with the base): the exact

@@ -22,7 +22,7 @@ from cbdsl.controllers.constrained import damped_pinv
 from cbdsl.controllers.harmonic import Terminal
 from cbdsl.cspace.arm import ArmLookup, arm_masks
 from cbdsl.cspace.base import BaseMap
-from cbdsl.cspace.distance import goal_distance
+from cbdsl.cspace.distance import closest_point_fn
 from cbdsl.fields.safe import safe_region
 from cbdsl.robot.model import RobotModel
 from cbdsl.world.targets import BaseTarget, LineTarget, PostureTarget
@@ -57,6 +57,23 @@ def lookahead_of(robot: RobotModel) -> float:
     if robot.base is None or robot.base.type != "differential":
         return 0.0
     return float(robot.base.lookahead)
+
+
+class _FlatCell:
+    """The flat index of the cell holding ``x``: ``grid.cell_of`` then C-order raveling.
+
+    The grid's arrays are built once (a :class:`GridSpec` rebuilds them on every call).
+    """
+
+    def __init__(self, grid) -> None:
+        self.lower = np.array(grid.lower)
+        self.spacing = grid.spacing
+        self.top = np.array(grid.cells) - 1
+        self.strides = np.array(grid.strides, dtype=np.int64)
+
+    def __call__(self, x: np.ndarray) -> int:
+        i = np.floor((np.asarray(x, dtype=float) - self.lower) / self.spacing)
+        return int(np.clip(i, 0, self.top).astype(np.int64) @ self.strides)
 
 
 def line_projector(target: LineTarget):
@@ -139,10 +156,11 @@ class BaseCSpace:
             out[self.coords] = velocity
             return out
         th = float(q[self.theta])
-        c, s = np.cos(th), np.sin(th)
-        v = c * velocity[0] + s * velocity[1]
+        c, s = math.cos(th), math.sin(th)
+        vx, vy = float(velocity[0]), float(velocity[1])
+        v = c * vx + s * vy
         out[self.coords] = [v * c, v * s]
-        out[self.theta] = (-s * velocity[0] + c * velocity[1]) / self.lookahead
+        out[self.theta] = (-s * vx + c * vy) / self.lookahead
         return out
 
 
@@ -180,6 +198,8 @@ class ArmCSpace:
             self._project = (
                 line_projector(target)(None) if isinstance(target, LineTarget) else np.eye(3)
             )
+            self._closest = closest_point_fn(target)
+        self._flat_cell = _FlatCell(self.grid)
 
     def base_pose(self, q: np.ndarray) -> np.ndarray:
         return q[self.base] if self.base is not None else np.zeros(3)
@@ -206,8 +226,7 @@ class ArmCSpace:
     # -- the exact goal ------------------------------------------------------------
 
     def _cell_reach(self, q: np.ndarray) -> float:
-        cell = self.grid.cell_of(q[self.coords])
-        return float(self.lookup.cell_reach[self.lookup.flat_index(cell)])
+        return float(self.lookup.cell_reach[self._flat_cell(q[self.coords])])
 
     def terminal(self, q: np.ndarray) -> Terminal | None:
         if self.target is None:
@@ -218,9 +237,8 @@ class ArmCSpace:
             )
         fk = self.robot.frame_kinematics(q, self.ee)  # position and Jacobian in one pass
         p = fk.position
-        _, closest = goal_distance(self.target, p)
         J = self._project @ fk.jacobian[:3]
-        r = self._project @ (p - closest)
+        r = self._project @ (p - self._closest(p))
         return Terminal(r, J, self.tolerance, self.tolerance + self._cell_reach(q))
 
     def steer(self, q: np.ndarray, velocity: np.ndarray) -> np.ndarray:

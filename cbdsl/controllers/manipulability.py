@@ -16,6 +16,8 @@ composition.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
@@ -50,17 +52,16 @@ class ManipulabilityController(Controller):
         self.margin = limit_margin
         self._n = robot.nq
         self._vmax = robot.velocity[self.dofs]
+        #: a coordinate at or past these may not move further out [its units]
+        self._low = robot.lower[self.dofs] + limit_margin
+        self._high = robot.upper[self.dofs] - limit_margin
 
     def potential_at(self, q: np.ndarray) -> float:
         return -self.robot.manipulability(q, self.frame, self.dofs)
 
     def _feasible(self, q: np.ndarray, direction: np.ndarray) -> np.ndarray:
-        lo = self.robot.lower[self.dofs]
-        hi = self.robot.upper[self.dofs]
         qd = q[self.dofs]
-        blocked = ((qd <= lo + self.margin) & (direction < 0)) | (
-            (qd >= hi - self.margin) & (direction > 0)
-        )
+        blocked = ((qd <= self._low) & (direction < 0)) | ((qd >= self._high) & (direction > 0))
         return np.where(blocked, 0.0, direction)
 
     def evaluate(self, obs: Observation) -> Evaluation:
@@ -70,12 +71,12 @@ class ManipulabilityController(Controller):
         gradient[self.dofs] = -dw
         ascent = self._feasible(q, dw / w) if w > 0 else self._feasible(q, dw)
         rate = self.gain * ascent
-        over = np.max(np.abs(rate) / self._vmax, initial=0.0)
+        over = float((np.abs(rate) / self._vmax).max(initial=0.0))
         if over > 1.0:
             rate = rate / over
         step = np.zeros(self._n)
         step[self.dofs] = rate
-        settled = float(np.linalg.norm(ascent)) < self.tolerance
+        settled = math.sqrt(float(ascent @ ascent)) < self.tolerance  # ‖ascent‖
         return Evaluation(
             potential=-w,
             gradient=gradient,

@@ -14,6 +14,8 @@ over any number of points, in the world frame [m]:
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -27,7 +29,7 @@ from cbdsl.world.targets import (
     SphereTarget,
 )
 
-__all__ = ["closest_on_segment", "goal_distance"]
+__all__ = ["closest_on_segment", "closest_point_fn", "goal_distance"]
 
 
 def closest_on_segment(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> np.ndarray:
@@ -84,3 +86,24 @@ def goal_distance(
         )
     closest = _closest(target, p)
     return np.linalg.norm(p - closest, axis=-1), closest
+
+
+def closest_point_fn(target: CartesianTarget | BaseTarget) -> Callable[[np.ndarray], np.ndarray]:
+    """``p ↦`` the target's point closest to one point ``p``, as :func:`goal_distance` gives it.
+
+    For a controller that asks every tick: a line's constants are computed once
+    and the one-point case skips the vectorised path (same arithmetic, same
+    result); every other target goes through :func:`goal_distance`.
+    """
+    if isinstance(target, LineTarget):
+        a = np.asarray(target.start, dtype=float)
+        ab = np.asarray(target.end, dtype=float) - a
+        denom = float(ab @ ab)
+        if denom > 0.0:
+
+            def on_line(p: np.ndarray) -> np.ndarray:
+                t = min(max(float((p - a) @ ab) / denom, 0.0), 1.0)
+                return a + t * ab
+
+            return on_line
+    return lambda p: goal_distance(target, p)[1]
