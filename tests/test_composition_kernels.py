@@ -65,3 +65,44 @@ def test_an_admissible_step_is_returned_unchanged_and_a_full_rank_equality_stops
     assert np.array_equal(
         kernels.restrict_step(u, np.eye(3), np.zeros((0, 3)), np.zeros(0)), np.zeros(3)
     )
+
+
+def reference_rows(limits, q):
+    """PositionLimits.rows as NumPy computes it (the formula the kernel replaces)."""
+    n = len(q)
+    hi = limits.upper - limits.margin - q
+    lo = q - (limits.lower + limits.margin)
+    reach = limits.band if limits.braking else np.zeros(n)
+    at_hi = np.flatnonzero(hi <= reach)
+    at_lo = np.flatnonzero(lo <= reach)
+    A = np.zeros((len(at_hi) + len(at_lo), n))
+    A[np.arange(len(at_hi)), at_hi] = 1.0
+    A[len(at_hi) + np.arange(len(at_lo)), at_lo] = -1.0
+    dist = np.concatenate([hi[at_hi], lo[at_lo]])
+    b = np.maximum(dist, 0.0) / limits.braking if limits.braking else np.zeros(len(dist))
+    return A, b
+
+
+@given(
+    seed=seeds,
+    n=st.integers(1, 9),
+    braking=st.sampled_from([None, 0.0, 0.4, 2.0]),
+    per_coordinate=st.booleans(),
+)
+def test_limit_rows_equal_the_numpy_formula(seed, n, braking, per_coordinate) -> None:
+    from cbdsl.composition.tree import PositionLimits
+
+    rng = np.random.default_rng(seed)
+    lower = rng.uniform(-2, 0, n)
+    upper = lower + rng.uniform(0.1, 3, n)
+    lower[rng.uniform(size=n) < 0.2] = -np.inf
+    upper[rng.uniform(size=n) < 0.2] = np.inf
+    margin = rng.uniform(0, 0.05, n) if per_coordinate else 1e-3
+    band = rng.uniform(0, 0.6, n) if per_coordinate else 0.5
+    limits = PositionLimits(lower, upper, margin=margin, braking=braking, band=band)
+    for _ in range(5):
+        q = rng.uniform(np.maximum(lower, -3) - 0.1, np.minimum(upper, 3) + 0.1)
+        A, b = limits.rows(q)
+        A_ref, b_ref = reference_rows(limits, q)
+        np.testing.assert_array_equal(A, A_ref)
+        np.testing.assert_array_equal(b, b_ref)

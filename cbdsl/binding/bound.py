@@ -77,11 +77,13 @@ class Actuation:
         One factor for the whole command: scaling by a positive number keeps the
         sign of every ``∇Φ·u``, so the subject-to guarantees survive saturation.
         """
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratios = np.where(np.abs(command) > 0, self.velocity_limits / np.abs(command), np.inf)
+        size = np.abs(command)
+        moving = size > 0
+        ratios = self.velocity_limits[moving] / size[moving]
         scale = float(min(1.0, ratios.min(initial=np.inf)))
         if self.base is not None and self.base_speed is not None:
-            speed = float(np.hypot(*command[self.base][:2]))
+            planar = command[self.base]
+            speed = float(np.hypot(planar[0], planar[1]))
             if speed > 0:
                 scale = min(scale, self.base_speed / speed)
         return scale

@@ -9,6 +9,9 @@ Lawson and Hanson's least-distance programming in it, by the active-set NNLS of
 compare the two on random problems), without NumPy's per-call overhead, which
 dominates on the composition's 9-coordinate problems.
 
+:func:`limit_rows` builds the position limits' rows ``A u ≤ b`` (what
+:meth:`cbdsl.composition.tree.PositionLimits.rows` returns) in one call too.
+
 ``cache=True`` and ``nogil`` like every kernel of cbdsl; the arguments must be
 contiguous float64 arrays (``E`` and ``G`` 2-D with ``len(u)`` columns).
 """
@@ -18,7 +21,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["nnls", "restrict_step"]
+__all__ = ["limit_rows", "nnls", "restrict_step"]
 
 _EPS = float(np.finfo(np.float64).eps)
 #: Singular values below this times max(σ_max, 1) count as zero (the null space's rank test).
@@ -120,3 +123,34 @@ def restrict_step(u, E, G, h):  # pragma: no cover - compiled
     if G.shape[0] == 0:
         return N @ v
     return N @ _polyhedron(v, np.ascontiguousarray(G @ N), h)
+
+
+@numba.njit(cache=True, nogil=True)
+def limit_rows(q, lower, upper, margin, band, braking):  # pragma: no cover - compiled
+    """Rows ``A u ≤ b`` of position limits at ``q``: upper limits first, then lower.
+
+    ``margin`` and ``band`` per coordinate; ``braking`` [s], ``0`` for none (then only
+    coordinates within the margin get a row, with ``b = 0``).
+    """
+    n = q.shape[0]
+    hi = upper - margin - q
+    lo = q - (lower + margin)
+    at_hi = np.zeros(n, dtype=np.bool_)
+    at_lo = np.zeros(n, dtype=np.bool_)
+    k = 0
+    for i in range(n):
+        reach = band[i] if braking != 0.0 else 0.0
+        at_hi[i] = hi[i] <= reach
+        at_lo[i] = lo[i] <= reach
+        k += int(at_hi[i]) + int(at_lo[i])
+    A = np.zeros((k, n))
+    b = np.zeros(k)
+    r = 0
+    for side in range(2):
+        for i in range(n):
+            if at_hi[i] if side == 0 else at_lo[i]:
+                A[r, i] = 1.0 if side == 0 else -1.0
+                if braking != 0.0:
+                    b[r] = max(hi[i] if side == 0 else lo[i], 0.0) / braking
+                r += 1
+    return A, b

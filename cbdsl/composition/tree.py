@@ -32,7 +32,7 @@ from enum import StrEnum
 import numpy as np
 
 from cbdsl.composition.constraints import first_admissible, project_to_nullspace
-from cbdsl.composition.kernels import restrict_step
+from cbdsl.composition.kernels import limit_rows, restrict_step
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 
 __all__ = [
@@ -181,18 +181,20 @@ class PositionLimits:
     band: float | np.ndarray = 0.5
 
     def rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = len(q)
-        hi = self.upper - self.margin - q
-        lo = q - (self.lower + self.margin)
-        reach = self.band if self.braking else np.zeros(n)
-        at_hi = np.flatnonzero(hi <= reach)
-        at_lo = np.flatnonzero(lo <= reach)
-        A = np.zeros((len(at_hi) + len(at_lo), n))
-        A[np.arange(len(at_hi)), at_hi] = 1.0
-        A[len(at_hi) + np.arange(len(at_lo)), at_lo] = -1.0
-        dist = np.concatenate([hi[at_hi], lo[at_lo]])
-        b = np.maximum(dist, 0.0) / self.braking if self.braking else np.zeros(len(dist))
-        return A, b
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        lower, upper, margin, band = self._arrays(len(q))
+        return limit_rows(q, lower, upper, margin, band, float(self.braking or 0.0))
+
+    def _arrays(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The limits, margins and bands as float64 vectors of ``n``, built once."""
+        hit = self.__dict__.get("_vectors")
+        if hit is None or len(hit[0]) != n:
+            hit = tuple(
+                np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=np.float64), (n,)))
+                for v in (self.lower, self.upper, self.margin, self.band)
+            )
+            object.__setattr__(self, "_vectors", hit)  # a cache, not a field
+        return hit
 
 
 @dataclass(frozen=True)
