@@ -121,20 +121,21 @@ def leaves(node: Node) -> list[Controller]:
     return [c for m in node.members for c in leaves(m)]
 
 
-#: flattened trees by ``id`` of the tree given (with the tree, so the id stays its own)
-_FLAT: dict[int, tuple[Node, Node]] = {}
+#: flattened trees and their controllers by ``id`` of the tree given (with the tree, so
+#: the id stays its own)
+_FLAT: dict[int, tuple[Node, Node, list[Controller]]] = {}
 
 
-def _flat(node: Node) -> Node:
-    """:func:`_flatten`, once per tree (a policy's trees are evaluated every tick)."""
+def _flat(node: Node) -> tuple[Node, list[Controller]]:
+    """:func:`_flatten` and :func:`leaves`, once per tree (trees are evaluated every tick)."""
     hit = _FLAT.get(id(node))
     if hit is not None and hit[0] is node:
-        return hit[1]
+        return hit[1], hit[2]
     flat = _flatten(node)
     if len(_FLAT) > 256:
         _FLAT.clear()
-    _FLAT[id(node)] = (node, flat)
-    return flat
+    _FLAT[id(node)] = (node, flat, leaves(flat))
+    return flat, _FLAT[id(node)][2]
 
 
 def _flatten(node: Node) -> Node:
@@ -323,8 +324,8 @@ def evaluate_tree(
     member fails. A stalled member keeps it running; the scheduler's step
     monitor fails the step when the stall persists.
     """
-    node = _flat(node)
-    evaluations = {id(c): c.evaluate(obs) for c in leaves(node)}
+    node, controllers = _flat(node)
+    evaluations = {id(c): c.evaluate(obs) for c in controllers}
     q = np.asarray(obs.q, dtype=float)
     rows, bounds = limits.rows(q) if limits is not None else (np.zeros((0, len(q))), np.zeros(0))
     hard = sideslip.rows(q) if sideslip is not None else np.zeros((0, len(q)))

@@ -62,18 +62,28 @@ def lookahead_of(robot: RobotModel) -> float:
 class _FlatCell:
     """The flat index of the cell holding ``x``: ``grid.cell_of`` then C-order raveling.
 
-    The grid's arrays are built once (a :class:`GridSpec` rebuilds them on every call).
+    The same arithmetic per coordinate, ``floor((x − lower)/h)`` clamped to the
+    grid, on Python floats: a :class:`GridSpec` rebuilds its arrays on every call.
     """
 
     def __init__(self, grid) -> None:
-        self.lower = np.array(grid.lower)
-        self.spacing = grid.spacing
-        self.top = np.array(grid.cells) - 1
-        self.strides = np.array(grid.strides, dtype=np.int64)
+        self.axes = tuple(
+            zip(
+                (float(v) for v in grid.lower),
+                (float(v) for v in grid.spacing),
+                (int(c) - 1 for c in grid.cells),
+                (int(s) for s in grid.strides),
+                strict=True,
+            )
+        )
 
     def __call__(self, x: np.ndarray) -> int:
-        i = np.floor((np.asarray(x, dtype=float) - self.lower) / self.spacing)
-        return int(np.clip(i, 0, self.top).astype(np.int64) @ self.strides)
+        flat = 0
+        for xi, (lo, h, top, stride) in zip(np.asarray(x, float).tolist(), self.axes, strict=True):
+            v = (xi - lo) / h
+            i = 0 if v < 0.0 else top if v >= top + 1 else math.floor(v)
+            flat += i * stride
+        return flat
 
 
 def line_projector(target: LineTarget):

@@ -137,6 +137,7 @@ class Scheduler:
         self.monitor = StepMonitor(
             self.settings.stall_time, self.settings.patience, self.settings.settle_time
         )
+        self._gripper_drivers: dict[int, tuple[object, bool]] = {}
 
     # --------------------------------------------------------------- one tick
 
@@ -147,7 +148,7 @@ class Scheduler:
         u = result.command * scale
         gripper = None
         if act.gripper is not None and any(
-            act.gripper in m.controller.outputs for m in result.members
+            self._drives_gripper(m.controller) for m in result.members
         ):
             gripper = float(state.q[act.gripper] + u[act.gripper] * self.settings.period)
         return (
@@ -158,6 +159,14 @@ class Scheduler:
             ),
             scale,
         )
+
+    def _drives_gripper(self, controller) -> bool:
+        """Whether the gripper is among ``controller``'s outputs (fixed when it is built)."""
+        hit = self._gripper_drivers.get(id(controller))
+        if hit is None or hit[0] is not controller:
+            hit = (controller, bool(self.policy.actuation.gripper in controller.outputs))
+            self._gripper_drivers[id(controller)] = hit
+        return hit[1]
 
     def _observe(self, state: State) -> Observation:
         return Observation(
