@@ -93,3 +93,31 @@ def test_g_close_converges_on_contact_and_fails_on_nothing(robot) -> None:
     assert (
         relaxed.evaluate(Observation(q=robot.configuration(gripper=0.0))).status is Status.CONVERGED
     )
+
+
+def test_m_step_is_the_numpy_formula_at_random_and_limit_configurations(robot, rng) -> None:
+    """The compiled ascent equals: drop limit-pushing components of ∇w/w, gain, uniform cap."""
+    m = ManipulabilityController(robot, ("Base", "Manip"), "M")
+    lo, hi = robot.lower[m.dofs], robot.upper[m.dofs]
+    for trial in range(40):
+        q = robot.neutral.copy()
+        finite = np.where(np.isfinite(lo), lo, -3.0), np.where(np.isfinite(hi), hi, 3.0)
+        q[m.dofs] = rng.uniform(*finite)
+        if trial % 3 == 0:  # park some coordinates on their limits
+            at = rng.uniform(size=len(m.dofs)) < 0.5
+            q[m.dofs] = np.where(at & np.isfinite(lo), lo, q[m.dofs])
+        w, dw = robot.manipulability_gradient(q, "ee", m.dofs)
+        direction = dw / w if w > 0 else dw
+        qd = q[m.dofs]
+        blocked = ((qd <= lo + m.margin) & (direction < 0)) | (
+            (qd >= hi - m.margin) & (direction > 0)
+        )
+        ascent = np.where(blocked, 0.0, direction)
+        rate = m.gain * ascent
+        over = np.max(np.abs(rate) / robot.velocity[m.dofs], initial=0.0)
+        rate = rate / over if over > 1.0 else rate
+        ev = m.evaluate(Observation(q=q))
+        np.testing.assert_allclose(ev.step[m.dofs], rate, rtol=1e-12, atol=1e-15)
+        assert np.count_nonzero(np.delete(ev.step, m.dofs)) == 0
+        settled = float(np.linalg.norm(ascent)) < m.tolerance
+        assert (ev.status is Status.CONVERGED) == settled

@@ -16,14 +16,35 @@ composition.
 
 from __future__ import annotations
 
-import math
-
+import numba
 import numpy as np
 
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 from cbdsl.robot.model import RobotModel
 
 __all__ = ["ManipulabilityController"]
+
+
+@numba.njit(cache=True, nogil=True)
+def _ascent(qd, dw, w, low, high, gain, vmax, step, dofs):  # pragma: no cover - compiled
+    """Write the capped ascent rate into ``step[dofs]``; return ``‖∇ log w‖`` (feasible part).
+
+    ``_feasible`` of ``∇w/w`` (of ``∇w`` at a singularity), times ``gain``, scaled down
+    uniformly if any rate exceeds ``vmax``: :meth:`ManipulabilityController.evaluate`.
+    """
+    k = qd.shape[0]
+    ascent = np.empty(k)
+    over = 0.0
+    for i in range(k):
+        d = dw[i] / w if w > 0 else dw[i]
+        if (qd[i] <= low[i] and d < 0) or (qd[i] >= high[i] and d > 0):
+            d = 0.0
+        ascent[i] = d
+        over = max(over, abs(gain * d) / vmax[i])
+    for i in range(k):
+        rate = gain * ascent[i]
+        step[dofs[i]] = rate / over if over > 1.0 else rate
+    return np.sqrt(ascent @ ascent)
 
 
 class ManipulabilityController(Controller):
@@ -59,24 +80,24 @@ class ManipulabilityController(Controller):
     def potential_at(self, q: np.ndarray) -> float:
         return -self.robot.manipulability(q, self.frame, self.dofs)
 
-    def _feasible(self, q: np.ndarray, direction: np.ndarray) -> np.ndarray:
-        qd = q[self.dofs]
-        blocked = ((qd <= self._low) & (direction < 0)) | ((qd >= self._high) & (direction > 0))
-        return np.where(blocked, 0.0, direction)
-
     def evaluate(self, obs: Observation) -> Evaluation:
         q = obs.q
         w, dw = self.robot.manipulability_gradient(q, self.frame, self.dofs)
         gradient = np.zeros(self._n)
         gradient[self.dofs] = -dw
-        ascent = self._feasible(q, dw / w) if w > 0 else self._feasible(q, dw)
-        rate = self.gain * ascent
-        over = float((np.abs(rate) / self._vmax).max(initial=0.0))
-        if over > 1.0:
-            rate = rate / over
         step = np.zeros(self._n)
-        step[self.dofs] = rate
-        settled = math.sqrt(float(ascent @ ascent)) < self.tolerance  # ‖ascent‖
+        size = _ascent(
+            np.ascontiguousarray(q[self.dofs], dtype=np.float64),
+            dw,
+            float(w),
+            self._low,
+            self._high,
+            float(self.gain),
+            self._vmax,
+            step,
+            self.dofs,
+        )
+        settled = size < self.tolerance
         return Evaluation(
             potential=-w,
             gradient=gradient,
