@@ -32,7 +32,6 @@ from enum import StrEnum
 import numpy as np
 
 from cbdsl.composition.constraints import first_admissible, project_to_nullspace
-from cbdsl.composition.kernels import limit_rows, restrict_step
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 
 __all__ = [
@@ -48,6 +47,17 @@ __all__ = [
     "evaluate_tree",
     "leaves",
 ]
+
+
+def _kernels():
+    """The compiled kernels, imported on first use.
+
+    ``cbdsl check`` imports this module (through :mod:`cbdsl.binding`) and must not
+    import numba.
+    """
+    from cbdsl.composition import kernels
+
+    return kernels
 
 
 class Mode(StrEnum):
@@ -184,7 +194,7 @@ class PositionLimits:
     def rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q = np.ascontiguousarray(q, dtype=np.float64)
         lower, upper, margin, band = self._arrays(len(q))
-        return limit_rows(q, lower, upper, margin, band, float(self.braking or 0.0))
+        return _kernels().limit_rows(q, lower, upper, margin, band, float(self.braking or 0.0))
 
     def _arrays(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The limits, margins and bands as float64 vectors of ``n``, built once."""
@@ -230,7 +240,7 @@ def _project(
     :func:`cbdsl.composition.constraints.project_to_feasible` is its NumPy reference.
     """
     n = len(u)
-    return restrict_step(
+    return _kernels().restrict_step(
         _f64(u),
         _f64(equalities).reshape(-1, n),
         _f64(inequalities).reshape(-1, n),
