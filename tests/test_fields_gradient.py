@@ -173,3 +173,21 @@ def test_one_dimensional_field() -> None:
     phi = np.asarray(field.phi_values)
     assert np.all(np.diff(phi[10:]) > 0) and np.all(np.diff(phi[:11]) < 0)
     assert field.gradient(np.array([3.0]))[0] > 0
+
+
+def test_one_point_queries_agree_with_the_vectorised_path() -> None:
+    """The per-tick fast paths (one configuration) give what the array paths give."""
+    from cbdsl.fields.grid import GridSpec
+
+    rng = np.random.default_rng(7)
+    grid = GridSpec(cells=(9, 7, 5), lower=(-1.0, 0.0, 2.0), upper=(1.0, 3.5, 4.0))
+    pts = rng.uniform([-1.5, -0.5, 1.5], [1.5, 4.0, 4.5], size=(200, 3))
+    for x in pts:
+        i = np.floor((x - np.array(grid.lower)) / grid.spacing)
+        expected = tuple(int(v) for v in np.clip(i, 0, np.array(grid.cells) - 1))
+        assert grid.cell_of(x) == expected == grid.cell_of(list(x))
+        inside = bool(np.all(x >= grid.lower) and np.all(x <= grid.upper))
+        assert grid.contains(x) is inside
+    assert grid.contains(np.array([np.nan, 1.0, 3.0])) is False
+    assert not grid.spacing.flags.writeable and not grid.lower_array.flags.writeable
+    assert grid == GridSpec(cells=(9, 7, 5), lower=(-1.0, 0.0, 2.0), upper=(1.0, 3.5, 4.0))

@@ -30,6 +30,7 @@ sweeping at a tighter tolerance, within ``max_sweeps``.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
@@ -87,10 +88,13 @@ class RelaxReport(BaseModel):
     stuck: int = 0
 
 
-class Reachability(BaseModel):
-    """Whether a goal can be reached from a configuration, and if not, why."""
+@dataclass(frozen=True, slots=True)
+class Reachability:
+    """Whether a goal can be reached from a configuration, and if not, why.
 
-    model_config = ConfigDict(frozen=True)
+    A plain frozen record, not a validated model: controllers ask for it every tick,
+    and the field builds it only from values it has checked itself.
+    """
 
     reachable: bool
     reason: str | None
@@ -374,7 +378,7 @@ class HarmonicField:
             self._parts,
             self._geom.shape,
             self._geom.strides,
-            np.asarray(self.grid.lower),
+            self.grid.lower_array,
             self.grid.spacing,
             pts,
         )

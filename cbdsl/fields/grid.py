@@ -15,6 +15,8 @@ with a :class:`~cbdsl.errors.ParameterError`.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -72,26 +74,86 @@ class GridSpec(ValidatedModel):
         return tuple(out)
 
     @property
+    def _derived(self) -> _Derived:
+        return _derive(self.cells, self.lower, self.upper)
+
+    @property
+    def lower_array(self) -> np.ndarray:
+        """``lower`` as a read-only array [m] or [rad]."""
+        return self._derived.lower
+
+    @property
     def spacing(self) -> np.ndarray:
-        """Cell size per dimension, ``(upper − lower)/cells`` [m] or [rad]."""
-        return (np.array(self.upper) - np.array(self.lower)) / np.array(self.cells)
+        """Cell size per dimension, ``(upper − lower)/cells`` [m] or [rad] (read-only)."""
+        return self._derived.spacing
 
     def centre(self, index: tuple[int, ...] | np.ndarray) -> np.ndarray:
         """The configuration at the centre of cell ``index`` (or of each row of an index array)."""
         idx = np.asarray(index, dtype=float)
-        return np.array(self.lower) + (idx + 0.5) * self.spacing
+        return self._derived.lower + (idx + 0.5) * self._derived.spacing
 
     def continuous_index(self, x: np.ndarray) -> np.ndarray:
         """``(x − lower)/h − ½``: cell centres sit at whole numbers (vectorised over rows)."""
-        return (np.asarray(x, dtype=float) - np.array(self.lower)) / self.spacing - 0.5
+        return (np.asarray(x, dtype=float) - self._derived.lower) / self._derived.spacing - 0.5
 
     def cell_of(self, x: np.ndarray) -> tuple[int, ...]:
         """The cell holding configuration ``x``, clamped to the grid."""
-        i = np.floor((np.asarray(x, dtype=float) - np.array(self.lower)) / self.spacing)
+        values = _one_point(x, self.ndim)
+        if values is not None:
+            out = []
+            for v, (lo, _, h, n) in zip(values, self._derived.scalars, strict=True):
+                i = math.floor((v - lo) / h)
+                out.append(0 if i < 0 else n - 1 if i > n - 1 else i)
+            return tuple(out)
+        i = np.floor((np.asarray(x, dtype=float) - self._derived.lower) / self._derived.spacing)
         i = np.clip(i, 0, np.array(self.cells) - 1).astype(int)
         return tuple(int(v) for v in i)
 
     def contains(self, x: np.ndarray) -> bool:
         """Whether ``x`` lies within the grid's ranges (edges included)."""
+        values = _one_point(x, self.ndim)
+        if values is not None:
+            return all(
+                lo <= v <= hi
+                for v, (lo, hi, _, _) in zip(values, self._derived.scalars, strict=True)
+            )
         x = np.asarray(x, dtype=float)
         return bool(np.all(x >= np.array(self.lower)) and np.all(x <= np.array(self.upper)))
+
+
+class _Derived(NamedTuple):
+    """What every query needs of a grid, computed once per distinct grid (not stored on it,
+    so that equality, hashing and copies of the frozen model see only its fields)."""
+
+    lower: np.ndarray
+    spacing: np.ndarray
+    scalars: tuple[tuple[float, float, float, int], ...]
+    """``(lower, upper, h, cells)`` per dimension as Python numbers: one point's fast path."""
+
+
+@lru_cache(maxsize=256)
+def _derive(cells: tuple[int, ...], lower: tuple[float, ...], upper: tuple[float, ...]) -> _Derived:
+    lo = np.array(lower, dtype=float)
+    h = (np.array(upper, dtype=float) - lo) / np.array(cells)
+    lo.setflags(write=False)
+    h.setflags(write=False)
+    scalars = tuple(
+        (float(a), float(b), float(c), int(n))
+        for a, b, c, n in zip(lower, upper, h, cells, strict=True)
+    )
+    return _Derived(lo, h, scalars)
+
+
+def _one_point(x: np.ndarray, ndim: int) -> list[float] | None:
+    """``x`` as Python floats when it is one finite point of ``ndim`` coordinates, else None.
+
+    Per-tick queries ask about one configuration; Python arithmetic on a handful of
+    floats is several times cheaper than NumPy's per-call overhead.
+    """
+    if isinstance(x, np.ndarray) and x.ndim == 1 and x.shape[0] == ndim:
+        values = x.tolist()
+    elif isinstance(x, (tuple, list)) and len(x) == ndim:
+        values = [float(v) for v in x]
+    else:
+        return None
+    return values if all(math.isfinite(v) for v in values) else None

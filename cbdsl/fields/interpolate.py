@@ -120,6 +120,11 @@ def potential_and_gradient(
     if len(parts) == 1 and parts[0][2] is None:  # the fast path: one part, no exponents
         weight, m, _ = parts[0]
         v, _, g = _interp(m, _NO_EXPONENTS, False, shape, strides, lower, spacing, pts)
+        if len(v) == 1:  # one point (every tick): no masked array arithmetic
+            v0 = float(v[0])
+            if v0 > 0:
+                return np.array([-math.log(weight * v0)]), g / -v0
+            return np.array([np.inf]), np.zeros_like(g)
         with np.errstate(divide="ignore", invalid="ignore"):
             phi = np.where(v > 0, -np.log(weight * v), np.inf)
             grad = np.where(v[:, None] > 0, -g / v[:, None], 0.0)
