@@ -43,7 +43,7 @@ from cbdsl.fields.field import HarmonicField
 from cbdsl.fields.grid import GridSpec
 from cbdsl.fields.topology import CellStatus
 
-__all__ = ["CSpaceMap", "HarmonicController", "Terminal"]
+__all__ = ["CSpaceMap", "HarmonicController", "Terminal", "braked_turn_rate"]
 
 #: Gain of the near-goal resolved-rate step [1/s].
 NEAR_GAIN = 4.0
@@ -51,6 +51,24 @@ NEAR_GAIN = 4.0
 FLAT = 1e-9
 #: The potential reported while stepping out of an obstacle cell (φ is +inf there).
 ESCAPE_POTENTIAL = 1e3
+#: A turn in place goes on while the point drifts up to this many tolerances off.
+TURN_DRIFT = 2.0
+#: The turn's rate is at most this share of the rate it could still stop from.
+TURN_BRAKING = 0.5
+
+
+def braked_turn_rate(error: float, gain: float, acceleration: float | None) -> float:
+    """The turn rate [rad/s] that closes a heading ``error`` [rad] without overshooting.
+
+    Proportional (``−gain·error``) but never faster than ``TURN_BRAKING`` of
+    ``√(2 α |error|)``, the rate from which a base limited to angular acceleration
+    ``α`` [rad/s²] can still stop within the error: at full speed a base cannot
+    brake within one gain's reach, overshoots, and swings about the heading.
+    """
+    rate = gain * abs(error)
+    if acceleration is not None:
+        rate = min(rate, TURN_BRAKING * math.sqrt(2.0 * acceleration * abs(error)))
+    return -math.copysign(rate, error)
 
 
 @dataclass(frozen=True)
@@ -72,6 +90,8 @@ class Terminal:
     #: the point is within tolerance (a differential base cannot do both at once)
     heading_error: float | None = None
     heading_tolerance: float = 0.05
+    #: the base's angular acceleration limit [rad/s²]: the turn brakes within it
+    turn_acceleration: float | None = None
 
 
 def _norm(v: np.ndarray) -> float:
@@ -134,6 +154,8 @@ class HarmonicController(Controller):
         self._selection = sel
         #: where each σ coordinate sits among the outputs (σ are outputs for base and arm fields)
         self._sigma_pos = np.searchsorted(self.outputs, cspace.coords)
+        #: turning in place to a goal heading (kept while the point drifts a little)
+        self._turning = False
 
     # ------------------------------------------------------------- the field
 
@@ -147,6 +169,7 @@ class HarmonicController(Controller):
         self._mapped = True
 
     def activate(self, obs: Observation) -> None:
+        self._turning = False
         self.refresh(np.asarray(obs.q, dtype=float))
 
     # ------------------------------------------------------------- potential
@@ -159,7 +182,10 @@ class HarmonicController(Controller):
     def potential_at(self, q: np.ndarray) -> float:
         term = self.cspace.terminal(q)
         if term is not None and _norm(term.r) <= term.zone:
-            return 0.5 * float(term.r @ term.r) / term.zone**2
+            near = 0.5 * float(term.r @ term.r) / term.zone**2
+            if term.heading_error is not None and self._turning:
+                near += 0.5 * (float(term.heading_error) / np.pi) ** 2  # as evaluate() has it
+            return near
         return self._far(q)[0]
 
     # ------------------------------------------------------------- one tick
@@ -172,12 +198,26 @@ class HarmonicController(Controller):
         done = dist <= term.tolerance
         # keep closing r after convergence too: holding is active, not a dead band
         step = np.zeros(self._n)
-        turning = term.heading_error is not None and done
-        if turning:
+        if term.heading_error is not None:
             err = float(term.heading_error)
+            aligned = abs(err) <= term.heading_tolerance
+            if done:
+                self._turning = not aligned
+            elif aligned or dist > TURN_DRIFT * term.tolerance:
+                self._turning = False  # back to the point (hysteresis: not at every slip)
+            done = done and aligned
+        if term.heading_error is not None and self._turning:
             potential += 0.5 * (err / np.pi) ** 2
-            done = abs(err) <= term.heading_tolerance
-            step = self.cspace.turn(q, -NEAR_GAIN * err)
+            gradient = gradient.copy()
+            gradient[self.cspace.theta] += err / np.pi**2  # ∂/∂θ of the heading term
+            rate = braked_turn_rate(err, NEAR_GAIN, term.turn_acceleration)
+            step = self.cspace.turn(q, rate)
+        elif term.heading_error is not None and done:
+            # at the pose: hold the point along the heading only, never turning off it
+            theta = float(q[self.cspace.theta])
+            along = float(term.r[0] * math.cos(theta) + term.r[1] * math.sin(theta))
+            speed = max(-self.speed[0], min(self.speed[0], -NEAR_GAIN * along))
+            step = self.cspace.drive(q, speed)
         elif term.planar:
             v = -NEAR_GAIN * term.r
             over = float((np.abs(v) / self.speed[: len(v)]).max(initial=0.0))

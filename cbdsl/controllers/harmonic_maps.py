@@ -107,6 +107,8 @@ class BaseCSpace:
         self.goal_xy = np.asarray(target.base, dtype=float)
         #: the goal heading [rad], when the target gives one
         self.heading = target.heading
+        #: the base's angular acceleration limit [rad/s²] (a turn in place brakes within it)
+        self.turn_acceleration = float(robot.base.max_angular_acceleration) if robot.base else None
         self.tolerance = float(tolerance or target.tolerance or BASE_TOLERANCE)
         self.zone = max(self.tolerance, 0.5 * float(np.linalg.norm(self.grid.spacing)))
         self._obstacles = np.asarray(base_map.obstacles)
@@ -141,11 +143,20 @@ class BaseCSpace:
             self.zone,
             planar=True,
             heading_error=heading,
+            turn_acceleration=self.turn_acceleration,
         )
 
     def turn(self, q: np.ndarray, rate: float) -> np.ndarray:
         out = np.zeros(self._n)
         out[self.theta] = rate
+        return out
+
+    def drive(self, q: np.ndarray, speed: float) -> np.ndarray:
+        """Straight along the current heading at ``speed`` [m/s] (negative: backwards)."""
+        out = np.zeros(self._n)
+        theta = float(q[self.theta])
+        out[self.coords[0]] = speed * math.cos(theta)
+        out[self.coords[1]] = speed * math.sin(theta)
         return out
 
     def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:

@@ -1,0 +1,89 @@
+"""H's near regime on a base with a goal heading: a braked turn, a consistent potential."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from cbdsl.binding.binder import bind
+from cbdsl.controllers.controller import Observation
+from cbdsl.controllers.harmonic import NEAR_GAIN, TURN_BRAKING, braked_turn_rate
+from cbdsl.syntax import parse_policy
+
+
+@given(
+    error=st.floats(-math.pi, math.pi).filter(lambda e: abs(e) > 1e-6),
+    accel=st.floats(0.2, 20.0),
+)
+def test_the_braked_turn_never_overshoots_an_acceleration_limited_base(error, accel) -> None:
+    """Commanded every 50 ms, tracked by a base whose rate changes at most ``accel`` [rad/s²]."""
+    heading, rate, dt, sub = error, 0.0, 0.05, 10
+    for _ in range(2000):
+        command = braked_turn_rate(heading, NEAR_GAIN, accel)
+        assert abs(command) <= NEAR_GAIN * abs(heading) + 1e-12
+        assert command * heading <= 0
+        for _ in range(sub):
+            change = max(-accel * dt / sub, min(accel * dt / sub, command - rate))
+            rate += change
+            heading += rate * dt / sub
+        assert abs(heading) <= abs(error) + 1e-9
+        # no overshoot: it may cross zero by no more than the heading tolerance (0.05 rad)
+        assert heading * math.copysign(1.0, error) >= -0.05
+    assert abs(heading) < 0.05
+
+
+def test_the_braked_rate_is_the_smaller_of_gain_and_braking() -> None:
+    assert braked_turn_rate(0.5, 4.0, None) == pytest.approx(-2.0)
+    assert braked_turn_rate(-0.5, 4.0, 1.0) == pytest.approx(TURN_BRAKING * math.sqrt(1.0))
+    assert braked_turn_rate(0.01, 4.0, 100.0) == pytest.approx(-0.04)
+
+
+@pytest.fixture(scope="module")
+def base_h():
+    text = "robot pioneer2_edubot\nworld experiment2\nmain = H^<Base>φ(pickup)\n"
+    bound = bind(parse_policy(text, file="t.cb"))
+    (ctrl,) = bound.steps[0].controllers
+    return bound.robot_model, ctrl
+
+
+def _at(robot, x: float, y: float, theta: float) -> np.ndarray:
+    q = robot.neutral.copy()
+    q[:3] = (x, y, theta)
+    return q
+
+
+def test_at_the_point_the_base_turns_to_the_goal_heading(base_h) -> None:
+    robot, ctrl = base_h
+    ctrl.activate(Observation(q=_at(robot, 2.6, 7.5, 1.0)))
+    ev = ctrl.evaluate(Observation(q=_at(robot, 2.6, 7.5, 1.0)))
+    assert ev.status.value == "running"
+    assert ev.step[0] == ev.step[1] == 0.0 and ev.step[2] < 0  # turning in place, towards 0
+    # the gradient carries the heading term, so a turn is seen as progress
+    assert float(ev.gradient @ ev.step) < 0
+    # and the exact potential is the one evaluate reports
+    assert ctrl.potential_at(_at(robot, 2.6, 7.5, 1.0)) == pytest.approx(ev.potential)
+
+
+def test_aligned_at_the_point_the_base_holds_along_its_heading(base_h) -> None:
+    robot, ctrl = base_h
+    q = _at(robot, 2.62, 7.49, 0.02)  # 2 cm ahead and 1 cm aside, 1.1° off
+    ctrl.activate(Observation(q=q))
+    ev = ctrl.evaluate(Observation(q=q))
+    assert ev.status.value == "converged"
+    assert ev.step[2] == 0.0  # no turn off the heading
+    assert ev.step[0] < 0  # backs onto the point along its heading
+    assert ev.step[1] == pytest.approx(ev.step[0] * math.tan(0.02))
+
+
+def test_a_slip_during_the_turn_does_not_end_it(base_h) -> None:
+    robot, ctrl = base_h
+    ctrl.activate(Observation(q=_at(robot, 2.6, 7.5, 1.0)))
+    ctrl.evaluate(Observation(q=_at(robot, 2.6, 7.5, 1.0)))  # at the point: turning
+    slipped = ctrl.evaluate(Observation(q=_at(robot, 2.67, 7.5, 0.8)))  # 7 cm: within 2 tol
+    assert slipped.step[0] == slipped.step[1] == 0.0 and slipped.step[2] < 0
+    far = ctrl.evaluate(Observation(q=_at(robot, 2.72, 7.5, 0.8)))  # 12 cm: back to the point
+    assert far.step[0] != 0.0 or far.step[1] != 0.0
