@@ -87,3 +87,23 @@ def test_a_slip_during_the_turn_does_not_end_it(base_h) -> None:
     assert slipped.step[0] == slipped.step[1] == 0.0 and slipped.step[2] < 0
     far = ctrl.evaluate(Observation(q=_at(robot, 2.72, 7.5, 0.8)))  # 12 cm: back to the point
     assert far.step[0] != 0.0 or far.step[1] != 0.0
+
+
+def test_the_base_escapes_an_obstacle_cell_several_cells_deep(base_h) -> None:
+    """In the middle of the inflated crate (2–3 cells from its edge) H steps out, not fails."""
+    robot, ctrl = base_h
+    q = _at(robot, 2.0, 4.1, math.pi / 2)
+    ctrl.activate(Observation(q=q))
+    grid, status = ctrl.cspace.grid, ctrl.field.status
+    cell = grid.cell_of(q[:2])
+    assert status[cell] == 0  # an obstacle cell
+    assert status[cell[0], cell[1] - 1] == status[cell[0], cell[1] + 1] == 0  # and its neighbours
+    ev = ctrl.evaluate(Observation(q=q))
+    assert ev.status.value == "running" and np.any(ev.step[:3] != 0.0)
+    # following the step leaves the obstacle
+    for _ in range(200):
+        ev = ctrl.evaluate(Observation(q=q))
+        if status[grid.cell_of(q[:2])] != 0:
+            break
+        q = q + 0.05 * ev.step
+    assert status[grid.cell_of(q[:2])] != 0

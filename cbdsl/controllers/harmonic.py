@@ -51,6 +51,8 @@ NEAR_GAIN = 4.0
 FLAT = 1e-9
 #: The potential reported while stepping out of an obstacle cell (φ is +inf there).
 ESCAPE_POTENTIAL = 1e3
+#: How many cells deep an obstacle cell may be escaped from (see ``_escape``).
+ESCAPE_DEPTH = 3
 #: A turn in place goes on while the point drifts up to this many tolerances off.
 TURN_DRIFT = 2.0
 #: The turn's rate is at most this share of the rate it could still stop from.
@@ -249,24 +251,40 @@ class HarmonicController(Controller):
         return self.cspace.steer(q, direction * self.speed[self._sigma_pos])
 
     def _escape(self, q: np.ndarray) -> np.ndarray | None:
-        """Out of an obstacle cell, towards the free axis neighbour of lowest potential."""
+        """Out of an obstacle cell, towards the nearest cell a goal can be reached from.
+
+        The maps are conservative (links inflated by their radius and half a voxel),
+        so a configuration the robot truly holds, e.g. the hand just placed over a
+        table, can sit in cells marked obstacle several deep. Breadth-first through
+        any cells, up to :data:`ESCAPE_DEPTH` steps, for the nearest cells that reach
+        a goal; among those the lowest ``φ``; the step heads for its centre.
+        """
         grid = self.cspace.grid
-        cell = grid.cell_of(q[self.cspace.coords])
+        status = self.field.status
         phi = self.field.phi_values
-        best, where = np.inf, None
-        for k in range(grid.ndim):
-            for sgn in (-1, 1):
-                nb = list(cell)
-                nb[k] += sgn
-                if 0 <= nb[k] < grid.cells[k] and phi[tuple(nb)] < best:
-                    best, where = float(phi[tuple(nb)]), (k, sgn)
-        if where is None:
-            return None
-        k, sgn = where
-        velocity = np.zeros(grid.ndim)
-        pos = np.searchsorted(self.outputs, self.cspace.coords)
-        velocity[k] = sgn * self.speed[pos][k]
-        return self.cspace.steer(q, velocity)
+        start = grid.cell_of(q[self.cspace.coords])
+        frontier, seen = [start], {start}
+        for _ in range(ESCAPE_DEPTH):
+            nxt = []
+            for cell in frontier:
+                for k in range(grid.ndim):
+                    for sgn in (-1, 1):
+                        nb = list(cell)
+                        nb[k] += sgn
+                        t = tuple(nb)
+                        if 0 <= nb[k] < grid.cells[k] and t not in seen:
+                            seen.add(t)
+                            nxt.append(t)
+            free = [c for c in nxt if status[c] in (CellStatus.FREE, CellStatus.GOAL)]
+            if free:
+                best = min(free, key=lambda c: float(phi[c]))
+                direction = grid.centre(best) - q[self.cspace.coords]
+                norm = _norm(direction)
+                if norm == 0.0:
+                    return None
+                return self.cspace.steer(q, direction / norm * self.speed[self._sigma_pos])
+            frontier = nxt
+        return None
 
     def evaluate(self, obs: Observation) -> Evaluation:
         q = np.asarray(obs.q, dtype=float)
