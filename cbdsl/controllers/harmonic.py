@@ -22,7 +22,11 @@ Two regimes, one potential:
   never rises on the way in. Throughout the near regime the controller *holds*:
   its task Jacobian ``J_r`` is what its subordinates must leave alone
   (docs/semantics.md), while its own step closes ``r``; at ``‖r‖ ≤ tolerance``
-  it has converged.
+  it has converged. A base goal with a heading adds ``½ (e/π)²`` for the
+  heading error ``e`` once the point is reached: the base turns in place at a
+  rate braked within its angular acceleration (:func:`braked_turn_rate`), goes
+  on turning while the point slips by up to ``TURN_DRIFT`` tolerances, and
+  once aligned holds the point along its heading only.
 
 Without a goal (``H^<Manip>φ`` in Experiment 2) the goal set is the *safe
 region* (``cbdsl.fields.safe``): the potential is flat (neutral) there and rises
