@@ -71,7 +71,8 @@ def _show(session: ReplSession, args: list[str]) -> Reply:
 def _fmt(session: ReplSession, args: list[str]) -> Reply:
     from cbdsl.syntax import format_policy
 
-    ascii = _flag(args, "--ascii", "fmt") or session.ascii
+    ascii = _flag(args, "--ascii") or session.ascii
+    _no_args("fmt", args)
     return Reply(format_policy(session.policy(), ascii=ascii).rstrip("\n"))
 
 
@@ -250,7 +251,7 @@ def _span_text(lines: list[str], s) -> str:
 def _save(session: ReplSession, args: list[str]) -> Reply:
     from cbdsl.syntax import format_policy
 
-    ascii = _flag(args, "--ascii", "save")
+    ascii = _flag(args, "--ascii")
     if len(args) != 1:
         raise UsageError(":save takes one file name (and --ascii)")
     text = format_policy(session.policy(), ascii=ascii)
@@ -324,7 +325,8 @@ def _run(session: ReplSession, args: list[str]) -> Reply:
 # ------------------------------------------------------------------ the table
 
 
-def _flag(args: list[str], flag: str, name: str) -> bool:
+def _flag(args: list[str], flag: str) -> bool:
+    """Whether ``flag`` is among ``args``, taking it out of them."""
     if flag in args:
         args.remove(flag)
         return True
