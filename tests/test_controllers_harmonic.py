@@ -107,3 +107,15 @@ def test_the_base_escapes_an_obstacle_cell_several_cells_deep(base_h) -> None:
             break
         q = q + 0.05 * ev.step
     assert status[grid.cell_of(q[:2])] != 0
+
+
+def test_a_held_pose_includes_its_heading_in_the_task(base_h) -> None:
+    """A dominant base holding a pose with a heading pins the heading for its subordinates."""
+    robot, ctrl = base_h
+    q = _at(robot, 2.6, 7.5, 0.01)
+    ctrl.activate(Observation(q=q))
+    ev = ctrl.evaluate(Observation(q=q))
+    J = ev.task_jacobian
+    assert J.shape == (3, robot.nq)
+    assert J[2, 2] == 1.0 and np.count_nonzero(J[2]) == 1  # the heading row
+    assert J[0, 0] == 1.0 and J[1, 1] == 1.0

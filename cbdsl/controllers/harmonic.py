@@ -233,12 +233,18 @@ class HarmonicController(Controller):
             rate = -NEAR_GAIN * (damped_pinv(J) @ term.r)
             over = float((np.abs(rate) / self.speed).max(initial=0.0))
             step[self.outputs] = rate / over if over > 1.0 else rate
+        task = term.jacobian
+        if term.heading_error is not None:
+            # the heading is part of the task: subordinates may not turn a held pose
+            turn = np.zeros((1, self._n))
+            turn[0, self.cspace.theta] = 1.0
+            task = np.vstack([task, turn])
         return Evaluation(
             potential=potential,
             gradient=gradient,
             step=step,
             status=Status.CONVERGED if done else Status.RUNNING,
-            task_jacobian=term.jacobian,
+            task_jacobian=task,
             holding=True,
         )
 
