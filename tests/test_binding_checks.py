@@ -156,3 +156,23 @@ def test_a_definition_main_does_not_use_is_bound_too(tmp_path) -> None:
     assert [(d.span.line, d.span.column) for d in errors] == [(3, 16), (3, 37)]
     assert "unknown resource 'Arm'" in errors[0].message
     assert "no target 'Q'" in errors[1].message  # the parameter x is left to the call
+
+
+def test_a_base_carrying_a_posture_avoids_what_the_arm_would_hit() -> None:
+    """move(dropoff, carry): the base's map holds the shelf the carried arm cannot pass."""
+    import numpy as np
+
+    from cbdsl.binding.binder import bind
+    from cbdsl.syntax import parse_policy
+
+    def base_obstacles(posture: str):
+        main = f"H^<Base>φ(dropoff) ◁ H^<Manip>φ({posture})"
+        bound = bind(parse_policy(f"robot pioneer2_edubot\nworld experiment2\nmain = {main}\n"))
+        base = next(c for c in bound.steps[0].controllers if c.label.startswith("H^<Base>"))
+        return base.cspace.grid, np.asarray(base.cspace.masks(bound.robot_model.neutral)[0])
+
+    grid, carry = base_obstacles("carry")  # the hand at 0.41 m: the shelf's height
+    _, stow = base_obstacles("stow")  # folded below 0.34 m: passes under it
+    shelf = grid.cell_of(np.array([6.5, 6.0]))
+    assert carry[shelf] and not stow[shelf]
+    assert carry.sum() > stow.sum()

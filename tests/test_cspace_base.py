@@ -231,3 +231,21 @@ def test_goal_lookups_check_the_kind_and_the_grid() -> None:
         m.goal_mask((12.0, 1.0))
     with pytest.raises(ParameterError):
         m.goal_mask("pickup", tolerance=-1.0)
+
+
+def test_a_carried_arm_marks_cells_by_the_obstacles_at_its_height() -> None:
+    """An overhanging shelf stops a base carrying its arm at the shelf's height, not below."""
+    from cbdsl.cspace.base import base_grid, carried_arm_obstacles
+
+    w = load_world("experiment2")
+    grid = base_grid(w)
+    shelf = w.obstacles["shelf"]  # z 0.35–0.6, over the floor
+    low = carried_arm_obstacles(w, grid, 0.27, (0.1, 0.3))
+    high = carried_arm_obstacles(w, grid, 0.27, (0.1, 0.45))
+    x0, y0, x1, y1 = shelf.footprint_bounds
+    under = grid.cell_of(np.array([(x0 + x1) / 2, (y0 + y1) / 2]))
+    assert high[under] and not low[under]
+    beside = grid.cell_of(np.array([x1 + 0.2, (y0 + y1) / 2]))  # 0.2 m off its east edge
+    assert high[beside]
+    clear = grid.cell_of(np.array([x1 + 0.6, (y0 + y1) / 2]))
+    assert not high[clear]

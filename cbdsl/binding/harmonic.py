@@ -76,11 +76,53 @@ def hold_projector(env: BindEnv):
     return None
 
 
+def _held_posture(env: BindEnv) -> np.ndarray | None:
+    """The arm posture [rad] a dominant ``H^<Manip>φ(posture)`` holds while this base moves."""
+    for dom in env.dominants:
+        if dom.type.text != "H" or not dom.args:
+            continue
+        if env.robot.resource(dom.resources[0].text).kind != "arm":
+            continue
+        target = env.world.target(dom.args[0].text)
+        if isinstance(target, PostureTarget):
+            return np.asarray(target.joints(env.robot.name), dtype=float)
+    return None
+
+
+def _carrying(env: BindEnv, bmap):
+    """The base map, with the cells where the arm held in its dominant's posture would hit
+    an obstacle (:func:`~cbdsl.cspace.base.carried_arm_obstacles`) marked too.
+
+    A posture's potential does not change as the base carries the arm, so without
+    this the base would plan under an overhanging shelf the held arm cannot pass.
+    """
+    from dataclasses import replace
+
+    from cbdsl.cspace.base import carried_arm_obstacles
+
+    posture = _held_posture(env)
+    robot = env.robot
+    if posture is None or robot.base is None or robot.find_resource("Manip") is None:
+        return bmap
+    key = ("carrying", tuple(np.round(posture, 9)))
+    if key not in env.cache:
+        q = robot.configuration(base=[0.0, 0.0, 0.0], arm=posture)
+        seg = robot.link_segments(q).reshape(-1, 3)
+        radius = float(robot.link_radii.max())
+        reach = float(np.hypot(seg[:, 0], seg[:, 1]).max()) + radius
+        z_range = (float(seg[:, 2].min()) - radius, float(seg[:, 2].max()) + radius)
+        extra = carried_arm_obstacles(env.world, bmap.grid, reach, z_range)
+        obstacles = np.asarray(bmap.obstacles) | extra
+        obstacles.flags.writeable = False
+        env.cache[key] = replace(bmap, obstacles=obstacles)
+    return env.cache[key]
+
+
 def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
     robot = env.robot
     if not isinstance(target, BaseTarget):
         raise BindingError("H^<Base> needs a base position as its goal", span=atom.span)
-    bmap = _base_map(env)
+    bmap = _carrying(env, _base_map(env))
     cspace = BaseCSpace(robot, bmap, target, _tolerance(atom))
     field = HarmonicField(cspace.grid)
     field.set_masks(*cspace.masks(robot.neutral))

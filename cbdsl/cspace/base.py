@@ -50,6 +50,7 @@ __all__ = [
     "DEFAULT_BASE_CELLS",
     "base_grid",
     "base_obstacles",
+    "carried_arm_obstacles",
     "footprint_radius",
     "map_base",
 ]
@@ -167,6 +168,25 @@ def base_obstacles(
         _mark_obstacle(mask, grid, ob, radius, conservative)
     if walls:
         _mark_walls(mask, grid, radius, conservative)
+    return mask
+
+
+def carried_arm_obstacles(
+    world: World, grid: GridSpec, reach: float, z_range: tuple[float, float]
+) -> np.ndarray:
+    """Base cells where an arm held rigidly in one posture could hit an obstacle (bool mask).
+
+    The arm's links reach ``reach`` [m] horizontally from the base origin (their
+    radius included) and span heights ``z_range`` [m] above the floor. Turning
+    the base swings them round, so every obstacle whose z range meets theirs is
+    grown by ``reach``, whatever the heading: a base may not stand where its
+    carried arm could sweep into one. Conservative, like the cells themselves.
+    """
+    lo, hi = z_range
+    mask = np.zeros(grid.cells, dtype=bool)
+    for ob in world.obstacles.values():
+        if ob.z_min < hi and ob.z_max > lo:
+            _mark_obstacle(mask, grid, ob, reach, conservative=False)
     return mask
 
 
