@@ -119,3 +119,31 @@ def test_a_held_pose_includes_its_heading_in_the_task(base_h) -> None:
     assert J.shape == (3, robot.nq)
     assert J[2, 2] == 1.0 and np.count_nonzero(J[2]) == 1  # the heading row
     assert J[0, 0] == 1.0 and J[1, 1] == 1.0
+
+
+def test_a_reversing_far_step_takes_the_best_neighbour_move(base_h) -> None:
+    """Where −∇φ flips from one tick to the next (a valley between cells), H steps to the
+    best ranked neighbour cell instead, and keeps doing so until it has left the cell."""
+    robot, ctrl = base_h
+    q = _at(robot, 5.6, 2.0, 0.0)  # far from pickup, in the open
+    ctrl.activate(Observation(q=q))
+    first = ctrl.evaluate(Observation(q=q))
+    continuous = -ctrl.field.gradient(q[:2])
+    continuous /= np.linalg.norm(continuous)
+    assert ctrl._discrete_cell is None
+    # pretend the last tick went the other way: the step now reverses
+    ctrl._last_direction = -continuous
+    ev = ctrl.evaluate(Observation(q=q))
+    move = ctrl.field.candidate_moves_at(q[:2])[0]
+    assert move.delta < 0
+    assert ctrl._discrete_cell == ctrl.cspace.grid.cell_of(q[:2])
+    expected = np.asarray(move.direction, dtype=float) / np.linalg.norm(move.direction)
+    assert np.allclose(ctrl._last_direction, expected)
+    assert np.any(ev.step[:3] != first.step[:3]) or np.allclose(expected, continuous)
+    # the next tick in the same cell stays discrete; after the cell it is continuous again
+    ctrl.evaluate(Observation(q=q))
+    assert ctrl._discrete_cell is not None
+    h = ctrl.cspace.grid.spacing
+    away = _at(robot, 5.6 + 2 * h[0], 2.0 + 2 * h[1], 0.0)
+    ctrl.evaluate(Observation(q=away))
+    assert ctrl._discrete_cell is None

@@ -55,6 +55,8 @@ NEAR_GAIN = 4.0
 FLAT = 1e-9
 #: The potential reported while stepping out of an obstacle cell (φ is +inf there).
 ESCAPE_POTENTIAL = 1e3
+#: A far step whose direction has a cosine below this with the last tick's has reversed.
+REVERSAL = -0.5
 #: How many cells deep an obstacle cell may be escaped from (see ``_escape``).
 ESCAPE_DEPTH = 3
 #: A turn in place goes on while the point drifts up to this many tolerances off.
@@ -162,6 +164,9 @@ class HarmonicController(Controller):
         self._sigma_pos = np.searchsorted(self.outputs, cspace.coords)
         #: turning in place to a goal heading (kept while the point drifts a little)
         self._turning = False
+        #: the far regime's last unit direction in σ, and the cell it moves discretely from
+        self._last_direction: np.ndarray | None = None
+        self._discrete_cell: tuple[int, ...] | None = None
 
     # ------------------------------------------------------------- the field
 
@@ -176,6 +181,7 @@ class HarmonicController(Controller):
 
     def activate(self, obs: Observation) -> None:
         self._turning = False
+        self._last_direction = self._discrete_cell = None
         self.refresh(np.asarray(obs.q, dtype=float))
 
     # ------------------------------------------------------------- potential
@@ -248,16 +254,29 @@ class HarmonicController(Controller):
             holding=True,
         )
 
-    def _far_step(self, q: np.ndarray, grad: np.ndarray) -> np.ndarray:
+    def _far_step(self, q: np.ndarray, grad: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+        """Down ``−∇φ`` at nominal speed; the best ranked neighbour move (5.1.2) instead where
+        the gradient vanishes, or reverses the last tick's direction (a valley between
+        cells, where ``−∇φ`` flips each tick), until the robot has left that cell."""
+        sigma = q[self.cspace.coords]
         norm = _norm(grad)
-        if norm > FLAT:
-            direction = -grad / norm
-        else:
-            moves = self.field.candidate_moves_at(q[self.cspace.coords])
+        direction = -grad / norm if norm > FLAT else None
+        cell = self.cspace.grid.cell_of(sigma)
+        chatter = (
+            direction is not None
+            and previous is not None
+            and float(direction @ previous) < REVERSAL
+        )
+        if direction is None or chatter or self._discrete_cell == cell:
+            moves = self.field.candidate_moves_at(sigma)
             if not moves or moves[0].delta >= 0:
                 return np.zeros(self._n)
             direction = np.asarray(moves[0].direction, dtype=float)
-            direction /= np.linalg.norm(direction)
+            direction = direction / _norm(direction)
+            self._discrete_cell = cell
+        else:
+            self._discrete_cell = None
+        self._last_direction = direction
         return self.cspace.steer(q, direction * self.speed[self._sigma_pos])
 
     def _escape(self, q: np.ndarray) -> np.ndarray | None:
@@ -297,6 +316,8 @@ class HarmonicController(Controller):
         return None
 
     def evaluate(self, obs: Observation) -> Evaluation:
+        # the far regime's direction of the last tick (None after any other regime)
+        previous, self._last_direction = self._last_direction, None
         q = np.asarray(obs.q, dtype=float)
         self.refresh(q)
         term = self.cspace.terminal(q)
@@ -337,7 +358,7 @@ class HarmonicController(Controller):
         return Evaluation(
             potential=potential,
             gradient=gradient,
-            step=self._far_step(q, grad_sigma),
+            step=self._far_step(q, grad_sigma, previous),
             status=Status.RUNNING,
             task_jacobian=self._selection,
         )
