@@ -12,7 +12,9 @@ Two regimes, one potential:
   relaxed harmonic potential (``docs/fields.md``: strictly monotone in the
   thesis's ``U``, so the same descent directions and no local minima). The step
   descends ``−∇φ`` at the resource's nominal speed; where the interpolated
-  gradient vanishes (a saddle) the best ranked neighbour move is taken (5.1.2).
+  gradient vanishes (a saddle), or reverses from one tick to the next (a valley
+  between cells), the best ranked neighbour move is taken (5.1.2) until the
+  robot has left the cell: the discrete field is complete, its moves always descend.
 - **Near** (within the zone the goal cells stand for: the goal tolerance plus
   half a cell): the coarse grid cannot place the robot precisely (11.25° of
   joint 2 is 3 cm at the wrist), so the exact residual takes over:
