@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field
 
-__all__ = ["Span", "excerpt"]
+__all__ = ["Span", "excerpt", "offsets"]
 
 
 class Span(BaseModel):
@@ -63,3 +63,11 @@ def excerpt(text: str, span: Span) -> str:
     stop = max(start + 1, min(stop, max(len(line), start + 1)))
     pad = "".join(ch if ch == "\t" else " " for ch in line[:start])
     return f"    {line}\n    {pad}^{'~' * (stop - start - 1)}"
+
+
+def offsets(text: str, span: Span) -> tuple[int, int]:
+    """The character offsets ``[start, end)`` of ``span`` in ``text``."""
+    lines = text.splitlines(keepends=True)
+    start = sum(len(line) for line in lines[: span.line - 1]) + span.column - 1
+    end = sum(len(line) for line in lines[: span.end_line - 1]) + span.end_column - 1
+    return start, end

@@ -78,3 +78,13 @@ def test_many_diagnostics_in_one_error() -> None:
 def test_usage_and_io_errors_exit_with_two() -> None:
     assert UsageError("x").exit_code == 2
     assert CbdslIOError("x").exit_code == 2
+
+
+def test_offsets_cut_out_exactly_the_spanned_text() -> None:
+    from cbdsl.source import offsets
+
+    text = "robot r\nmain = a\n  → b  # c\nend\n"
+    one = Span(line=2, column=8, end_line=2, end_column=9)
+    many = Span(line=2, column=1, end_line=3, end_column=6)
+    assert text[slice(*offsets(text, one))] == "a"
+    assert text[slice(*offsets(text, many))] == "main = a\n  → b"

@@ -61,14 +61,18 @@ def _tolerance(atom: ast.Controller) -> float | None:
     return float(kw.value.value) if kw is not None else None
 
 
-def hold_projector(env: BindEnv):
-    """The goal manifold ``hold=`` keeps the hand on: that of a dominant arm H's target."""
+def _dominant_arm_targets(env: BindEnv):
+    """The world targets of the arm H controllers this atom is subject to, nearest first."""
     for dom in env.dominants:
         if dom.type.text != "H" or not dom.args:
             continue
-        if env.robot.resource(dom.resources[0].text).kind != "arm":
-            continue
-        target = env.world.target(dom.args[0].text)
+        if env.robot.resource(dom.resources[0].text).kind == "arm":
+            yield env.world.target(dom.args[0].text)
+
+
+def hold_projector(env: BindEnv):
+    """The goal manifold ``hold=`` keeps the hand on: that of a dominant arm H's target."""
+    for target in _dominant_arm_targets(env):
         if isinstance(target, LineTarget):
             return line_projector(target)
         if isinstance(target, PointTarget):
@@ -78,12 +82,7 @@ def hold_projector(env: BindEnv):
 
 def _held_posture(env: BindEnv) -> np.ndarray | None:
     """The arm posture [rad] a dominant ``H^<Manip>φ(posture)`` holds while this base moves."""
-    for dom in env.dominants:
-        if dom.type.text != "H" or not dom.args:
-            continue
-        if env.robot.resource(dom.resources[0].text).kind != "arm":
-            continue
-        target = env.world.target(dom.args[0].text)
+    for target in _dominant_arm_targets(env):
         if isinstance(target, PostureTarget):
             return np.asarray(target.joints(env.robot.name), dtype=float)
     return None

@@ -160,10 +160,9 @@ def perturbations(args: argparse.Namespace):
 
 def replace_statement(text: str, statement, new: str) -> str:
     """``text`` with the source of one parsed ``statement`` replaced by ``new``."""
-    lines = text.splitlines(keepends=True)
-    span = statement.span
-    start = sum(len(line) for line in lines[: span.line - 1]) + span.column - 1
-    end = sum(len(line) for line in lines[: span.end_line - 1]) + span.end_column - 1
+    from cbdsl.source import offsets
+
+    start, end = offsets(text, statement.span)
     return f"{text[:start]}{new}{text[end:]}"
 
 

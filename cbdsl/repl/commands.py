@@ -219,6 +219,7 @@ def _ascii(session: ReplSession, args: list[str]) -> Reply:
 
 
 def _load(session: ReplSession, args: list[str]) -> Reply:
+    from cbdsl.source import offsets
     from cbdsl.syntax import parse_policy
 
     if len(args) != 1:
@@ -229,23 +230,14 @@ def _load(session: ReplSession, args: list[str]) -> Reply:
     except OSError as exc:
         raise CbdslIOError(f"cannot read {path}: {exc.strerror or exc}") from None
     policy = parse_policy(text, file=str(path))
-    lines = text.splitlines()
     buffer = Buffer()
     for stmt in policy.statements:
-        source = _span_text(lines, stmt.span)
+        start, end = offsets(text, stmt.span)
+        source = text[start:end]
         buffer = buffer.with_entry(Entry(statement_key(source) or "main", source))
     session.commit(buffer)
     found = session.problems()
     return Reply("\n".join(t for t in (f"loaded {path}", found) if t))
-
-
-def _span_text(lines: list[str], s) -> str:
-    """The text a span covers, from a file's lines."""
-    if s.line == s.end_line:
-        return lines[s.line - 1][s.column - 1 : s.end_column - 1]
-    chunk = lines[s.line - 1 : s.end_line]
-    chunk[0], chunk[-1] = chunk[0][s.column - 1 :], chunk[-1][: s.end_column - 1]
-    return "\n".join(chunk)
 
 
 def _save(session: ReplSession, args: list[str]) -> Reply:
