@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -249,49 +250,61 @@ def test_random_expressions_only_raise_cbdsl_errors(text: str) -> None:
     assert same_shape(parse_expression(format_expression(expr)), expr)
 
 
-# ---- the lean driver and lark's own parser agree ------------------------------------------
+# ---- the recursive-descent parser and lark's own parser agree ------------------------------
 
 
 def _both_ways(text: str, start: str) -> tuple[object, object]:
-    """The result of the lean driver and of lark's parser (or the error each raised)."""
+    """The result of the fast path and of lark's parser alone (or the error each raised)."""
     from cbdsl.syntax.parser import _run
 
     out = []
-    for lean in (True, False):
+    for fast in (True, False):
         try:
-            out.append(_run(text, "x.cb", start, lean=lean))
+            out.append(_run(text, "x.cb", start, fast=fast))
         except CbdslError as err:
             out.append(("error", [d.render(text) for d in err.diagnostics]))
     return out[0], out[1]
 
 
+def _descended(text: str, start: str) -> object:
+    """What recursive descent alone builds; it must not fall back on clean text."""
+    from cbdsl.syntax.descent import descend
+    from cbdsl.syntax.lexer import scan
+    from cbdsl.syntax.parser import _scanner
+
+    return descend(scan(text, _scanner()), "x.cb", start)
+
+
 @given(policies, st.booleans())
-def test_lean_driver_builds_the_tree_lark_builds(policy: Policy, ascii: bool) -> None:
-    lean, lark = _both_ways(format_policy(policy, ascii=ascii), "policy")
-    assert lean == lark  # spans included: the very same tree, and the same comments
+def test_descent_builds_the_tree_lark_builds(policy: Policy, ascii: bool) -> None:
+    text = format_policy(policy, ascii=ascii)
+    fast, lark = _both_ways(text, "policy")
+    assert fast == lark  # spans included: the very same tree, and the same comments
+    assert _descended(text, "policy") == lark[0]  # by descent itself, not a fallback
 
 
 @given(expressions, st.booleans())
-def test_lean_driver_agrees_with_lark_on_expressions(expr, ascii: bool) -> None:
-    lean, lark = _both_ways(format_expression(expr, ascii=ascii), "expression")
-    assert lean == lark
+def test_descent_agrees_with_lark_on_expressions(expr, ascii: bool) -> None:
+    text = format_expression(expr, ascii=ascii)
+    fast, lark = _both_ways(text, "expression")
+    assert fast == lark
+    assert _descended(text, "expression") == lark[0]
 
 
 @settings(max_examples=300)
 @given(mutated_policies())
-def test_lean_driver_agrees_with_lark_on_mutated_policies(text: str) -> None:
-    lean, lark = _both_ways(text, "policy")
-    assert lean == lark  # the same tree, or the same messages
+def test_descent_agrees_with_lark_on_mutated_policies(text: str) -> None:
+    from cbdsl.syntax.descent import Fallback
+
+    fast, lark = _both_ways(text, "policy")
+    assert fast == lark  # the same tree, or the same messages
+    if isinstance(lark, tuple) and lark[0] == "error":
+        with pytest.raises(Fallback):  # descent never builds a tree for text lark refuses
+            _descended(text, "policy")
 
 
-def test_lean_driver_runs_the_table_lark_generated() -> None:
-    from cbdsl.syntax.parser import _lark, _table
-
-    lark_table = _lark().parser.parser.parser.parse_table
-    table = _table()
-    assert table.start_states == dict(lark_table.start_states)
-    assert len(table.rules) == len(_lark().rules)
-    for state, row in lark_table.states.items():
-        assert set(table.actions[state]) == set(row)
+def test_descent_parses_every_shipped_policy_without_falling_back() -> None:
     for text in POLICY_TEXTS:
-        assert _both_ways(text, "policy")[0] == _both_ways(text, "policy")[1]
+        fast, lark = _both_ways(text, "policy")
+        assert fast == lark
+        assert _descended(text, "policy") == lark[0]

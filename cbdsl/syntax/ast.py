@@ -374,18 +374,25 @@ for _model in (SubjectTo, Concurrent, Sequence, AnnotatedStep, Definition, MainD
 
 def iter_expressions(expr: Expr) -> Iterator[Expr]:
     """``expr`` and every expression inside it, parents before children, left to right."""
+    # exact type tests: the node classes are final, and the checker walks every tree
+    # several times
     stack: list[Expr] = [expr]
+    pop, push, extend = stack.pop, stack.append, stack.extend
     while stack:
-        node = stack.pop()
+        node = pop()
         yield node
-        if isinstance(node, SubjectTo):
-            stack.extend((node.dominant, node.subordinate))
-        elif isinstance(node, Concurrent):
-            stack.extend(reversed(node.members))
-        elif isinstance(node, Sequence):
-            stack.extend(reversed(node.steps))
-        elif isinstance(node, AnnotatedStep):
-            stack.append(node.step)
+        kind = type(node)
+        if kind is Controller or kind is Call:
+            continue
+        if kind is SubjectTo:
+            push(node.dominant)  # type: ignore[union-attr]
+            push(node.subordinate)  # type: ignore[union-attr]
+        elif kind is Sequence:
+            extend(reversed(node.steps))  # type: ignore[union-attr]
+        elif kind is Concurrent:
+            extend(reversed(node.members))  # type: ignore[union-attr]
+        elif kind is AnnotatedStep:
+            push(node.step)  # type: ignore[union-attr]
 
 
 #: Fields that say where, not what.

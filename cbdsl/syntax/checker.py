@@ -410,6 +410,7 @@ def _controller_diagnostics(exprs: Iterable[Expr], file: str | None) -> Iterator
             if not isinstance(node, Controller):
                 continue
             kind = controller_type(node.type.text)
+            n = len(node.resources)
             if kind is None:
                 yield _error(
                     f"unknown controller type {node.type.text!r}",
@@ -419,7 +420,6 @@ def _controller_diagnostics(exprs: Iterable[Expr], file: str | None) -> Iterator
                     hint=_did_you_mean(node.type.text, controller_type_names()),
                 )
             else:
-                n = len(node.resources)
                 too_many = kind.max_resources is not None and n > kind.max_resources
                 if n < kind.min_resources or too_many:
                     yield _error(
@@ -427,7 +427,7 @@ def _controller_diagnostics(exprs: Iterable[Expr], file: str | None) -> Iterator
                         node.resources[0].span.cover(node.resources[-1].span),
                         file,
                     )
-            if len(node.resources) > 1:
+            if n > 1 and len({r.text for r in node.resources}) < n:
                 for text, span in _duplicates((r.text, r.span) for r in node.resources):
                     yield _error(f"resource {text!r} is listed twice", span, file)
             if len(node.kwargs) > 1:

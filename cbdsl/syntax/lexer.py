@@ -31,10 +31,25 @@ import re
 from collections.abc import Iterable
 from typing import Any, NamedTuple
 
-__all__ = ["ERROR", "Lexeme", "OPERATORS", "RawComment", "Scan", "Scanner", "scan"]
+__all__ = [
+    "ERROR",
+    "HEAD",
+    "Lexeme",
+    "OPERATORS",
+    "RawComment",
+    "Scan",
+    "Scanner",
+    "scan",
+    "split_head",
+]
 
 #: The type of a lexeme made of a character no token matches.
 ERROR = "$ERROR"
+#: The type of a controller's head written without spaces, ``M^<Base,Manip>φ``, scanned
+#: as one token (7 grammar tokens in this case): the form ``cbdsl fmt`` writes, and so
+#: the common one. Only the recursive-descent parser reads it; :meth:`Scan.lexemes`
+#: gives lark the tokens it is made of.
+HEAD = "_HEAD"
 
 OPERATORS = frozenset({"SUBJECT_TO", "THEN", "RETRY", "_SEMICOLON"})
 #: A line that begins with one of these goes on the statement before.
@@ -88,10 +103,64 @@ class RawComment(NamedTuple):
 
 
 class Scan(NamedTuple):
-    """The tokens the parser reads (ending with a line end, unless empty) and the comments."""
+    """The tokens the parser reads (ending with a line end, unless empty) and the comments.
 
-    tokens: list[Lexeme]
+    Token ``i`` is ``kinds[i]`` (its grammar terminal name), ``values[i]`` (its
+    text), at 1-based ``lines[i]``:``columns[i]`` and character offset
+    ``starts[i]``; tokens never span lines, so it ends at ``columns[i] +
+    len(values[i])``. Parallel lists rather than one object per token: the
+    recursive-descent parser reads them by index, and only the error path
+    (lark's parser) needs :class:`Lexeme`\\ s (:meth:`lexemes`).
+    """
+
+    kinds: list[str]
+    values: list[str]
+    lines: list[int]
+    columns: list[int]
+    starts: list[int]
     comments: list[RawComment]
+
+    def lexemes(self) -> list[Lexeme]:
+        """The tokens as lark reads them (a :data:`HEAD` becomes the tokens it is made of)."""
+        out = []
+        for k, v, line, col, start in zip(
+            self.kinds, self.values, self.lines, self.columns, self.starts, strict=True
+        ):
+            if k == HEAD:
+                out.extend(_head_lexemes(v, line, col, start))
+            else:
+                out.append(Lexeme(k, v, line, col, start, start + len(v)))
+        return out
+
+
+def split_head(value: str) -> tuple[list[tuple[str, int]], int]:
+    """A :data:`HEAD`'s names with their offsets in it (type first, then the resources),
+    and the offset of its ``φ``/``phi``."""
+    names = []
+    at = value.index("^")
+    names.append((value[:at], 0))
+    close = value.index(">", at)
+    offset = at + 2
+    for resource in value[offset:close].split(","):
+        names.append((resource, offset))
+        offset += len(resource) + 1
+    return names, close + 1
+
+
+def _head_lexemes(value: str, line: int, column: int, start: int) -> list[Lexeme]:
+    names, phi = split_head(value)
+    (type_, _), resources = names[0], names[1:]
+    out = [Lexeme("NAME", type_, line, column, start, start + len(type_))]
+    for kind, text, at in (("_CARET", "^", len(type_)), ("_LANGLE", "<", len(type_) + 1)):
+        out.append(Lexeme(kind, text, line, column + at, start + at, start + at + 1))
+    for n, (text, at) in enumerate(resources):
+        if n:
+            out.append(Lexeme("_COMMA", ",", line, column + at - 1, start + at - 1, start + at))
+        out.append(Lexeme("NAME", text, line, column + at, start + at, start + at + len(text)))
+    out.append(Lexeme("_RANGLE", ">", line, column + phi - 1, start + phi - 1, start + phi))
+    kind = "PHI" if value[phi:] == "φ" else "PHI_ASCII"
+    out.append(Lexeme(kind, value[phi:], line, column + phi, start + phi, start + len(value)))
+    return out
 
 
 class Scanner(NamedTuple):
@@ -99,8 +168,6 @@ class Scanner(NamedTuple):
 
     pattern: re.Pattern[str]
     keywords: dict[str, dict[str, str]]
-    dropped: frozenset[str]
-    """The terminals lark leaves out of the tree: those whose names start with ``_``."""
 
     @classmethod
     def build(cls, terminals: Iterable[Any], ignore: Iterable[str]) -> Scanner:
@@ -129,34 +196,51 @@ class Scanner(NamedTuple):
         kept.sort(key=lambda t: (-t.priority, -t.pattern.max_width, -len(t.pattern.value), t.name))
         skip = "|".join(t.pattern.to_regexp() for t in terminals if t.name in ignore)
         groups = "|".join(f"(?P<{t.name}>{t.pattern.to_regexp()})" for t in kept)
+        head = _head_pattern({t.name: t for t in terminals}, keywords.get("NAME", {}))
+        if head is not None:
+            groups = f"(?P<{HEAD}>{head})|{groups}"
         # A character no terminal matches is caught by the last group, so that
         # finditer never skips input silently.
         pattern = re.compile(f"(?:{skip})?(?:{groups}|(?P<_BAD>[\\s\\S]))")
-        dropped = frozenset(t.name for t in terminals if t.name.startswith("_"))
-        return cls(pattern, keywords, dropped)
+        return cls(pattern, keywords)
 
 
-def _shared(kind: str) -> Lexeme:
-    return Lexeme(kind, "", 1, 1, 0, 0)
+def _head_pattern(terminals: dict[str, Any], keywords: dict[str, str]) -> str | None:
+    """The regex of a :data:`HEAD`, from the grammar's own terminals (``None`` if one is gone).
 
-
-def scan(text: str, scanner: Scanner, *, places: bool = True) -> Scan:
-    """Tokens and comments of ``text``; see the module docstring for the line-end rules.
-
-    With ``places=False`` the tokens whose names start with ``_`` (which the
-    grammar drops from the tree: ``^``, ``<``, ``,``, line ends …) are one shared
-    lexeme per type, without their place; the lean parse reads only their type.
+    Each name is a ``NAME`` that is not a keyword, and the ``φ`` or ``phi`` must
+    not run on into a longer name (``φx`` is a ``NAME``), so that a ``HEAD`` is
+    exactly the tokens the general scan would give.
     """
-    pattern, keywords, dropped = scanner
-    shared = {} if places else {kind: _shared(kind) for kind in dropped}
+    parts = ("NAME", "_CARET", "_LANGLE", "_COMMA", "_RANGLE", "PHI", "PHI_ASCII")
+    if not all(p in terminals for p in parts):
+        return None
+    name_re = terminals["NAME"].pattern.to_regexp()
+    caret, langle, comma, rangle, phi, phi_ascii = (
+        terminals[p].pattern.to_regexp() for p in parts[1:]
+    )
+    reserved = "|".join(re.escape(k) for k in sorted(keywords, key=len, reverse=True))
+    name = f"(?!(?:{reserved})(?!\\w)){name_re}" if reserved else name_re
+    return f"{name}{caret}{langle}{name}(?:{comma}{name})*{rangle}(?:{phi}|{phi_ascii})(?!\\w)"
+
+
+def scan(text: str, scanner: Scanner) -> Scan:
+    """Tokens and comments of ``text``; see the module docstring for the line-end rules."""
+    pattern, keywords = scanner
     if not text.endswith("\n"):
         text += "\n"
-    tokens: list[Lexeme] = []
+    kinds: list[str] = []
+    values: list[str] = []
+    lines: list[int] = []
+    columns: list[int] = []
+    starts: list[int] = []
     comments: list[RawComment] = []
-    emit = tokens.append
+    add_kind, add_value, add_line = kinds.append, values.append, lines.append
+    add_column, add_start = columns.append, starts.append
     line, line_start, depth = 1, 0, 0
     line_has_token = False
-    pending: Lexeme | None = None  # a line end waiting to see whether an operator follows
+    # a line end waiting to see whether an operator follows: (text, line, column, offset)
+    pending: tuple[str, int, int, int] | None = None
     last_type: str | None = None  # no token yet: line ends before the first are dropped
     name_keywords = keywords.get("NAME", {})
     other_keywords = {k: v for k, v in keywords.items() if k != "NAME"}
@@ -178,9 +262,7 @@ def scan(text: str, scanner: Scanner, *, places: bool = True) -> Scan:
             if pending is None and depth == 0 and last_type not in _CONTINUE_AFTER_OR_START:
                 # the line end sits where the line's text stops: at "\r\n" or "\n"
                 at = end - 2 if end >= 2 and text[end - 2] == "\r" else end - 1
-                pending = shared.get("_NL") or Lexeme(
-                    "_NL", "\n", line, at - line_start + 1, at, end
-                )
+                pending = (text[at:end], line, at - line_start + 1, at)
             line += 1
             line_start = end
             line_has_token = False
@@ -193,14 +275,21 @@ def scan(text: str, scanner: Scanner, *, places: bool = True) -> Scan:
                 kind = table.get(value, kind)
         if pending is not None:
             if kind not in operators:
-                emit(pending)
+                add_kind("_NL")
+                add_value(pending[0])
+                add_line(pending[1])
+                add_column(pending[2])
+                add_start(pending[3])
             pending = None
         if kind in openers:
             depth += 1
         elif depth and kind in closers:
             depth -= 1
-        lexeme = shared.get(kind)
-        emit(lexeme or Lexeme(kind, value, line, start - line_start + 1, start, end))
+        add_kind(kind)
+        add_value(value)
+        add_line(line)
+        add_column(start - line_start + 1)
+        add_start(start)
         last_type = kind
         if kind == ERROR and value in _LINE_BREAKS:
             # not a line end of the language, but splitlines() (and so every
@@ -211,8 +300,16 @@ def scan(text: str, scanner: Scanner, *, places: bool = True) -> Scan:
         else:
             line_has_token = True
     if pending is not None:
-        emit(pending)
-    elif tokens and tokens[-1].type != "_NL":
-        last = tokens[-1]
-        emit(Lexeme("_NL", "", last.line, last.end_column, last.end_pos, last.end_pos))
-    return Scan(tokens, comments)
+        add_kind("_NL")
+        add_value(pending[0])
+        add_line(pending[1])
+        add_column(pending[2])
+        add_start(pending[3])
+    elif kinds and kinds[-1] != "_NL":
+        width = len(values[-1])  # a line end of no width, where the last token ends
+        add_kind("_NL")
+        add_value("")
+        add_line(lines[-1])
+        add_column(columns[-1] + width)
+        add_start(starts[-1] + width)
+    return Scan(kinds, values, lines, columns, starts, comments)

@@ -1,10 +1,14 @@
 """Parsing policy files and bare expressions into the typed tree, with errors in words.
 
 The pipeline: :func:`cbdsl.syntax.lexer.scan` (tokens, line ends, comments) →
-lark's LALR parser (tables built once per process, cached on disk; see
-:mod:`cbdsl.syntax.grammar`) → the rule callbacks of :class:`_TreeBuilder`,
-which build the frozen :mod:`cbdsl.syntax.ast` nodes as the parser reduces,
-with no intermediate parse tree.
+the recursive-descent parser of :mod:`cbdsl.syntax.descent`, which builds the
+frozen :mod:`cbdsl.syntax.ast` nodes directly (:mod:`cbdsl.syntax.build`).
+Where that parser gives up (the text does not parse, or a construct is
+refused), lark's LALR parser for ``grammar/cbdsl.lark`` parses it again (tables
+built once per process, cached on disk; see :mod:`cbdsl.syntax.grammar`),
+calling the rule callbacks of :class:`_TreeBuilder`, which build the same nodes
+with the same functions. lark's parser is the reference; property tests check
+that both build the same tree.
 
 Errors. Lark's ``UnexpectedToken`` and unknown characters never leave this
 module: each becomes a :class:`~cbdsl.errors.Diagnostic` at the offending
@@ -26,53 +30,18 @@ from typing import Any, NamedTuple
 
 from cbdsl.errors import CbdslSyntaxError, Diagnostic, words
 from cbdsl.source import Span
-from cbdsl.syntax.ast import (
-    AnnotatedStep,
-    Call,
-    Comment,
-    Concurrent,
-    Controller,
-    Definition,
-    Expr,
-    Keyword,
-    MainDecl,
-    Name,
-    Number,
-    OptionDecl,
-    Policy,
-    RobotDecl,
-    SeqLink,
-    SeqOp,
-    Sequence,
-    Signature,
-    StepSetting,
-    String,
-    SubjectTo,
-    Symbol,
-    WorldDecl,
-)
-from cbdsl.syntax.driver import Fallback, Table, compile_table, drive
+from cbdsl.syntax import build
+from cbdsl.syntax.ast import Comment, Expr, Keyword, Name, Policy, Signature, StepSetting
+from cbdsl.syntax.build import MAX_NESTING, Nesting, Rejected, cover
+from cbdsl.syntax.descent import Fallback, descend
 from cbdsl.syntax.grammar import lark_parser
-from cbdsl.syntax.lexer import ERROR, Lexeme, Scanner, scan
+from cbdsl.syntax.lexer import ERROR, Lexeme, Scan, Scanner, scan
 from cbdsl.syntax.messages import after_text, describe_expected, name_role, statement_boundary
-from cbdsl.syntax.registry import resolve_symbol
 
 __all__ = ["MAX_NESTING", "MAX_SYNTAX_ERRORS", "lark_terminals", "parse_expression", "parse_policy"]
 
-#: The deepest expression tree accepted (operators nested inside operators).
-MAX_NESTING = 100
 #: A file with more syntax errors than this reports only the first ones.
 MAX_SYNTAX_ERRORS = 50
-
-
-class _RejectedError(Exception):
-    """A construct the grammar accepts but the language does not (raised from a callback)."""
-
-    def __init__(self, message: str, span: Span, hint: str | None = None) -> None:
-        super().__init__(message)
-        self.message = message
-        self.span = span
-        self.hint = hint
 
 
 class _SkipError(Exception):
@@ -90,160 +59,40 @@ class _Arguments(NamedTuple):
 _NO_ARGUMENTS = _Arguments((), (), None)
 
 
-def _unescape(body: str) -> str:
-    """A string literal's value: ``\\"`` and ``\\\\`` are escapes; any other backslash is kept."""
-    if "\\" not in body:
-        return body
-    out = []
-    i = 0
-    while i < len(body):
-        ch = body[i]
-        if ch == "\\" and i + 1 < len(body) and body[i + 1] in '"\\':
-            out.append(body[i + 1])
-            i += 2
-        else:
-            out.append(ch)
-            i += 1
-    return "".join(out)
-
-
-def _slot_setter(name: str) -> Any:
-    from pydantic import BaseModel
-
-    return BaseModel.__dict__[name].__set__
-
-
-_new = object.__new__
-_set_fields_set = _slot_setter("__pydantic_fields_set__")
-_set_extra = _slot_setter("__pydantic_extra__")
-_set_private = _slot_setter("__pydantic_private__")
-
-
-#: One fields-set per node class, shared by the nodes the parser builds: sets are
-#: tracked by the cyclic collector, and one per node made a third of the objects
-#: it had to scan after a parse. pydantic copies it before changing it
-#: (``model_copy(update=…)``), and frozen nodes never change it.
-_FIELDS_SET: dict[type[Any], set[str]] = {}
-
-
-def _trusted(cls: type[Any], values: dict[str, Any]) -> Any:
-    """A frozen model made from values the grammar has already validated, in field order.
-
-    What ``model_construct`` does, without its generic handling of defaults and
-    aliases (which costs more than validating), writing pydantic's four slots
-    through their descriptors: the parser builds thousands of nodes per file
-    and the values are valid by construction (a ``NAME`` token is a valid
-    :class:`Name`, spans are 1-based …). ``values`` must hold every field.
-    ``tests/test_syntax_parser.py`` checks that parsed trees equal their fully
-    validated copies.
-    """
-    node = _new(cls)
-    node.__dict__.update(values)
-    fields_set = _FIELDS_SET.get(cls)
-    if fields_set is None:
-        fields_set = _FIELDS_SET[cls] = set(values)
-    _set_fields_set(node, fields_set)
-    _set_extra(node, None)
-    _set_private(node, None)
-    return node
-
-
 class _TreeBuilder:
-    """The rule callbacks lark calls on each reduction; one method per grammar rule.
+    """The callbacks lark's parser calls on each reduction; one method per grammar rule.
 
-    Children arrive as lark passes them (filtered of ``_``-named tokens).
-    ``file`` is set for each parse (under :data:`_LOCK`); ``depth`` maps the id
-    of each composite expression built so far to its nesting depth.
+    Children arrive as lark passes them (filtered of ``_``-named tokens); the
+    nodes are made by :mod:`cbdsl.syntax.build`, as the recursive-descent
+    parser makes them. ``file`` and ``nesting`` are set for each parse (under
+    :data:`_LOCK`).
     """
 
     def __init__(self) -> None:
         self.file: str | None = None
-        self.depth: dict[int, int] = {}
+        self.nesting = Nesting()
 
     # -- spans --------------------------------------------------------------------
+    def _at(self, item: Any) -> Span:
+        if isinstance(item, Lexeme):
+            return build.span(self.file, item.line, item.column, item.line, item.end_column)
+        return item.span
+
     def _span(self, first: Any, last: Any) -> Span:
-        if isinstance(first, Lexeme):
-            line, column = first.line, first.column
-        else:
-            line, column = first.span.line, first.span.column
-        if isinstance(last, Lexeme):
-            end_line, end_column = last.line, last.end_column
-        else:
-            end_line, end_column = last.span.end_line, last.span.end_column
-        return _trusted(
-            Span,
-            {
-                "file": self.file,
-                "line": line,
-                "column": column,
-                "end_line": end_line,
-                "end_column": end_column,
-            },
-        )
-
-    def _token_span(self, t: Lexeme) -> Span:
-        return _trusted(
-            Span,
-            {
-                "file": self.file,
-                "line": t.line,
-                "column": t.column,
-                "end_line": t.line,
-                "end_column": t.end_column,
-            },
-        )
-
-    def _nest(self, node: Expr, children: Any) -> Expr:
-        depth = self.depth
-        level = 1
-        for child in children:
-            below = depth.get(id(child), 1)
-            if below >= level:
-                level = below + 1
-        if level > MAX_NESTING:
-            raise _RejectedError(
-                f"this composition nests more than {MAX_NESTING} operators deep",
-                node.span,
-                hint="split it into definitions",
-            )
-        depth[id(node)] = level
-        return node
+        return cover(self._at(first), self._at(last))
 
     # -- leaves: terminal callbacks, applied as the parser shifts each token ---------
     def NAME(self, t: Lexeme) -> Name:
-        return _trusted(Name, {"span": self._token_span(t), "kind": "name", "text": t.value})
+        return build.name(t.value, self._at(t))
 
-    def NUMBER(self, t: Lexeme) -> Number:
-        text = t.value
-        value: int | float
-        if "." in text or "e" in text or "E" in text:
-            value = float(text)
-            if value in (float("inf"), float("-inf")):
-                raise _RejectedError(f"the number {text} is too large", self._token_span(t))
-        else:
-            try:
-                value = int(text)
-            except ValueError:  # longer than Python's int-to-text limit
-                raise _RejectedError(
-                    f"the number {text[:12]}… is too long", self._token_span(t)
-                ) from None
-        return _trusted(Number, {"span": self._token_span(t), "kind": "number", "value": value})
+    def NUMBER(self, t: Lexeme) -> Any:
+        return build.number(t.value, self._at(t))
 
-    def STRING(self, t: Lexeme) -> String:
-        value = _unescape(t.value[1:-1])
-        return _trusted(String, {"span": self._token_span(t), "kind": "string", "value": value})
+    def STRING(self, t: Lexeme) -> Any:
+        return build.string(t.value, self._at(t))
 
-    def symbols(self, c: list[Name]) -> tuple[Symbol, ...]:
-        out = []
-        for name in c:
-            canonical, index = resolve_symbol(name.text)
-            out.append(
-                _trusted(
-                    Symbol,
-                    {"span": name.span, "kind": "symbol", "name": canonical, "index": index},
-                )
-            )
-        return tuple(out)
+    def symbols(self, c: list[Name]) -> tuple[Name, ...]:
+        return tuple(c)
 
     def resources(self, c: list[Any]) -> tuple[Name, ...]:
         return tuple(c)
@@ -255,35 +104,17 @@ class _TreeBuilder:
         slash = next(i for i, x in enumerate(c) if isinstance(x, Lexeme) and x.type == "SLASH")
         sigma = c[1] if slash == 2 else ()
         tau = c[slash + 1] if slash + 2 < len(c) else ()
-        return _trusted(
-            Signature,
-            {"span": self._span(c[0], c[-1]), "kind": "signature", "sigma": sigma, "tau": tau},
-        )
+        return build.signature(sigma, tau, self._span(c[0], c[-1]))
 
     def keyword(self, c: list[Any]) -> Keyword:
-        return _trusted(
-            Keyword,
-            {"span": self._span(c[0], c[1]), "kind": "keyword", "name": c[0], "value": c[1]},
-        )
+        return build.keyword(c[0], c[1])
 
     def arguments(self, c: list[Any]) -> _Arguments:
-        args: list[Any] = []
-        kwargs: list[Keyword] = []
-        for item in c[1:-1]:
-            if isinstance(item, Keyword):
-                kwargs.append(item)
-            elif kwargs:
-                raise _RejectedError(
-                    "a positional argument cannot follow a keyword argument",
-                    item.span,
-                    hint="put the positional arguments first",
-                )
-            else:
-                args.append(item)
-        return _Arguments(tuple(args), tuple(kwargs), c[-1])
+        args, kwargs = build.arguments(c[1:-1])
+        return _Arguments(args, kwargs, c[-1])
 
     # -- expressions ----------------------------------------------------------------
-    def controller(self, c: list[Any]) -> Controller:
+    def controller(self, c: list[Any]) -> Any:
         type_, resources, phi = c[0], c[1], c[2]
         signature = None
         arguments = _NO_ARGUMENTS
@@ -294,144 +125,56 @@ class _TreeBuilder:
             else:
                 arguments = item
                 last = item.end
-        return _trusted(
-            Controller,
-            {
-                "span": self._span(type_, last),
-                "kind": "controller",
-                "type": type_,
-                "resources": resources,
-                "signature": signature,
-                "args": arguments.args,
-                "kwargs": arguments.kwargs,
-            },
-        )
+        at = self._span(type_, last)
+        return build.controller(type_, resources, signature, arguments.args, arguments.kwargs, at)
 
-    def call(self, c: list[Any]) -> Call:
+    def call(self, c: list[Any]) -> Any:
         name = c[0]
-        arguments = c[1] if len(c) == 2 else _NO_ARGUMENTS
-        span = name.span if len(c) == 1 else self._span(name, arguments.end)
-        return _trusted(
-            Call,
-            {
-                "span": span,
-                "kind": "call",
-                "name": name,
-                "args": arguments.args,
-                "kwargs": arguments.kwargs,
-            },
-        )
+        if len(c) == 1:
+            return build.call(name, (), (), name.span)
+        arguments = c[1]
+        at = self._span(name, arguments.end)
+        return build.call(name, arguments.args, arguments.kwargs, at)
 
     def group(self, c: list[Any]) -> Expr:
-        inner = c[1]
-        wider = inner.model_copy(update={"span": self._span(c[0], c[2])})
-        level = self.depth.pop(id(inner), None)
-        if level is not None:
-            self.depth[id(wider)] = level
-        return wider
+        return self.nesting.regroup(c[1], self._span(c[0], c[2]))
 
-    def subject_to(self, c: list[Any]) -> SubjectTo:
+    def subject_to(self, c: list[Any]) -> Any:
         sub, op, dom = c
-        node = _trusted(
-            SubjectTo,
-            {
-                "span": self._span(sub, dom),
-                "kind": "subject_to",
-                "subordinate": sub,
-                "dominant": dom,
-                "op_span": self._token_span(op),
-            },
-        )
-        return self._nest(node, (sub, dom))  # type: ignore[return-value]
+        return build.subject_to(self.nesting, sub, dom, self._at(op))
 
-    def concurrent(self, c: list[Any]) -> Concurrent:
-        node = _trusted(
-            Concurrent,
-            {"span": self._span(c[0], c[-1]), "kind": "concurrent", "members": tuple(c)},
-        )
-        return self._nest(node, c)  # type: ignore[return-value]
+    def concurrent(self, c: list[Any]) -> Any:
+        return build.concurrent(self.nesting, tuple(c))
 
     def setting(self, c: list[Any]) -> StepSetting:
-        unit = c[2] if len(c) == 3 else None
-        return _trusted(
-            StepSetting,
-            {
-                "span": self._span(c[0], c[-1]),
-                "kind": "setting",
-                "key": c[0],
-                "value": c[1],
-                "unit": unit,
-            },
-        )
+        return build.setting(c[0], c[1], c[2] if len(c) == 3 else None)
 
     def settings(self, c: list[Any]) -> tuple[tuple[StepSetting, ...], Lexeme]:
         return tuple(c[1:-1]), c[-1]
 
-    def step(self, c: list[Any]) -> AnnotatedStep:
+    def step(self, c: list[Any]) -> Any:
         inner, at, (settings, end) = c
-        node = _trusted(
-            AnnotatedStep,
-            {
-                "span": self._span(inner, end),
-                "kind": "annotated",
-                "step": inner,
-                "settings": settings,
-                "op_span": self._token_span(at),
-            },
-        )
-        return self._nest(node, (inner,))  # type: ignore[return-value]
+        return build.annotated(self.nesting, inner, settings, self._at(at), self._at(end))
 
-    def sequence(self, c: list[Any]) -> Sequence:
-        steps = tuple(c[0::2])
-        links = tuple(
-            _trusted(
-                SeqLink,
-                {
-                    "span": self._token_span(t),
-                    "kind": "link",
-                    "op": SeqOp.THEN if t.type == "THEN" else SeqOp.RETRY,
-                },
-            )
-            for t in c[1::2]
-        )
-        node = _trusted(
-            Sequence,
-            {"span": self._span(c[0], c[-1]), "kind": "sequence", "steps": steps, "links": links},
-        )
-        return self._nest(node, steps)  # type: ignore[return-value]
+    def sequence(self, c: list[Any]) -> Any:
+        links = [(t.type == "RETRY", self._at(t)) for t in c[1::2]]
+        return build.sequence(self.nesting, tuple(c[0::2]), links)
 
     # -- statements -------------------------------------------------------------------
-    def robot_decl(self, c: list[Any]) -> RobotDecl:
-        return _trusted(
-            RobotDecl, {"span": self._span(c[0], c[1]), "kind": "robot", "target": c[1]}
-        )
+    def robot_decl(self, c: list[Any]) -> Any:
+        return build.robot_or_world(True, c[1], self._at(c[0]))
 
-    def world_decl(self, c: list[Any]) -> WorldDecl:
-        return _trusted(
-            WorldDecl, {"span": self._span(c[0], c[1]), "kind": "world", "target": c[1]}
-        )
+    def world_decl(self, c: list[Any]) -> Any:
+        return build.robot_or_world(False, c[1], self._at(c[0]))
 
-    def option_decl(self, c: list[Any]) -> OptionDecl:
-        return _trusted(
-            OptionDecl,
-            {"span": self._span(c[0], c[2]), "kind": "option", "key": c[1], "value": c[2]},
-        )
+    def option_decl(self, c: list[Any]) -> Any:
+        return build.option(c[1], c[2], self._at(c[0]))
 
-    def definition(self, c: list[Any]) -> Definition:
-        params = c[1] if len(c) == 3 else ()
-        return _trusted(
-            Definition,
-            {
-                "span": self._span(c[0], c[-1]),
-                "kind": "definition",
-                "name": c[0],
-                "params": params,
-                "body": c[-1],
-            },
-        )
+    def definition(self, c: list[Any]) -> Any:
+        return build.definition(c[0], c[1] if len(c) == 3 else (), c[-1])
 
-    def main_decl(self, c: list[Any]) -> MainDecl:
-        return _trusted(MainDecl, {"span": self._span(c[0], c[1]), "kind": "main", "body": c[1]})
+    def main_decl(self, c: list[Any]) -> Any:
+        return build.main(c[1], self._at(c[0]))
 
     def policy(self, c: list[Any]) -> list[Any]:
         return c
@@ -441,9 +184,7 @@ class _TreeBuilder:
 
 
 _BUILDER = _TreeBuilder()
-#: The end of the input, for the lean driver (which reads only its type).
-_END = Lexeme("$END", "", 1, 1, 0, 0)
-#: Parses share the builder (its file name and depth table); one at a time.
+#: Parses share the builder (its file name and nesting table); one at a time.
 _LOCK = threading.Lock()
 
 
@@ -460,11 +201,6 @@ def lark_terminals() -> tuple[list[Any], list[str]]:
 @functools.cache
 def _scanner() -> Scanner:
     return Scanner.build(*lark_terminals())
-
-
-@functools.cache
-def _table() -> Table:
-    return compile_table(_lark(), _BUILDER)
 
 
 def _end_span(text: str, file: str | None) -> Span:
@@ -549,25 +285,27 @@ class _Parse:
                 )
         return Diagnostic(message=message, span=span, file=self.file, expected=items, hint=hint)
 
-    def run(self, lean: bool = True) -> tuple[Any, list[Any]]:
-        """The tree and comments, by the lean driver; lark's parser where that gives up.
+    def run(self, fast: bool = True) -> tuple[Any, list[Any]]:
+        """The tree and comments, by recursive descent; by lark's parser where that gives up.
 
-        ``lean=False`` goes straight to lark's parser (tests compare the two).
+        ``fast=False`` goes straight to lark's parser (tests compare the two).
         """
-        if lean:
-            tokens, comments = scan(self.text, _scanner(), places=False)
+        tokens = scan(self.text, _scanner())
+        if fast:
             try:
-                return drive(_table(), tokens, self.start, _END), comments
-            except (Fallback, _RejectedError):
-                _BUILDER.depth.clear()
-        tokens, comments = scan(self.text, _scanner())
-        last = tokens[-1] if tokens else Lexeme("$END", "", 1, 1, 0, 0)
-        end = Lexeme("$END", "", last.line, last.end_column, last.end_pos, last.end_pos)
-        return self.run_lark(tokens, end), comments
+                return descend(tokens, self.file, self.start), tokens.comments
+            except Fallback:
+                pass
+        return self.run_lark(tokens), tokens.comments
 
-    def run_lark(self, tokens: list[Lexeme], end: Lexeme) -> Any:
+    def run_lark(self, scanned: Scan) -> Any:
         """The tree by lark's own parser, recovering at statement ends; raises the errors."""
         from lark.exceptions import UnexpectedToken
+
+        tokens = scanned.lexemes()
+        last = tokens[-1] if tokens else Lexeme("$END", "", 1, 1, 0, 0)
+        end = Lexeme("$END", "", last.line, last.end_column, last.end_pos, last.end_pos)
+        _BUILDER.nesting = Nesting()
 
         interactive = _lark().parse_interactive(None, self.start)
         state = interactive.parser_state
@@ -584,7 +322,7 @@ class _Parse:
                 state.feed_token(tok)
             except UnexpectedToken:
                 self.diagnostics.append(self._diagnose(tok, interactive))
-            except _RejectedError as exc:
+            except Rejected as exc:
                 self.diagnostics.append(
                     Diagnostic(message=exc.message, span=exc.span, file=self.file, hint=exc.hint)
                 )
@@ -599,7 +337,7 @@ class _Parse:
                 break
             state.state_stack[:] = checkpoint[0]
             state.value_stack[:] = checkpoint[1]
-            _BUILDER.depth.clear()
+            _BUILDER.nesting = Nesting()
             while i < n and tokens[i].type != "_NL":
                 i += 1
             i += 1
@@ -612,21 +350,20 @@ class _Parse:
             raise CbdslSyntaxError.from_diagnostics([diagnostic]) from None
 
 
-def _run(text: str, file: str | None, start: str, lean: bool = True) -> tuple[Any, list[Any]]:
+def _run(text: str, file: str | None, start: str, fast: bool = True) -> tuple[Any, list[Any]]:
     # A parse allocates tens of thousands of small objects and no reference
     # cycles; pausing the cyclic collector meanwhile saves it from scanning them
     # over and over (a tenth to a fifth of the parse time).
     collecting = gc.isenabled()
     with _LOCK:
         _BUILDER.file = file
-        _BUILDER.depth = {}
         gc.disable()
         try:
-            return _Parse(text, file, start).run(lean)
+            return _Parse(text, file, start).run(fast)
         finally:
             if collecting:
                 gc.enable()
-            _BUILDER.depth = {}
+            _BUILDER.nesting = Nesting()
 
 
 def parse_policy(text: str, file: str | None = None) -> Policy:
