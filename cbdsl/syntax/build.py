@@ -269,7 +269,7 @@ class Nesting:
 
     def regroup(self, inner: Expr, at: Span) -> Expr:
         """``( inner )``: the same node, its span widened to the parentheses."""
-        wider = inner.model_copy(update={"span": at})
+        wider = trusted(type(inner), {**inner.__dict__, "span": at})
         level = self.levels.pop(id(inner), None)
         if level is not None:
             self.levels[id(wider)] = level

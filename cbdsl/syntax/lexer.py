@@ -247,8 +247,7 @@ def scan(text: str, scanner: Scanner) -> Scan:
     openers, closers, operators = _OPENERS, _CLOSERS, _LEADING
     for m in pattern.finditer(text):
         kind: Any = m.lastgroup
-        start = m.start(kind)
-        end = m.end()
+        start, end = m.span(kind)  # the group ends the match
         value = text[start:end]
         if kind == "NAME":
             kind = name_keywords.get(value, "NAME")
