@@ -40,12 +40,16 @@ from typing import Any
 from cbdsl.source import Span
 from cbdsl.syntax import build
 from cbdsl.syntax.ast import Expr, Name
-from cbdsl.syntax.build import MAX_NESTING, Nesting, Rejected, cover
+from cbdsl.syntax.build import MAX_NESTING, Nesting, Rejected, cover, trusted
 from cbdsl.syntax.lexer import HEAD, Scan, split_head
 
 __all__ = ["Fallback", "descend"]
 
 _new_tuple = tuple.__new__
+#: :func:`~cbdsl.syntax.lexer.split_head` of each head text met so far (a policy names
+#: few distinct controllers, many times).
+_HEADS: dict[str, tuple[list[tuple[str, int]], int]] = {}
+_MAX_HEADS = 4096
 _VALUES = frozenset({"NAME", "NUMBER", "STRING"})
 _STEP_ENDS = frozenset({"THEN", "RETRY"})
 
@@ -253,12 +257,22 @@ class _Descent:
         self.i = i + 1
         value = self.values[i]
         file, line, column = self.file, self.lines[i], self.columns[i]
-        names, phi = split_head(value)
+        layout = _HEADS.get(value)
+        if layout is None:
+            if len(_HEADS) >= _MAX_HEADS:
+                _HEADS.clear()
+            layout = _HEADS[value] = split_head(value)
+        names, phi = layout
         made = [
-            build.name(
-                text, _new_tuple(Span, (file, line, column + at, line, column + at + len(text)))
+            trusted(
+                Name,
+                {
+                    "span": _new_tuple(Span, (file, line, column + at, line, column + at + len(t))),
+                    "kind": "name",
+                    "text": t,
+                },
             )
-            for text, at in names
+            for t, at in names
         ]
         phi_at = _new_tuple(Span, (file, line, column + phi, line, column + len(value)))
         return made[0], tuple(made[1:]), phi_at
