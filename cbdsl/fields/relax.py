@@ -48,6 +48,7 @@ __all__ = [
     "LEVELS_OMEGA",
     "OMEGA_SCALE",
     "PROBE_EVERY",
+    "Relaxation",
     "Solution",
     "WIDE_RANGE_BITS",
     "corridor_decay",
@@ -301,42 +302,6 @@ def _rb_budget(grid: GridSpec, dmax: int, max_sweeps: int) -> int:
     return min(max_sweeps, 200 + 20 * max(*grid.cells, dmax))
 
 
-def _solve_redblack(
-    geom: Geometry,
-    m: np.ndarray,
-    cnt: np.ndarray,
-    omega: float,
-    tol: float,
-    neumann: bool,
-    limit: bool,
-    budget: int,
-) -> tuple[int, bool, float | None]:
-    """``(sweeps, settled, residual)``; ``m`` gets the relaxed values.
-
-    The residual is measured on the packed arrays where the layout can (padded);
-    ``None`` leaves it to :func:`max_relative_residual`.
-    """
-    layout = geom.layout
-    rb = geom.kernels
-    vals, counts = rb.pack(layout, m, cnt)
-    inv = 1.0 / (2 * geom.ndim)
-    if geom.parallel:
-
-        def sweep(chunks: int) -> int:
-            return rb.sweep(layout, vals, counts, omega, tol, inv, neumann, limit, chunks)
-
-        sweeps, settled = sweep_adaptively(sweep, _chunks(), budget)
-    else:
-        sweeps, settled = rb.sweep_loop(
-            layout, vals, counts, omega, tol, inv, neumann, limit, budget
-        )
-    residual = None
-    if rb is padded:
-        residual = padded.max_relative_residual(layout, vals, counts, inv, neumann)
-    rb.unpack(layout, vals, m)
-    return sweeps, settled, residual
-
-
 def sweep_adaptively(
     sweep: Callable[[int], int],
     chunks: int,
@@ -381,6 +346,172 @@ def _fast_attempts(neumann: bool) -> tuple[bool, ...]:
     return (False, True) if neumann else (True,)
 
 
+class Relaxation:
+    """One boundary problem relaxed in bounded chunks: :func:`solve`, resumable.
+
+    :meth:`advance` sweeps at most a given number of times more and can be called
+    again: the chunks together take exactly the sweeps one call with the whole
+    budget takes (the same attempts, fallbacks and stopping sweep, bit for bit),
+    so a caller may look at the field between chunks — to stop once it is
+    complete — without changing where the relaxation ends. On the fast path the
+    packed red-black arrays are kept between chunks (no re-packing);
+    :meth:`solution` writes them back to natural order when asked.
+    """
+
+    def __init__(
+        self,
+        geom: Geometry,
+        cls: Classification,
+        *,
+        neumann: bool,
+        omega: float | None,
+        tol: float,
+        max_sweeps: int,
+        warm: Solution | None = None,
+    ) -> None:
+        self.geom = geom
+        self.cls = cls
+        self.neumann = neumann
+        self.tol = tol
+        self.max_sweeps = max_sweeps
+        self.sweeps = 0
+        #: the relative residual reached ``tol`` (and the values are in range)
+        self.settled = False
+        #: nothing more to do: settled, or out of sweeps
+        self.finished = False
+        self._omega = omega
+        self._inv = 1.0 / (2 * geom.ndim)
+        guess_bits = cls.dmax * -math.log2(corridor_decay(geom.ndim))
+        wide = (not neumann and guess_bits > WIDE_RANGE_BITS) or (
+            warm is not None and warm.e is not None
+        )
+        self._warm = warm
+        self._attempts = [] if wide else list(_fast_attempts(neumann))
+        self._m = np.zeros(0)
+        self._e: np.ndarray | None = None
+        self._cnt = np.zeros(0, np.uint8)
+        # fast path: the packed arrays, the drift limiter, this attempt's budget and sweeps
+        self._packed: tuple[np.ndarray, np.ndarray] | None = None
+        self._stale = False  # the packed arrays are ahead of the natural-order values
+        self._limit = False
+        self._budget = 0
+        self._attempt_sweeps = 0
+        self._order: np.ndarray | None = None  # wide path: the distance order
+        self._next_phase()
+
+    @property
+    def method(self) -> str:
+        return "distance-order" if self._order is not None else "red-black"
+
+    def _next_phase(self) -> None:
+        """Start the next fast attempt, or else the wide-range path from the guess."""
+        geom, cls = self.geom, self.cls
+        if self._attempts:
+            self._limit = self._attempts.pop(0)
+            warm = self._warm
+            if not self._attempts:
+                self._warm = None  # no later attempt restarts from it
+            self._m, _, self._cnt = _prepare(geom, cls, self.neumann, warm, wide=False)
+            self._budget = _rb_budget(geom.grid, cls.dmax, self.max_sweeps - self.sweeps)
+            self._attempt_sweeps = 0
+            self._packed = geom.kernels.pack(geom.layout, self._m, self._cnt)
+            self._stale = False
+            return
+        # the wide-range path: from the warm values if they were wide, else from the guess
+        self._packed = None
+        warm, self._warm = self._warm, None
+        self._m, self._e, self._cnt = _prepare(geom, cls, self.neumann, warm, wide=True)
+        self._order = levels.distance_order(cls.dist, self._cnt != 0, cls.dmax)
+        self._budget = max(self.max_sweeps - self.sweeps, 1)
+        self._attempt_sweeps = 0
+
+    def advance(self, max_sweeps: int) -> int:
+        """Sweep at most ``max_sweeps`` more times (fewer once finished); the sweeps taken."""
+        done = 0
+        while not self.finished and done < max_sweeps:
+            k = min(max_sweeps - done, self._budget - self._attempt_sweeps)
+            if self._order is not None:
+                assert self._e is not None
+                k, settled = levels.sweep_loop(
+                    self._m,
+                    self._e,
+                    self.geom.bits,
+                    self.geom.strides,
+                    self._order,
+                    self._cnt,
+                    self._omega if self._omega is not None else LEVELS_OMEGA,
+                    self.tol,
+                    self._inv,
+                    self.neumann,
+                    True,
+                    k,
+                )
+                self._count(k)
+                done += k
+                if settled or self._attempt_sweeps >= self._budget:
+                    self.settled = settled
+                    self.finished = True
+                continue
+            k, settled = self._sweep_fast(k)
+            self._count(k)
+            done += k
+            if not settled and self._attempt_sweeps < self._budget:
+                continue  # the chunk ended inside the attempt
+            self._unpack()
+            in_range = _min_relaxed(self._m, self._cnt) > _FLOAT_FLOOR
+            if settled and in_range:
+                self.settled = self.finished = True
+            elif self.sweeps >= self.max_sweeps:
+                self.finished = True
+            else:
+                self._next_phase()
+        return done
+
+    def _count(self, k: int) -> None:
+        self.sweeps += k
+        self._attempt_sweeps += k
+
+    def _sweep_fast(self, budget: int) -> tuple[int, bool]:
+        geom = self.geom
+        rb = geom.kernels
+        layout = geom.layout
+        assert self._packed is not None
+        vals, counts = self._packed
+        self._stale = True
+        omega = self._omega if self._omega is not None else default_omega(geom.grid)
+        args = (omega, self.tol, self._inv, self.neumann, self._limit)
+        if geom.parallel:
+
+            def sweep(chunks: int) -> int:
+                return rb.sweep(layout, vals, counts, *args, chunks)
+
+            return sweep_adaptively(sweep, _chunks(), budget)
+        return rb.sweep_loop(layout, vals, counts, *args, budget)
+
+    def _unpack(self) -> None:
+        if self._stale and self._packed is not None:
+            self.geom.kernels.unpack(self.geom.layout, self._packed[0], self._m)
+            self._stale = False
+
+    def residual(self) -> float:
+        """``max |GS(V) − V| / GS(V)`` over the relaxed cells now (0 if none)."""
+        if self._packed is not None and self.geom.kernels is padded:
+            vals, counts = self._packed
+            return padded.max_relative_residual(
+                self.geom.layout, vals, counts, self._inv, self.neumann
+            )
+        return max_relative_residual(self.geom, self.cls, self.solution(), self.neumann)
+
+    def solution(self) -> Solution:
+        """The values now, in natural order (the relaxation may go on from them)."""
+        self._unpack()
+        if self.finished:
+            self._packed = None  # nothing more to sweep: free the packed arrays
+        return Solution(
+            self._m, self._e, self.sweeps, self.method, self.settled, self.cls.status, self._cnt
+        )
+
+
 def solve(
     geom: Geometry,
     cls: Classification,
@@ -392,42 +523,14 @@ def solve(
     warm: Solution | None = None,
 ) -> Solution:
     """Relax ``V`` for one boundary condition until settled or out of sweeps."""
-    guess_bits = cls.dmax * -math.log2(corridor_decay(geom.ndim))
-    wide = (not neumann and guess_bits > WIDE_RANGE_BITS) or (
-        warm is not None and warm.e is not None
+    run = Relaxation(
+        geom, cls, neumann=neumann, omega=omega, tol=tol, max_sweeps=max_sweeps, warm=warm
     )
-    sweeps = 0
-    if not wide:
-        rb_omega = omega if omega is not None else default_omega(geom.grid)
-        for limit in _fast_attempts(neumann):
-            m, _, cnt = _prepare(geom, cls, neumann, warm, wide=False)
-            budget = _rb_budget(geom.grid, cls.dmax, max_sweeps - sweeps)
-            k, settled, res = _solve_redblack(geom, m, cnt, rb_omega, tol, neumann, limit, budget)
-            sweeps += k
-            in_range = _min_relaxed(m, cnt) > _FLOAT_FLOOR
-            if settled and in_range:
-                return Solution(m, None, sweeps, "red-black", True, cls.status, cnt, res)
-            if sweeps >= max_sweeps:
-                return Solution(m, None, sweeps, "red-black", False, cls.status, cnt, res)
-        warm = None  # restart on the wide-range path from the guess
-    m, e, cnt = _prepare(geom, cls, neumann, warm, wide=True)
-    assert e is not None
-    order = levels.distance_order(cls.dist, cnt != 0, cls.dmax)
-    k, settled = levels.sweep_loop(
-        m,
-        e,
-        geom.bits,
-        geom.strides,
-        order,
-        cnt,
-        omega if omega is not None else LEVELS_OMEGA,
-        tol,
-        1.0 / (2 * geom.ndim),
-        neumann,
-        True,
-        max(max_sweeps - sweeps, 1),
-    )
-    return Solution(m, e, sweeps + k, "distance-order", settled, cls.status, cnt)
+    run.advance(max_sweeps)
+    residual = run.residual()
+    sol = run.solution()
+    sol.residual = residual
+    return sol
 
 
 def default_omega(grid: GridSpec) -> float:
