@@ -25,15 +25,25 @@ The boundary condition is the blend ``U = k·U_D + (1 − k)·U_N`` of thesis
 ``V``. A relaxation stops when the relative residual is below ``tol`` *and*
 the field is complete (:mod:`cbdsl.fields.completeness`); otherwise it keeps
 sweeping at a tighter tolerance, within ``max_sweeps``.
+
+After a mask change a controller need not wait for ``tol``: an *anytime*
+relaxation (``relax(warm=True, until="complete")``) stops at the first check —
+after 1, 2, 4, 8, … sweeps — that finds the field complete, and says so
+(``complete=True, converged=False``); :meth:`~HarmonicField.refine` then goes on
+towards ``tol`` in bounded chunks, along exactly the sweeps one uninterrupted
+relaxation takes, and never leaves the field incomplete. Far from the goal the
+relative residual falls slowly (``V`` is tiny there) while the order of the
+values, which is all descent needs, is right after a sweep or two.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 from cbdsl.errors import ParameterError
 from cbdsl.fields import extended
@@ -42,21 +52,33 @@ from cbdsl.fields.grid import GridSpec
 from cbdsl.fields.interpolate import node_gradient, potential_and_gradient
 from cbdsl.fields.memory import check_budget
 from cbdsl.fields.moves import CandidateMove, candidate_moves, steps
-from cbdsl.fields.relax import (
-    Classification,
-    Geometry,
-    Solution,
-    max_relative_residual,
-    solve,
-)
+from cbdsl.fields.relax import Classification, Geometry, Relaxation, Solution
 from cbdsl.fields.settings import RelaxSettings
 from cbdsl.fields.topology import CellStatus, anchored, classify
+from cbdsl.fields.validated import ValidatedModel
 
 __all__ = ["HarmonicField", "Reachability", "RelaxReport"]
 
 #: How often a relaxation that is settled but not complete tightens its tolerance.
 REFINEMENTS = 6
 _TOL_FLOOR = 1e-14
+
+#: What a relaxation sweeps until: ``tol`` and complete, or only complete (anytime).
+Until = Literal["converged", "complete"]
+
+
+class _RelaxCall(ValidatedModel):
+    """The arguments of :meth:`HarmonicField.relax`, checked."""
+
+    warm: bool
+    until: Until
+    max_sweeps: int | None = Field(ge=1)
+
+
+class _RefineCall(ValidatedModel):
+    """The arguments of :meth:`HarmonicField.refine`, checked."""
+
+    max_sweeps: int = Field(ge=1)
 
 
 class RelaxReport(BaseModel):
@@ -137,6 +159,12 @@ class HarmonicField:
         self._packed: Parts | None = None
         self._goals_blocked = 0
         self._any_goal = False
+        # the relaxation in progress: one run per boundary problem, at tolerance _tol
+        self._runs: dict[bool, Relaxation] = {}
+        self._tol = self.settings.tol
+        self._stages = 0
+        self._run_sweeps = 0
+        self._last: RelaxReport | None = None
 
     # ----------------------------------------------------------------- masks
 
@@ -158,87 +186,203 @@ class HarmonicField:
         self._e = None
         self._parts = []
         self._packed = None
+        self._runs = {}
+        self._last = None
 
     # ----------------------------------------------------------------- relax
 
-    def relax(self, warm: bool = True) -> RelaxReport:
-        """Relax until the relative residual is below ``tol`` and the field is complete."""
+    def relax(
+        self,
+        warm: bool = True,
+        until: Until = "converged",
+        max_sweeps: int | None = None,
+    ) -> RelaxReport:
+        """Relax the field from its previous values (``warm``) or from the initial guess.
+
+        ``until="converged"``: until the relative residual is below ``tol`` and the
+        field is complete (tightening the tolerance while it is settled but not
+        complete, see the module docstring). ``until="complete"`` (*anytime*): sweep
+        only until the field is complete — checked after 1, 2, 4, 8, … sweeps — and
+        report ``complete=True, converged=False`` if the residual is still above
+        ``tol`` then; :meth:`refine` goes on towards ``tol`` later, in bounded chunks,
+        along exactly the sweeps an uninterrupted relaxation would take. Settling
+        before it is complete, an anytime relaxation goes on as ``"converged"`` does.
+
+        ``max_sweeps`` bounds this call's sweeps (default and at most the settings'
+        ``max_sweeps``, which bounds a relaxation with all its refinements).
+        """
+        call = _RelaxCall(warm=warm, until=until, max_sweeps=max_sweeps)
         if self._cls is None:
             raise ParameterError("set the obstacle and goal masks before relaxing the field")
         t0 = time.perf_counter()
-        cls = self._cls
-        s = self.settings
         problems = self._problems()
-        was_warm = warm and all(p in self._solutions for p in problems)
-        if not warm:
+        was_warm = call.warm and all(p in self._solutions for p in problems)
+        if not call.warm:
             self._solutions = {}
-        goals = int(np.count_nonzero(cls.status == CellStatus.GOAL))
-        if goals == 0:
-            self._m, self._e = np.zeros(cls.status.size), None
-            self._parts = [(1.0, self._m, None)]
-            self._packed = pack_parts(self._parts)
-            reason = "the goal set is empty"
-            if self._goals_blocked:
-                reason = f"every goal cell ({self._goals_blocked}) lies inside an obstacle"
-            return RelaxReport(
-                sweeps=0,
-                residual=0.0,
-                seconds=time.perf_counter() - t0,
-                converged=True,
-                complete=False,
-                reason=reason,
-                method="none",
-                extended=False,
-                warm=was_warm,
+        self._run_sweeps = 0
+        self._stages = 0
+        self._runs = {}
+        if not self._any_goal:
+            return self._no_goal(t0, was_warm)
+        self._start_stage(self.settings.tol)
+        return self._drive(call.until, self._call_budget(call.max_sweeps), t0, was_warm)
+
+    def refine(self, max_sweeps: int) -> RelaxReport:
+        """Go on relaxing towards ``tol``: at most ``max_sweeps`` sweeps, then at least to complete.
+
+        Continues the relaxation the last :meth:`relax` left (after
+        ``until="complete"``, or a ``max_sweeps`` bound) exactly where it stopped.
+        If the field is not complete after ``max_sweeps`` sweeps it goes on until it
+        is (as ``relax(until="complete")``), so a caller always holds a complete
+        field. Nothing to do (converged, or out of the settings' sweeps): a report
+        of the field as it is, with ``sweeps=0``.
+        """
+        call = _RefineCall(max_sweeps=max_sweeps)
+        if self._last is None:
+            raise ParameterError("relax the field before refining it")
+        t0 = time.perf_counter()
+        if not self.refinable:
+            return self._last.model_copy(
+                update={"sweeps": 0, "seconds": time.perf_counter() - t0, "warm": True}
             )
-        tol = s.tol
-        sweeps = 0
+        report = self._drive("converged", self._call_budget(call.max_sweeps), t0, True)
+        if report.complete or not self.refinable:
+            return report
+        more = self._drive("complete", self._call_budget(None), t0, True)
+        return more.model_copy(update={"sweeps": report.sweeps + more.sweeps})
+
+    @property
+    def refinable(self) -> bool:
+        """Whether the last relaxation stopped short of ``tol`` with sweeps left (see refine)."""
+        if not self._runs or self._run_sweeps >= self.settings.max_sweeps:
+            return False
+        if any(not r.finished for r in self._runs.values()):
+            return True
+        settled = all(r.settled for r in self._runs.values())
+        last = self._last
+        return last is not None and last.stuck > 0 and settled and self._may_tighten()
+
+    # the relaxation's stages and chunks
+
+    def _call_budget(self, max_sweeps: int | None) -> int:
+        left = max(self.settings.max_sweeps - self._run_sweeps, 1)
+        return left if max_sweeps is None else min(max_sweeps, left)
+
+    def _start_stage(self, tol: float) -> None:
+        """New relaxations of every problem at ``tol``, from the values held now."""
+        assert self._cls is not None
+        s = self.settings
+        self._tol = tol
+        self._stages += 1
+        self._runs = {
+            p: Relaxation(
+                self._geom,
+                self._cls,
+                neumann=p,
+                omega=s.omega,
+                tol=tol,
+                max_sweeps=max(s.max_sweeps - self._run_sweeps, 1),
+                warm=self._solutions.get(p),
+            )
+            for p in self._problems()
+        }
+
+    def _may_tighten(self) -> bool:
+        return self._stages <= REFINEMENTS and self._tol > _TOL_FLOOR
+
+    def _drive(self, until: str, budget: int, t0: float, was_warm: bool) -> RelaxReport:
+        """Sweep the current stage within ``budget`` sweeps until ``until`` holds; report."""
+        done = 0
+        chunk = 1
+        checked = False  # the values have not changed since the last completeness check
         saddles = stuck = 0
-        settled = True
-        for _ in range(REFINEMENTS + 1):
-            settled = True
-            for neumann in problems:
-                sol = solve(
-                    self._geom,
-                    cls,
-                    neumann=neumann,
-                    omega=s.omega,
-                    tol=tol,
-                    max_sweeps=max(s.max_sweeps - sweeps, 1),
-                    warm=self._solutions.get(neumann),
-                )
-                self._solutions[neumann] = sol
-                sweeps += sol.sweeps
-                settled &= sol.settled
-            self._blend()
-            saddles, stuck = stuck_cells(
-                self._packed,
-                cls.status,
-                self._geom.bits,
-                self._geom.shape,
-                self._geom.strides,
-            )
-            if stuck == 0 or not settled or sweeps >= s.max_sweeps or tol <= _TOL_FLOOR:
+        while True:
+            pending = [r for r in self._runs.values() if not r.finished]
+            if pending and done < budget:
+                for p, run in self._runs.items():
+                    if run.finished or done >= budget:
+                        continue
+                    step = budget - done if until == "converged" else min(chunk, budget - done)
+                    k = run.advance(step)
+                    done += k
+                    self._run_sweeps += k
+                    if run.finished:
+                        self._solutions[p] = run.solution()  # frees its packed arrays
+                chunk *= 2
+                checked = until == "complete"
+                if checked:
+                    saddles, stuck = self._check()
+                    if stuck == 0 and not self._walled_flat():
+                        break
+                continue
+            if not checked:
+                saddles, stuck = self._check()
+            checked = False
+            if pending:  # out of this call's sweeps inside the stage
                 break
-            tol = max(tol / 100.0, _TOL_FLOOR)
-        residual = max(
-            max_relative_residual(self._geom, cls, self._solutions[p], p) for p in problems
+            settled = all(r.settled for r in self._runs.values())
+            out_of_sweeps = self._run_sweeps >= self.settings.max_sweeps
+            if stuck == 0 or not settled or out_of_sweeps or not self._may_tighten():
+                break
+            if done >= budget:
+                break  # refine() tightens on its next call
+            self._start_stage(max(self._tol / 100.0, _TOL_FLOOR))
+        return self._report(done, t0, was_warm, saddles, stuck)
+
+    def _check(self) -> tuple[int, int]:
+        """``(saddles, stuck)`` of the values held now (the parts are brought up to date)."""
+        for p, run in self._runs.items():
+            self._solutions[p] = run.solution()
+        self._blend()
+        assert self._cls is not None
+        return stuck_cells(
+            self._packed, self._cls.status, self._geom.bits, self._geom.shape, self._geom.strides
         )
-        reason = self._reason(settled, stuck, residual)
-        methods = sorted({self._solutions[p].method for p in problems})
-        return RelaxReport(
+
+    def _report(
+        self, sweeps: int, t0: float, was_warm: bool, saddles: int, stuck: int
+    ) -> RelaxReport:
+        runs = self._runs
+        settled = all(r.settled for r in runs.values())
+        residual = max(r.residual() for r in runs.values())
+        for p, run in runs.items():
+            self._solutions[p] = run.solution()  # frees a finished run's packed arrays
+        pending = any(not r.finished for r in runs.values())
+        self._last = RelaxReport(
             sweeps=sweeps,
             residual=residual,
             seconds=time.perf_counter() - t0,
             converged=settled,
             complete=stuck == 0 and not self._walled_flat(),
-            reason=reason,
-            method=" + ".join(methods),
+            reason=self._reason(settled, stuck, residual, pending),
+            method=" + ".join(sorted({r.method for r in runs.values()})),
             extended=self._e is not None,
             warm=was_warm,
             saddles=saddles,
             stuck=stuck,
         )
+        return self._last
+
+    def _no_goal(self, t0: float, was_warm: bool) -> RelaxReport:
+        assert self._cls is not None
+        self._m, self._e = np.zeros(self._cls.status.size), None
+        self._parts = [(1.0, self._m, None)]
+        self._packed = pack_parts(self._parts)
+        reason = "the goal set is empty"
+        if self._goals_blocked:
+            reason = f"every goal cell ({self._goals_blocked}) lies inside an obstacle"
+        self._last = RelaxReport(
+            sweeps=0,
+            residual=0.0,
+            seconds=time.perf_counter() - t0,
+            converged=True,
+            complete=False,
+            reason=reason,
+            method="none",
+            extended=False,
+            warm=was_warm,
+        )
+        return self._last
 
     def _problems(self) -> tuple[bool, ...]:
         """The boundary problems to solve: ``False`` Dirichlet, ``True`` Neumann."""
@@ -266,13 +410,24 @@ class HarmonicField:
             return 0
         return int(np.count_nonzero((self._cls.status == CellStatus.FREE) & ~self._cls.anchored))
 
-    def _reason(self, settled: bool, stuck: int, residual: float) -> str | None:
+    def _reason(self, settled: bool, stuck: int, residual: float, pending: bool) -> str | None:
         walled = self._walled_flat()
         if walled:
             return (
                 f"pure Neumann (boundary_k = 0): {walled} reachable cells lie in regions "
                 "walled in by obstacles (or reaching the grid's edge only through a goal), "
                 "where the Neumann potential is flat at the goal value; use boundary_k > 0"
+            )
+        if not settled and pending and not stuck:
+            return (
+                f"complete, not yet converged: relative residual {residual:.2e} > tol "
+                f"{self._tol:g}; refine() goes on towards it"
+            )
+        if not settled and pending:
+            return (
+                f"stopped after this call's sweeps (relative residual {residual:.2e} > tol "
+                f"{self._tol:g}), {stuck} reachable cells with no strictly descending "
+                "neighbour yet; refine() goes on"
             )
         if not settled:
             return (
@@ -355,6 +510,7 @@ class HarmonicField:
             if arr is not None and id(arr) not in seen:
                 seen.add(id(arr))
                 total += arr.nbytes
+        total += sum(r.nbytes for r in self._runs.values())
         return int(total)
 
     # ---------------------------------------------------------- the queries

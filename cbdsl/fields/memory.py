@@ -30,11 +30,15 @@ _COMMON = {
     "fixed values and initial guess (while relaxing)": 16,
     "relaxation counts": 2,
     "red-black layout: slot map (and masks)": 10,
-    "red-black values and counts (while relaxing, per padded slot)": _RB_SLOT,
     "completeness check (while checking)": 19,
 }
 #: Bytes per cell of one relaxed boundary problem (Dirichlet or Neumann).
-_PER_PROBLEM = {"values": 8, "exponents (wide-range fields only)": 4}
+_PER_PROBLEM = {
+    "values": 8,
+    "exponents (wide-range fields only)": 4,
+    # held until the problem is settled: an anytime relaxation keeps them between chunks
+    "red-black values and counts (while relaxing, per padded slot)": _RB_SLOT,
+}
 
 
 def per_cell_bytes(settings: RelaxSettings) -> dict[str, int]:
@@ -52,10 +56,11 @@ def estimate_bytes(grid: GridSpec, settings: RelaxSettings) -> int:
     """Peak bytes of a field on ``grid`` with ``settings``.
 
     The padded red-black layout's ghost cells (:func:`~cbdsl.fields.padded.padded_shape`)
-    cost its values and counts too, where it is used.
+    cost its values and counts too, per boundary problem, where it is used.
     """
     ghosts = math.prod(padded_shape(grid.cells)) - grid.size if suits(grid.cells) else 0
-    return grid.size * sum(per_cell_bytes(settings).values()) + ghosts * _RB_SLOT
+    problems = 2 if 0.0 < settings.boundary_k < 1.0 else 1
+    return grid.size * sum(per_cell_bytes(settings).values()) + ghosts * _RB_SLOT * problems
 
 
 def check_budget(grid: GridSpec, settings: RelaxSettings) -> int:

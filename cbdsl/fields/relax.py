@@ -397,6 +397,7 @@ class Relaxation:
         self._budget = 0
         self._attempt_sweeps = 0
         self._order: np.ndarray | None = None  # wide path: the distance order
+        self._residual: float | None = None  # measured since the last sweep
         self._next_phase()
 
     @property
@@ -428,6 +429,8 @@ class Relaxation:
     def advance(self, max_sweeps: int) -> int:
         """Sweep at most ``max_sweeps`` more times (fewer once finished); the sweeps taken."""
         done = 0
+        if not self.finished and max_sweeps > 0:
+            self._residual = None
         while not self.finished and done < max_sweeps:
             k = min(max_sweeps - done, self._budget - self._attempt_sweeps)
             if self._order is not None:
@@ -493,14 +496,23 @@ class Relaxation:
             self.geom.kernels.unpack(self.geom.layout, self._packed[0], self._m)
             self._stale = False
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the packed arrays held between chunks (0 once finished or wide)."""
+        return 0 if self._packed is None else int(sum(a.nbytes for a in self._packed))
+
     def residual(self) -> float:
         """``max |GS(V) − V| / GS(V)`` over the relaxed cells now (0 if none)."""
-        if self._packed is not None and self.geom.kernels is padded:
-            vals, counts = self._packed
-            return padded.max_relative_residual(
-                self.geom.layout, vals, counts, self._inv, self.neumann
-            )
-        return max_relative_residual(self.geom, self.cls, self.solution(), self.neumann)
+        if self._residual is None:
+            if self._packed is not None and self.geom.kernels is padded:
+                vals, counts = self._packed
+                self._residual = padded.max_relative_residual(
+                    self.geom.layout, vals, counts, self._inv, self.neumann
+                )
+            else:
+                sol = self.solution()
+                self._residual = max_relative_residual(self.geom, self.cls, sol, self.neumann)
+        return self._residual
 
     def solution(self) -> Solution:
         """The values now, in natural order (the relaxation may go on from them)."""
@@ -508,7 +520,14 @@ class Relaxation:
         if self.finished:
             self._packed = None  # nothing more to sweep: free the packed arrays
         return Solution(
-            self._m, self._e, self.sweeps, self.method, self.settled, self.cls.status, self._cnt
+            self._m,
+            self._e,
+            self.sweeps,
+            self.method,
+            self.settled,
+            self.cls.status,
+            self._cnt,
+            self._residual,
         )
 
 
@@ -527,10 +546,8 @@ def solve(
         geom, cls, neumann=neumann, omega=omega, tol=tol, max_sweeps=max_sweeps, warm=warm
     )
     run.advance(max_sweeps)
-    residual = run.residual()
-    sol = run.solution()
-    sol.residual = residual
-    return sol
+    run.residual()
+    return run.solution()
 
 
 def default_omega(grid: GridSpec) -> float:
