@@ -147,3 +147,63 @@ def test_a_reversing_far_step_takes_the_best_neighbour_move(base_h) -> None:
     away = _at(robot, 5.6 + 2 * h[0], 2.0 + 2 * h[1], 0.0)
     ctrl.evaluate(Observation(q=away))
     assert ctrl._discrete_cell is None
+
+
+class _ShiftingMap:
+    """The arm scenario's masks, shifted along joint 1 by ``int(q[0])`` cells (a base move)."""
+
+    def __init__(self) -> None:
+        from cbdsl.fields.scenarios import arm_boxes
+
+        self.scenario = arm_boxes()
+        self.grid = self.scenario.grid
+        self.coords = np.arange(5)
+        self.shift: int | None = None
+
+    def masks(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        self.shift = int(q[0])
+        moved = self.scenario.shifted(axis=0, by=self.shift)
+        return moved.obstacles, moved.goals
+
+    def stale(self, q: np.ndarray) -> bool:
+        return int(q[0]) != self.shift
+
+
+def test_a_remap_relaxes_until_complete_and_later_ticks_refine_it() -> None:
+    from cbdsl.controllers.harmonic import HarmonicController
+    from cbdsl.fields import HarmonicField, check_completeness
+
+    cspace = _ShiftingMap()
+    field = HarmonicField(cspace.grid)
+    field.set_masks(cspace.scenario.obstacles, cspace.scenario.goals)
+    field.relax(warm=False)
+    ctrl = HarmonicController("H", cspace, field, np.arange(5), np.ones(5), 5)
+    q = np.zeros(5)
+    ctrl.refresh(q)  # the first map
+    ctrl.refine_sweeps = 8
+    while field.refinable:
+        ctrl.refresh(q)
+    q[0] = 1.0  # the base moved one cell
+    ctrl.refresh(q)
+    remap = ctrl.last_report
+    assert remap.complete and not remap.converged and remap.sweeps <= 2
+    ticks, sweeps = 0, remap.sweeps
+    while not ctrl.last_report.converged:
+        ctrl.refresh(q)  # a tick without a base move
+        rep = ctrl.last_report
+        assert rep.complete and 0 < rep.sweeps <= 8  # the arm field stays complete
+        assert check_completeness(field).complete
+        ticks += 1
+        sweeps += rep.sweeps
+    # the ticks together took the sweeps of one uninterrupted warm relaxation
+    assert ticks == -(-(sweeps - remap.sweeps) // 8)
+    whole = HarmonicField(cspace.grid)
+    for i in range(2):  # the cold relaxation, then the first map's, as the controller's field
+        whole.set_masks(cspace.scenario.obstacles, cspace.scenario.goals)
+        whole.relax(warm=i > 0)
+    moved = cspace.scenario.shifted(axis=0, by=1)
+    whole.set_masks(moved.obstacles, moved.goals)
+    assert whole.relax(warm=True).sweeps == sweeps
+    assert np.array_equal(whole.values, field.values)
+    ctrl.refresh(q)
+    assert ctrl.last_report.converged  # nothing more to refine: the field is left alone

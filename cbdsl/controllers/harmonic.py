@@ -51,6 +51,8 @@ from cbdsl.fields.topology import CellStatus
 
 __all__ = ["CSpaceMap", "HarmonicController", "Terminal", "braked_turn_rate"]
 
+#: Sweeps a tick may spend refining a field that is complete but not yet converged.
+REFINE_SWEEPS = 16
 #: Gain of the near-goal resolved-rate step [1/s].
 NEAR_GAIN = 4.0
 #: Far-regime gradients shorter than this are saddles: take the best neighbour move.
@@ -156,8 +158,10 @@ class HarmonicController(Controller):
         self.seeks_goal = seeks_goal
         self._n = n
         self._mapped = False
-        #: re-map when the masks go stale; off keeps the current field (benchmarks)
+        #: re-map when the masks go stale; off keeps the current masks (benchmarks)
         self.remap = True
+        #: the per-tick sweep budget of refining a complete, not yet converged field
+        self.refine_sweeps = REFINE_SWEEPS
         self.last_report = None
         sel = np.zeros((len(cspace.coords), n))
         sel[np.arange(len(cspace.coords)), cspace.coords] = 1.0
@@ -173,12 +177,21 @@ class HarmonicController(Controller):
     # ------------------------------------------------------------- the field
 
     def refresh(self, q: np.ndarray) -> None:
-        """Re-map and warm-relax the field when the masks no longer hold at ``q``."""
+        """Re-map the field when the masks no longer hold at ``q``, else refine it a little.
+
+        A re-map relaxes warm only until the field is complete (``until="complete"``:
+        one or two sweeps after a small base move); later ticks refine it towards the
+        tolerance, at most :attr:`refine_sweeps` sweeps each (more only where a
+        field would otherwise be left incomplete), so the controller always acts on a
+        complete field and no tick pays for a whole relaxation.
+        """
         if self._mapped and (not self.remap or not self.cspace.stale(q)):
+            if self.field.refinable:
+                self.last_report = self.field.refine(self.refine_sweeps)
             return
         obstacles, goals = self.cspace.masks(q)
         self.field.set_masks(obstacles, goals)
-        self.last_report = self.field.relax(warm=True)
+        self.last_report = self.field.relax(warm=True, until="complete")
         self._mapped = True
 
     def activate(self, obs: Observation) -> None:
