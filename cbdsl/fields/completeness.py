@@ -214,6 +214,27 @@ def _best_any(M, E, ext, w, nparts, shape, strides, steps, flat, c):
 
 
 @nb.njit(cache=True)
+def _any_larger(M, E, ext, w, nparts, shape, strides, steps, c):
+    """Whether some neighbour of ``c``, diagonals included, is strictly larger (early exit)."""
+    n = shape.size
+    coord = np.empty(n, np.int64)
+    for k in range(n):
+        coord[k] = (c // strides[k]) % shape[k]
+    for t in range(steps.shape[0]):
+        j = c
+        ok = True
+        for k in range(n):
+            x = coord[k] + steps[t, k]
+            if x < 0 or x >= shape[k]:
+                ok = False
+                break
+            j += steps[t, k] * strides[k]
+        if ok and _val_gt(M, E, ext, w, nparts, j, c):
+            return True
+    return False
+
+
+@nb.njit(cache=True)
 def _any_larger_axis(M, E, ext, w, nparts, bits, strides, c):
     """Whether some axis neighbour of ``c`` is strictly larger (early exit)."""
     n = strides.size
@@ -257,7 +278,7 @@ def _stuck_range(M, E, ext, w, nparts, status, bits, shape, strides, steps, flat
                 continue
         elif _any_larger_axis(M, E, ext, w, nparts, bits, strides, c):
             continue
-        if _best_any(M, E, ext, w, nparts, shape, strides, steps, flat, c) >= 0:
+        if _any_larger(M, E, ext, w, nparts, shape, strides, steps, c):
             saddles += 1
         else:
             stuck += 1

@@ -46,8 +46,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from cbdsl.errors import ParameterError
-from cbdsl.fields import extended
-from cbdsl.fields.completeness import Parts, delta_phi, pack_parts, stuck_cells
+from cbdsl.fields import extended, padded
+from cbdsl.fields.completeness import Parts, delta_phi, neighbourhood, pack_parts, stuck_cells
 from cbdsl.fields.grid import GridSpec
 from cbdsl.fields.interpolate import node_gradient, potential_and_gradient
 from cbdsl.fields.memory import check_budget
@@ -165,6 +165,8 @@ class HarmonicField:
         self._stages = 0
         self._run_sweeps = 0
         self._last: RelaxReport | None = None
+        self._steps: np.ndarray | None = None  # the 3ⁿ − 1 neighbour steps, for checks
+        self._fresh = False  # the parts and display values are those of the runs now
 
     # ----------------------------------------------------------------- masks
 
@@ -188,6 +190,7 @@ class HarmonicField:
         self._packed = None
         self._runs = {}
         self._last = None
+        self._fresh = False
 
     # ----------------------------------------------------------------- relax
 
@@ -306,6 +309,7 @@ class HarmonicField:
                     k = run.advance(step)
                     done += k
                     self._run_sweeps += k
+                    self._fresh = False
                     if run.finished:
                         self._solutions[p] = run.solution()  # frees its packed arrays
                 chunk *= 2
@@ -330,14 +334,23 @@ class HarmonicField:
         return self._report(done, t0, was_warm, saddles, stuck)
 
     def _check(self) -> tuple[int, int]:
-        """``(saddles, stuck)`` of the values held now (the parts are brought up to date)."""
-        for p, run in self._runs.items():
-            self._solutions[p] = run.solution()
+        """``(saddles, stuck)`` of the values held now.
+
+        A Dirichlet field on the padded layout is checked on its packed arrays (no
+        unpacking); any other brings the parts up to date and checks them.
+        """
+        geom = self._geom
+        if self._steps is None:
+            self._steps = neighbourhood(geom.ndim, geom.grid.strides)[0]
+        run = self._runs.get(False)
+        plain = len(self._runs) == 1 and run is not None and run.packed is not None
+        if plain and geom.kernels is padded:
+            return padded.stuck_cells(geom.layout, *run.packed, self._steps)
+        for p, r in self._runs.items():
+            self._solutions[p] = r.solution()
         self._blend()
         assert self._cls is not None
-        return stuck_cells(
-            self._packed, self._cls.status, self._geom.bits, self._geom.shape, self._geom.strides
-        )
+        return stuck_cells(self._packed, self._cls.status, geom.bits, geom.shape, geom.strides)
 
     def _report(
         self, sweeps: int, t0: float, was_warm: bool, saddles: int, stuck: int
@@ -347,6 +360,8 @@ class HarmonicField:
         residual = max(r.residual() for r in runs.values())
         for p, run in runs.items():
             self._solutions[p] = run.solution()  # frees a finished run's packed arrays
+        if not self._fresh:
+            self._blend()
         pending = any(not r.finished for r in runs.values())
         self._last = RelaxReport(
             sweeps=sweeps,
@@ -402,6 +417,7 @@ class HarmonicField:
             self._m, self._e = extended.blend(k, (d.m, d.e), (n.m, n.e))
             self._parts = [(k, d.m, d.e), (1.0 - k, n.m, n.e)]
         self._packed = pack_parts(self._parts)
+        self._fresh = True
 
     def _walled_flat(self) -> int:
         """Reachable cells where a pure Neumann field is flat (walled-in components)."""

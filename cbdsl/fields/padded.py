@@ -61,6 +61,7 @@ __all__ = [
     "max_relative_residual",
     "pack",
     "padded_shape",
+    "stuck_cells",
     "suits",
     "sweep",
     "sweep_loop",
@@ -397,3 +398,206 @@ def sweep_loop(
         vals, cnt, _halves(layout), omega, tol, inv, neumann, limit, layout.pad, max_sweeps
     )
     return int(k), bool(ok)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _flat_range(X, Y, cnt, lo, hi, halves, shift):
+    """Relaxed slots ``lo … hi−1`` of ``X`` none of whose axis neighbours is larger."""
+    flat = 0
+    u1 = np.uint64(1)
+    for qq in range(lo, hi):
+        p = np.uint64(qq)
+        q = p + shift
+        mx = 0.0
+        for k in range(len(halves)):
+            h = halves[k]
+            a = Y[q + h]
+            mx = a if a > mx else mx
+            a = Y[q - h - u1]
+            mx = a if a > mx else mx
+        flat += np.int64((cnt[p] != 0) & (not mx > X[p]))
+    return flat
+
+
+@nb.njit(cache=True)
+def _value(vals, where, pad, c):
+    pc = where[c]
+    return vals[pc & 1, pad + (pc >> 1)]
+
+
+@nb.njit(cache=True)
+def _diagonal_range(vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, lo, hi, colour):
+    """``(saddles, stuck)`` among the flat slots ``lo … hi−1`` of one colour (full neighbourhood).
+
+    A slot's padded index gives its coordinates; neighbours off the grid are skipped,
+    the others are read through ``where`` (natural → padded).
+    """
+    n = shape.size
+    X = vals[colour]
+    Y = vals[1 - colour]
+    u1 = np.uint64(1)
+    coord = np.empty(n, np.int64)
+    saddles = 0
+    stuck = 0
+    for qq in range(lo, hi):
+        p = np.uint64(qq)
+        if cnt[colour, p] == 0:
+            continue
+        q = p + np.uint64(colour)
+        x = X[p]
+        larger = False
+        for k in range(len(halves)):
+            h = halves[k]
+            if Y[q + h] > x or Y[q - h - u1] > x:
+                larger = True
+                break
+        if larger:
+            continue
+        pc = 2 * (qq - pad) + colour
+        c = 0
+        nat_stride = 1
+        for k in range(n - 1, -1, -1):
+            coord[k] = (pc // pstrides[k]) % pshape[k]
+            c += coord[k] * nat_stride
+            nat_stride *= shape[k]
+        found = False
+        for t in range(steps.shape[0]):
+            j = 0
+            ok = True
+            st = 1
+            for k in range(n - 1, -1, -1):
+                y = coord[k] + steps[t, k]
+                if y < 0 or y >= shape[k]:
+                    ok = False
+                    break
+                j += y * st
+                st *= shape[k]
+            if ok and _value(vals, where, pad, j) > x:
+                found = True
+                break
+        if found:
+            saddles += 1
+        else:
+            stuck += 1
+    return saddles, stuck
+
+
+@nb.njit(cache=True, parallel=True)
+def _stuck_chunks(vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, chunks):
+    n = vals.shape[1] - 2 * pad
+    flat = np.zeros(2 * chunks, np.int64)
+    for i in nb.prange(2 * chunks):
+        colour = i % 2
+        t = i // 2
+        flat[i] = _flat_range(
+            vals[colour],
+            vals[1 - colour],
+            cnt[colour],
+            pad + n * t // chunks,
+            pad + n * (t + 1) // chunks,
+            halves,
+            np.uint64(colour),
+        )
+    saddles = np.zeros(2 * chunks, np.int64)
+    stuck = np.zeros(2 * chunks, np.int64)
+    for i in nb.prange(2 * chunks):
+        if flat[i] == 0:
+            continue
+        colour = i % 2
+        t = i // 2
+        a, b = _diagonal_range(
+            vals,
+            cnt,
+            where,
+            halves,
+            pshape,
+            pstrides,
+            shape,
+            steps,
+            pad,
+            pad + n * t // chunks,
+            pad + n * (t + 1) // chunks,
+            colour,
+        )
+        saddles[i] = a
+        stuck[i] = b
+    return saddles.sum(), stuck.sum()
+
+
+@nb.njit(cache=True)
+def _stuck_serial(vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, chunks):
+    n = vals.shape[1] - 2 * pad
+    flat = np.zeros(2 * chunks, np.int64)
+    for i in range(2 * chunks):
+        colour = i % 2
+        t = i // 2
+        flat[i] = _flat_range(
+            vals[colour],
+            vals[1 - colour],
+            cnt[colour],
+            pad + n * t // chunks,
+            pad + n * (t + 1) // chunks,
+            halves,
+            np.uint64(colour),
+        )
+    saddles = np.zeros(2 * chunks, np.int64)
+    stuck = np.zeros(2 * chunks, np.int64)
+    for i in range(2 * chunks):
+        if flat[i] == 0:
+            continue
+        colour = i % 2
+        t = i // 2
+        a, b = _diagonal_range(
+            vals,
+            cnt,
+            where,
+            halves,
+            pshape,
+            pstrides,
+            shape,
+            steps,
+            pad,
+            pad + n * t // chunks,
+            pad + n * (t + 1) // chunks,
+            colour,
+        )
+        saddles[i] = a
+        stuck[i] = b
+    return saddles.sum(), stuck.sum()
+
+
+def stuck_cells(
+    layout: PaddedLayout, vals: np.ndarray, cnt: np.ndarray, steps: np.ndarray
+) -> tuple[int, int]:
+    """``(saddle cells, stuck cells)`` among the relaxed cells, on the packed arrays.
+
+    The same counts as :func:`cbdsl.fields.completeness.stuck_cells` for one float64
+    part whose relaxed cells are the reachable ones (the Dirichlet problem): a cell
+    is a saddle when no axis neighbour is strictly larger but some neighbour of all
+    ``3ⁿ − 1`` is, stuck when none is. Ghosts hold 0, so they are never larger than a
+    relaxed cell. A vectorised pass over the packed arrays finds the cells with no
+    larger axis neighbour; only the chunks holding any look at the diagonals. No
+    unpacking: cheap enough to check a relaxation's completeness every few sweeps.
+    ``steps`` are the neighbour offsets of :func:`cbdsl.fields.completeness.neighbourhood`.
+    """
+    pshape = np.asarray(layout.padded, np.int64)
+    n = pshape.size
+    pstrides = np.ones(n, np.int64)
+    for d in range(n - 2, -1, -1):
+        pstrides[d] = pstrides[d + 1] * pshape[d + 1]
+    args = (
+        vals,
+        cnt,
+        layout.where,
+        _halves(layout),
+        pshape,
+        pstrides,
+        np.asarray(layout.shape, np.int64),
+        steps,
+        layout.pad,
+    )
+    if layout.where.size >= PARALLEL_MIN_CELLS:
+        saddles, stuck = _stuck_chunks(*args, 32 * nb.get_num_threads())
+    else:
+        saddles, stuck = _stuck_serial(*args, 1)
+    return int(saddles), int(stuck)

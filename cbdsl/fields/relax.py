@@ -497,6 +497,11 @@ class Relaxation:
             self._stale = False
 
     @property
+    def packed(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The fast path's packed ``(values, counts)`` now (``None`` on the wide path)."""
+        return self._packed
+
+    @property
     def nbytes(self) -> int:
         """Bytes of the packed arrays held between chunks (0 once finished or wide)."""
         return 0 if self._packed is None else int(sum(a.nbytes for a in self._packed))
