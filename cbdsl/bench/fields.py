@@ -11,7 +11,9 @@ Figures (medians over repeated calls on one process; the machine is shared):
   sweeps and time per sweep (two threads, wall clock; and one thread's CPU time,
   which a busy machine does not inflate), against CG and pyamg;
 * the arm field warm-started after its goal and obstacles shift by one cell
-  (emulating a base move), against a cold relaxation of the same masks;
+  (emulating a base move): until complete (the anytime relaxation of a re-map,
+  target 30 ms) and until converged (informational), with the sweeps of each,
+  against a cold relaxation of the same masks;
 * the peak memory of relaxing the arm field;
 * (full run only) a 7-joint grid at 10 cells per joint, 10⁷ cells.
 
@@ -178,29 +180,43 @@ def _compared(name: str, seconds: float, target: float | None, refs: dict[str, f
     return recs
 
 
-def _warm(scenario: Scenario, repeats: int) -> tuple[float, float, int, int]:
-    """Median warm and cold seconds after one-cell shifts, and the sweeps of each."""
+def _warm(scenario: Scenario, repeats: int) -> dict[str, float]:
+    """Median seconds and sweeps of warm re-relaxations after one-cell shifts, and cold.
+
+    Each shift starts from a converged field (the base moved once the field had
+    settled): ``complete`` is set_masks + ``relax(warm=True, until="complete")``
+    (the anytime relaxation an H controller does on a re-map), ``converged`` is
+    set_masks + ``relax(warm=True)`` (until ``tol``, the figure before the anytime
+    rule), ``cold`` a cold relaxation of the shifted masks.
+    """
     moved = scenario.shifted(axis=0, by=1)
     field = HarmonicField(scenario.grid)
     field.set_masks(scenario.obstacles, scenario.goals)
     field.relax(warm=False)
     states = [moved, scenario]
-    warm_times, warm_sweeps = [], []
-    for i in range(repeats + 1):
-        s = states[i % 2]
-        t0 = time.perf_counter()
-        field.set_masks(s.obstacles, s.goals)
-        rep = field.relax(warm=True)
-        dt = time.perf_counter() - t0
-        if not (rep.converged and rep.complete):
-            raise RuntimeError(f"warm relax: {rep.reason}")
-        if i:  # the first shift warms the caches
-            warm_times.append(dt)
-            warm_sweeps.append(rep.sweeps)
+    out: dict[str, list[float]] = {}
+    for until in ("complete", "converged"):
+        times, sweeps = [], []
+        for i in range(repeats + 1):
+            s = states[i % 2]
+            t0 = time.perf_counter()
+            field.set_masks(s.obstacles, s.goals)
+            rep = field.relax(warm=True, until=until)
+            dt = time.perf_counter() - t0
+            if not rep.complete or (until == "converged" and not rep.converged):
+                raise RuntimeError(f"warm relax until {until}: {rep.reason}")
+            if i:  # the first shift warms the caches
+                times.append(dt)
+                sweeps.append(rep.sweeps)
+            if field.refinable:
+                field.relax(warm=True)  # converge before the next shift (not timed)
+        out[f"{until}_s"] = times
+        out[f"{until}_sweeps"] = sweeps
     cold_field, cold = _cold(moved)
-    cold_t = median_time(cold, repeats)
-    cold_sweeps = cold_field.relax(warm=False).sweeps
-    return statistics.median(warm_times), cold_t, int(statistics.median(warm_sweeps)), cold_sweeps
+    result = {k: statistics.median(v) for k, v in out.items()}
+    result["cold_s"] = median_time(cold, repeats)
+    result["cold_sweeps"] = cold_field.relax(warm=False).sweeps
+    return result
 
 
 def run(quick: bool) -> list[BenchRecord]:
@@ -241,24 +257,43 @@ def run(quick: bool) -> list[BenchRecord]:
         BenchRecord.compare("fields.arm_5d.per_sweep_one_core_cpu", cpu_sweep * 1e3, "ms")
     )
 
-    warm_t, cold_t, warm_sweeps, cold_sweeps = _warm(arm, repeats)
+    warm = _warm(arm, repeats)
+    cold_ms = warm["cold_s"] * 1e3
     records.append(
         BenchRecord.compare(
             "fields.arm_5d.warm_after_1_cell_shift",
-            warm_t * 1e3,
+            warm["complete_s"] * 1e3,
             "ms",
             target=30.0,
             reference="cold relax of the same masks",
-            reference_value=cold_t * 1e3,
+            reference_value=cold_ms,
         )
     )
     records.append(
         BenchRecord.compare(
             "fields.arm_5d.warm_sweeps",
-            warm_sweeps,
+            warm["complete_sweeps"],
             "sweeps",
             reference="cold sweeps",
-            reference_value=cold_sweeps,
+            reference_value=warm["cold_sweeps"],
+        )
+    )
+    records.append(
+        BenchRecord.compare(
+            "fields.arm_5d.warm_until_converged_after_1_cell_shift",
+            warm["converged_s"] * 1e3,
+            "ms",
+            reference="cold relax of the same masks",
+            reference_value=cold_ms,
+        )
+    )
+    records.append(
+        BenchRecord.compare(
+            "fields.arm_5d.warm_until_converged_sweeps",
+            warm["converged_sweeps"],
+            "sweeps",
+            reference="cold sweeps",
+            reference_value=warm["cold_sweeps"],
         )
     )
 
