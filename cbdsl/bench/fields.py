@@ -9,7 +9,10 @@ Figures (medians over repeated calls on one process; the machine is shared):
   represent it, so there is no ratio);
 * the thesis arm grid (32 × 16 × 16 × 16 × 8), cold until complete, with its
   sweeps and time per sweep (two threads, wall clock; and one thread's CPU time,
-  which a busy machine does not inflate), against CG and pyamg;
+  which a busy machine does not inflate), against CG and pyamg; the time per
+  sweep is compared with a *streaming floor* measured in the same run: one
+  pass that moves the bytes a sweep must move at the least (read both colour
+  arrays and the counts, write each colour once), with no stencil arithmetic;
 * the arm field warm-started after its goal and obstacles shift by one cell
   (emulating a base move): until complete (the anytime relaxation of a re-map,
   target 30 ms) and until converged (informational), with the sweeps of each,
@@ -26,6 +29,7 @@ from __future__ import annotations
 import statistics
 import time
 
+import numba as nb
 import numpy as np
 
 from cbdsl.bench.record import BenchRecord, median_time, time_calls
@@ -248,11 +252,18 @@ def run(quick: bool) -> list[BenchRecord]:
     refs = _references(field, 1e-8, 1 if quick else 3, amg=not quick)
     records += _compared("fields.arm_5d.cold_until_complete", t, 150.0, refs)
     records.append(BenchRecord.compare("fields.arm_5d.sweeps", report.sweeps, "sweeps"))
-    per_sweep = _sweep_time(field, arm, repeats)
+    per_sweep, floor = _sweep_time(field, arm, repeats)
     records.append(
-        BenchRecord.compare("fields.arm_5d.per_sweep", per_sweep * 1e3, "ms", target=0.5)
+        BenchRecord.compare(
+            "fields.arm_5d.per_sweep",
+            per_sweep * 1e3,
+            "ms",
+            target=0.5,
+            reference="streaming floor: the bytes of a sweep, no stencil",
+            reference_value=floor * 1e3,
+        )
     )
-    cpu_sweep = _sweep_time(field, arm, repeats, one_core=True)
+    cpu_sweep = _cpu_sweep_time(field, arm, repeats)
     records.append(
         BenchRecord.compare("fields.arm_5d.per_sweep_one_core_cpu", cpu_sweep * 1e3, "ms")
     )
@@ -318,31 +329,63 @@ def run(quick: bool) -> list[BenchRecord]:
     return records
 
 
-def _sweep_time(
-    field: HarmonicField, scenario: Scenario, repeats: int, one_core: bool = False
-) -> float:
-    """Seconds per red-black sweep on the field's grid (a fixed 20-sweep run).
+@nb.njit(cache=True, parallel=True)
+def _triad(x: np.ndarray, y: np.ndarray, c: np.ndarray) -> None:
+    for p in nb.prange(x.size):
+        x[p] = 0.5 * x[p] + 0.5 * y[p] + c[p]
 
-    ``one_core``: the CPU time of single-threaded sweeps (``time.thread_time``),
-    which waiting for a busy core does not inflate — a figure that stays
-    comparable between runs on a shared machine.
+
+def _stream_floor(vals: np.ndarray, counts: np.ndarray, repeats: int) -> float:
+    """Seconds per "sweep" of a plain triad over arrays shaped like the packed colours.
+
+    Each colour array is read with the other and the counts and written once,
+    the least traffic a red-black sweep needs. Fresh arrays of ones, so that no
+    subnormal value slows the arithmetic: this measures bytes, not the field.
     """
+    x = np.ones_like(vals)
+    c = np.zeros_like(counts)
+
+    def twenty() -> None:
+        for _ in range(20):
+            _triad(x[0], x[1], c[0])
+            _triad(x[1], x[0], c[1])
+
+    twenty()
+    return median_time(twenty, repeats) / 20
+
+
+def _packed(field: HarmonicField, scenario: Scenario):  # -> (module, layout, vals, counts, inv)
+    """The field's values and counts packed into its layout, ready for timed sweeps."""
     geom = field._geom
     redblack = geom.kernels  # the layout's module: padded or compact
-    layout = geom.layout
     status = np.asarray(field.status).ravel()
     cnt = (status == 2).astype(np.uint8) * (2 * scenario.grid.ndim)
-    vals, counts = redblack.pack(layout, np.asarray(field.values).ravel().copy(), cnt)
-    chunks = 32 * __import__("numba").get_num_threads()
-    inv = 1.0 / (2 * scenario.grid.ndim)
+    vals, counts = redblack.pack(geom.layout, np.asarray(field.values).ravel().copy(), cnt)
+    return redblack, geom.layout, vals, counts, 1.0 / (2 * scenario.grid.ndim)
+
+
+def _twenty_sweeps(field: HarmonicField, scenario: Scenario, chunks: int):
+    redblack, layout, vals, counts, inv = _packed(field, scenario)
 
     def twenty() -> None:
         for _ in range(20):
             redblack.sweep(layout, vals, counts, 1.6, 1e-6, inv, False, True, chunks)
 
-    if not one_core:
-        return median_time(twenty, repeats) / 20
-    chunks = 1
+    return twenty, vals, counts
+
+
+def _sweep_time(field: HarmonicField, scenario: Scenario, repeats: int) -> tuple[float, float]:
+    """Seconds per red-black sweep on the field's grid (a fixed 20-sweep run, all
+    threads), and the streaming floor of the same arrays (:func:`_stream_floor`)."""
+    twenty, vals, counts = _twenty_sweeps(field, scenario, 32 * nb.get_num_threads())
+    return median_time(twenty, repeats) / 20, _stream_floor(vals, counts, repeats)
+
+
+def _cpu_sweep_time(field: HarmonicField, scenario: Scenario, repeats: int) -> float:
+    """The CPU time of one single-threaded sweep (``time.thread_time``): waiting for a
+    busy core does not inflate it, so it stays comparable between runs on a shared
+    machine."""
+    twenty, _vals, _counts = _twenty_sweeps(field, scenario, 1)
     twenty()
     cpu = []
     for _ in range(repeats):
