@@ -533,3 +533,50 @@ def test_parsed_nodes_equal_their_validated_copies() -> None:
     assert copy == p.main.body
     with pytest.raises(ValueError):
         p.main.body.steps = ()  # frozen
+
+
+# ---- the scanner's one-token controller head -------------------------------------------
+
+_HEAD_CASES = [
+    "M^<Base,Manip>φ",  # the head fmt writes: one token
+    "M^<Base,Manip>phi(B)",
+    "H^<Base>φ[x/X](B, hold=ee)",
+    "H^< Base , Manip >φ",  # spaces inside: the general tokens
+    "H^<Base>φx",  # φx is a name: not a head, and not a controller
+    "main^<Base>φ",  # a keyword as the type
+    "H^<phi>φ",  # a keyword as a resource
+    "H^<Base>φφ",
+    "H^<Base,>φ",
+    "H^<>φ",
+    "H^<Base>φ ◁ G^<Gripper>phi(close) ; M^<Base,Manip>φ",
+]
+
+
+@pytest.mark.parametrize("text", _HEAD_CASES)
+def test_a_head_token_reads_as_the_tokens_it_is_made_of(text: str) -> None:
+    """Descent over the one-token head and lark over its expansion give the same result."""
+    from cbdsl.syntax.lexer import HEAD, scan
+    from cbdsl.syntax.parser import _run, _scanner
+
+    tokens = [t for t in scan(text, _scanner()).lexemes() if t.type != "_NL"]
+    assert HEAD not in {t.type for t in tokens}
+    for t in tokens:  # every expanded token sits where its text is
+        assert text[t.start_pos : t.end_pos] == t.value
+        assert text[t.column - 1 : t.end_column - 1] == t.value
+    results = []
+    for fast in (True, False):
+        try:
+            results.append(_run(text, "h.cb", "expression", fast=fast))
+        except CbdslError as err:
+            results.append([d.render(text) for d in err.diagnostics])
+    assert results[0] == results[1]
+
+
+def test_the_head_token_is_used_for_the_form_fmt_writes() -> None:
+    from cbdsl.syntax.lexer import HEAD, scan
+    from cbdsl.syntax.parser import _scanner
+
+    kinds = scan("M^<Base,Manip>φ ◁ H^<Base>phi(B)", _scanner()).kinds
+    assert kinds[:3] == [HEAD, "SUBJECT_TO", HEAD]
+    assert scan("H^<Base>φx", _scanner()).kinds[0] == "NAME"
+    assert scan("main^<Base>φ", _scanner()).kinds[0] == "MAIN"
