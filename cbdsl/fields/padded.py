@@ -482,88 +482,56 @@ def _diagonal_range(vals, cnt, where, halves, pshape, pstrides, shape, steps, pa
     return saddles, stuck
 
 
+@nb.njit(cache=True, inline="always")
+def _flat_chunk(vals, cnt, halves, pad, chunks, i):
+    """Flat cells (no strictly smaller axis neighbour) in chunk ``i // 2`` of colour ``i % 2``."""
+    n = vals.shape[1] - 2 * pad
+    colour = i % 2
+    t = i // 2
+    lo = pad + n * t // chunks
+    hi = pad + n * (t + 1) // chunks
+    shift = np.uint64(colour)
+    return _flat_range(vals[colour], vals[1 - colour], cnt[colour], lo, hi, halves, shift)
+
+
+@nb.njit(cache=True, inline="always")
+def _diagonal_chunk(vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, chunks, i):
+    """``(saddles, stuck)`` among the flat cells of chunk ``i`` (see :func:`_flat_chunk`)."""
+    n = vals.shape[1] - 2 * pad
+    t = i // 2
+    lo = pad + n * t // chunks
+    hi = pad + n * (t + 1) // chunks
+    args = (vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, lo, hi, i % 2)
+    return _diagonal_range(*args)
+
+
 @nb.njit(cache=True, parallel=True)
 def _stuck_chunks(vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, chunks):
-    n = vals.shape[1] - 2 * pad
     flat = np.zeros(2 * chunks, np.int64)
     for i in nb.prange(2 * chunks):
-        colour = i % 2
-        t = i // 2
-        flat[i] = _flat_range(
-            vals[colour],
-            vals[1 - colour],
-            cnt[colour],
-            pad + n * t // chunks,
-            pad + n * (t + 1) // chunks,
-            halves,
-            np.uint64(colour),
-        )
-    saddles = np.zeros(2 * chunks, np.int64)
-    stuck = np.zeros(2 * chunks, np.int64)
+        flat[i] = _flat_chunk(vals, cnt, halves, pad, chunks, i)
+    found = np.zeros((2 * chunks, 2), np.int64)
     for i in nb.prange(2 * chunks):
-        if flat[i] == 0:
-            continue
-        colour = i % 2
-        t = i // 2
-        a, b = _diagonal_range(
-            vals,
-            cnt,
-            where,
-            halves,
-            pshape,
-            pstrides,
-            shape,
-            steps,
-            pad,
-            pad + n * t // chunks,
-            pad + n * (t + 1) // chunks,
-            colour,
-        )
-        saddles[i] = a
-        stuck[i] = b
-    return saddles.sum(), stuck.sum()
+        if flat[i]:
+            a, b = _diagonal_chunk(
+                vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, chunks, i
+            )
+            found[i, 0] = a
+            found[i, 1] = b
+    return found[:, 0].sum(), found[:, 1].sum()
 
 
 @nb.njit(cache=True)
 def _stuck_serial(vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, chunks):
-    n = vals.shape[1] - 2 * pad
-    flat = np.zeros(2 * chunks, np.int64)
+    saddles = stuck = 0
     for i in range(2 * chunks):
-        colour = i % 2
-        t = i // 2
-        flat[i] = _flat_range(
-            vals[colour],
-            vals[1 - colour],
-            cnt[colour],
-            pad + n * t // chunks,
-            pad + n * (t + 1) // chunks,
-            halves,
-            np.uint64(colour),
-        )
-    saddles = np.zeros(2 * chunks, np.int64)
-    stuck = np.zeros(2 * chunks, np.int64)
-    for i in range(2 * chunks):
-        if flat[i] == 0:
-            continue
-        colour = i % 2
-        t = i // 2
-        a, b = _diagonal_range(
-            vals,
-            cnt,
-            where,
-            halves,
-            pshape,
-            pstrides,
-            shape,
-            steps,
-            pad,
-            pad + n * t // chunks,
-            pad + n * (t + 1) // chunks,
-            colour,
-        )
-        saddles[i] = a
-        stuck[i] = b
-    return saddles.sum(), stuck.sum()
+        if _flat_chunk(vals, cnt, halves, pad, chunks, i):
+            a, b = _diagonal_chunk(
+                vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, chunks, i
+            )
+            saddles += a
+            stuck += b
+    return saddles, stuck
 
 
 def stuck_cells(
