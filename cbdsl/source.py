@@ -70,7 +70,7 @@ class Span(_Place):
 
     def in_file(self, file: str | None) -> Span:
         """The same region, attributed to ``file``."""
-        return self._replace(file=file)
+        return Span(file, self.line, self.column, self.end_line, self.end_column)
 
     def location(self) -> str:
         """``file:line:col`` as compilers print it (``line:col`` without a file)."""

@@ -580,3 +580,50 @@ def test_the_head_token_is_used_for_the_form_fmt_writes() -> None:
     assert kinds[:3] == [HEAD, "SUBJECT_TO", HEAD]
     assert scan("H^<Base>φx", _scanner()).kinds[0] == "NAME"
     assert scan("main^<Base>φ", _scanner()).kinds[0] == "MAIN"
+
+
+def test_parses_on_several_threads_leave_the_collector_on() -> None:
+    import gc
+    import threading
+
+    text = "robot r\nworld w\nmain = " + " → ".join(f"H^<Base>φ(g{i})" for i in range(300)) + "\n"
+    expected = parse_policy(text)
+    results: list[object] = []
+
+    def work() -> None:
+        for _ in range(5):
+            results.append(parse_policy(text))
+
+    assert gc.isenabled()
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert gc.isenabled()
+    assert len(results) == 20 and all(r == expected for r in results)
+
+
+def test_descent_falls_back_when_the_callers_stack_is_already_deep() -> None:
+    import sys
+
+    from cbdsl.syntax.parser import _run
+
+    text = "(" * MAX_NESTING + "a" + ")" * MAX_NESTING
+    expected = _run(text, None, "expression", fast=False)
+
+    def at_depth(n: int) -> object:
+        return at_depth(n - 1) if n else _run(text, None, "expression")
+
+    # leave the parse less room than its nesting needs (about five frames a level)
+    depth = sys.getrecursionlimit() - 3 * MAX_NESTING
+    assert at_depth(depth - 50) == expected
+
+
+def test_descent_knows_its_two_start_rules() -> None:
+    from cbdsl.syntax.descent import descend
+    from cbdsl.syntax.lexer import scan
+    from cbdsl.syntax.parser import _scanner
+
+    with pytest.raises(ValueError, match="'policy' and 'expression'"):
+        descend(scan("a\n", _scanner()), None, "statement")

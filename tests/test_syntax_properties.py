@@ -298,7 +298,7 @@ def test_descent_agrees_with_lark_on_mutated_policies(text: str) -> None:
 
     fast, lark = _both_ways(text, "policy")
     assert fast == lark  # the same tree, or the same messages
-    if isinstance(lark, tuple) and lark[0] == "error":
+    if lark[0] == "error":  # what _both_ways gives for a CbdslError
         with pytest.raises(Fallback):  # descent never builds a tree for text lark refuses
             _descended(text, "policy")
 

@@ -12,7 +12,9 @@ It only parses input that is correct. On any token it does not expect, and on
 a construct :mod:`~cbdsl.syntax.build` rejects, it raises :class:`Fallback`,
 and the parser parses the text again with lark's, which produces the messages.
 Parentheses nested deeper than :data:`~cbdsl.syntax.build.MAX_NESTING` fall
-back too, so recursion stays far from Python's limit.
+back too (each level costs the recursion five frames), and so does a
+``RecursionError`` when the caller's own stack is already deep: lark's parser
+does not recurse.
 
 ``tests/test_syntax_properties.py`` checks that this parser and lark's build
 the same tree (spans included) on random policies and expressions, and that on
@@ -22,7 +24,7 @@ The rules, loosest first (as in the grammar file)::
 
     policy     := (statement _NL)*
     statement  := robot (NAME|STRING) | world (NAME|STRING) | option NAME = value
-                | NAME [params] = sequence | main = sequence
+                | NAME [( [NAME, …] )] = sequence | main = sequence
     sequence   := step ((→|⇌) step)*
     step       := concurrent [@ {setting, …}]
     concurrent := subject_to (; subject_to)*
@@ -50,7 +52,6 @@ _new_tuple = tuple.__new__
 #: few distinct controllers, many times).
 _HEADS: dict[str, tuple[list[tuple[str, int]], int]] = {}
 _MAX_HEADS = 4096
-_VALUES = frozenset({"NAME", "NUMBER", "STRING"})
 _STEP_ENDS = frozenset({"THEN", "RETRY"})
 
 
@@ -339,8 +340,10 @@ def descend(tokens: Scan, file: str | None, start: str) -> Any:
 
     Raises :class:`Fallback` wherever the text is not a clean parse.
     """
+    if start not in ("policy", "expression"):
+        raise ValueError(f"no start rule {start!r}; the choices are 'policy' and 'expression'")
     parse = _Descent(tokens, file)
     try:
         return parse.policy() if start == "policy" else parse.expression()
-    except Rejected:
+    except (Rejected, RecursionError):
         raise Fallback from None

@@ -1,4 +1,4 @@
-"""Policy text into the tokens the LALR parser reads, with line ends and comments sorted out.
+"""Policy text into the tokens both parsers read, with line ends and comments sorted out.
 
 The token patterns are those of ``grammar/cbdsl.lark`` (lark's own terminal
 definitions, compiled here into one scanner in lark's priority order, with
@@ -8,7 +8,7 @@ two jobs in the same pass:
 
 * **Line ends.** A statement ends at the end of its line. A line end is dropped
   (the statement goes on) inside ``()``, ``[]``, ``<>`` and ``{}``, after an
-  operator, ``@``, ``=``, ``,`` or ``^``, and before a line that begins with an
+  operator, ``@``, ``=``, ``,``, ``^`` or ``/``, and before a line that begins with an
   operator or ``@``, so a long
   sequence can be written one step per line::
 

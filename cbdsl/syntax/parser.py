@@ -354,8 +354,10 @@ def _run(text: str, file: str | None, start: str, fast: bool = True) -> tuple[An
     # A parse allocates tens of thousands of small objects and no reference
     # cycles; pausing the cyclic collector meanwhile saves it from scanning them
     # over and over (a tenth to a fifth of the parse time).
-    collecting = gc.isenabled()
     with _LOCK:
+        # read under the lock: a parse on another thread, which pauses the
+        # collector too, has restored it by the time this one reads it
+        collecting = gc.isenabled()
         _BUILDER.file = file
         gc.disable()
         try:
