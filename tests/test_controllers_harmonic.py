@@ -188,13 +188,18 @@ def test_a_remap_relaxes_until_complete_and_later_ticks_refine_it() -> None:
     remap = ctrl.last_report
     assert remap.complete and not remap.converged and remap.sweeps <= 2
     ticks, sweeps = 0, remap.sweeps
-    while not ctrl.last_report.converged:
+    ctrl.refresh(q)  # the same tick's evaluation after the re-map: nothing more
+    assert ctrl.last_report is remap
+    for _ in range(1000):
+        if ctrl.last_report.converged:
+            break
         ctrl.refresh(q)  # a tick without a base move
         rep = ctrl.last_report
         assert rep.complete and 0 < rep.sweeps <= 8  # the arm field stays complete
         assert check_completeness(field).complete
         ticks += 1
         sweeps += rep.sweeps
+    assert ctrl.last_report.converged
     # the ticks together took the sweeps of one uninterrupted warm relaxation
     assert ticks == -(-(sweeps - remap.sweeps) // 8)
     whole = HarmonicField(cspace.grid)
@@ -207,3 +212,17 @@ def test_a_remap_relaxes_until_complete_and_later_ticks_refine_it() -> None:
     assert np.array_equal(whole.values, field.values)
     ctrl.refresh(q)
     assert ctrl.last_report.converged  # nothing more to refine: the field is left alone
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.0, "3", True])
+def test_refine_sweeps_is_a_whole_number_of_at_least_one(bad: object) -> None:
+    from cbdsl.controllers.harmonic import HarmonicController
+    from cbdsl.errors import ParameterError
+    from cbdsl.fields import HarmonicField
+
+    cspace = _ShiftingMap()
+    ctrl = HarmonicController("H", cspace, HarmonicField(cspace.grid), np.arange(5), np.ones(5), 5)
+    with pytest.raises(ParameterError, match="refine_sweeps"):
+        ctrl.refine_sweeps = bad
+    ctrl.refine_sweeps = 3
+    assert ctrl.refine_sweeps == 3

@@ -187,3 +187,47 @@ def test_an_empty_goal_set_is_reported_whatever_the_mode() -> None:
     assert not report.complete and "empty" in report.reason
     assert not field.refinable
     assert field.refine(3).sweeps == 0
+
+
+@pytest.mark.parametrize("k", [1.0, 0.5], ids=["dirichlet", "blend"])
+def test_refine_keeps_the_last_complete_values_and_its_budget(k: float) -> None:
+    """Between two complete states the refined base field is incomplete for a while
+    (measured: some 40 sweeps after a one-cell shift): the field shows its last
+    complete values meanwhile, and no call sweeps more than it was given."""
+    sc = base_boxes()
+    moved = sc.shifted(axis=0, by=1)
+    fields = []
+    for _ in range(2):
+        f = HarmonicField(sc.grid, RelaxSettings(boundary_k=k))
+        f.set_masks(sc.obstacles, sc.goals)
+        f.relax(warm=False)
+        f.set_masks(moved.obstacles, moved.goals)
+        fields.append(f)
+    field, whole = fields
+    first = field.relax(warm=True, until="complete")
+    assert first.complete
+    kept = calls = 0
+    while field.refinable:
+        before = np.array(field.values)
+        rep = field.refine(4)
+        calls += 1
+        assert 1 <= rep.sweeps <= 4
+        assert rep.complete and check_completeness(field).complete
+        if rep.reason and rep.reason.startswith("refining"):
+            kept += 1
+            assert np.array_equal(np.asarray(field.values), before)  # the last complete ones
+        assert calls < 10_000
+    if k == 1.0:
+        assert kept > 0  # the path is taken on this map
+    assert whole.relax(warm=True).converged
+    assert np.array_equal(np.asarray(field.values), np.asarray(whole.values))
+
+
+def test_a_relaxation_out_of_sweeps_says_so_rather_than_promise_a_refine() -> None:
+    sc = base_boxes()
+    field = HarmonicField(sc.grid, RelaxSettings(boundary_k=0.5, max_sweeps=20))
+    field.set_masks(sc.obstacles, sc.goals)
+    report = field.relax(warm=False)
+    assert not report.converged and not field.refinable
+    assert report.reason.startswith("not settled within max_sweeps = 20")
+    assert field.refine(5).sweeps == 0

@@ -135,13 +135,14 @@ def peak_rss_delta(scenario: str) -> float | None:
     return float(hwm - before)
 
 
-def _cold(scenario: Scenario, settings: RelaxSettings | None = None):
+def _cold(scenario: Scenario, settings: RelaxSettings | None = None, until: str = "converged"):
+    """The field and a timed call: set the masks and relax cold ``until`` (complete always)."""
     field = HarmonicField(scenario.grid, settings)
 
     def go() -> None:
         field.set_masks(scenario.obstacles, scenario.goals)
-        report = field.relax(warm=False)
-        if not (report.converged and report.complete):
+        report = field.relax(warm=False, until=until)
+        if not (report.complete and (report.converged or until == "complete")):
             raise RuntimeError(f"{scenario.name}: {report.reason}")
 
     return field, go
@@ -191,7 +192,8 @@ def _warm(scenario: Scenario, repeats: int) -> dict[str, float]:
     settled): ``complete`` is set_masks + ``relax(warm=True, until="complete")``
     (the anytime relaxation an H controller does on a re-map), ``converged`` is
     set_masks + ``relax(warm=True)`` (until ``tol``, the figure before the anytime
-    rule), ``cold`` a cold relaxation of the shifted masks.
+    rule). Each has its like-for-like reference: a cold relaxation of the shifted
+    masks with the same stopping rule (``cold_complete``, ``cold_converged``).
     """
     moved = scenario.shifted(axis=0, by=1)
     field = HarmonicField(scenario.grid)
@@ -216,10 +218,11 @@ def _warm(scenario: Scenario, repeats: int) -> dict[str, float]:
                 field.relax(warm=True)  # converge before the next shift (not timed)
         out[f"{until}_s"] = times
         out[f"{until}_sweeps"] = sweeps
-    cold_field, cold = _cold(moved)
     result = {k: statistics.median(v) for k, v in out.items()}
-    result["cold_s"] = median_time(cold, repeats)
-    result["cold_sweeps"] = cold_field.relax(warm=False).sweeps
+    for until in ("complete", "converged"):
+        cold_field, cold = _cold(moved, until=until)
+        result[f"cold_{until}_s"] = median_time(cold, repeats)
+        result[f"cold_{until}_sweeps"] = cold_field.relax(warm=False, until=until).sweeps
     return result
 
 
@@ -269,44 +272,34 @@ def run(quick: bool) -> list[BenchRecord]:
     )
 
     warm = _warm(arm, repeats)
-    cold_ms = warm["cold_s"] * 1e3
-    records.append(
-        BenchRecord.compare(
-            "fields.arm_5d.warm_after_1_cell_shift",
-            warm["complete_s"] * 1e3,
-            "ms",
-            target=30.0,
-            reference="cold relax of the same masks",
-            reference_value=cold_ms,
+    for until, timed, swept, target in (
+        ("complete", "warm_after_1_cell_shift", "warm_sweeps", 30.0),
+        (
+            "converged",
+            "warm_until_converged_after_1_cell_shift",
+            "warm_until_converged_sweeps",
+            None,
+        ),
+    ):
+        records.append(
+            BenchRecord.compare(
+                f"fields.arm_5d.{timed}",
+                warm[f"{until}_s"] * 1e3,
+                "ms",
+                target=target,
+                reference=f"cold relax until {until}, same masks",
+                reference_value=warm[f"cold_{until}_s"] * 1e3,
+            )
         )
-    )
-    records.append(
-        BenchRecord.compare(
-            "fields.arm_5d.warm_sweeps",
-            warm["complete_sweeps"],
-            "sweeps",
-            reference="cold sweeps",
-            reference_value=warm["cold_sweeps"],
+        records.append(
+            BenchRecord.compare(
+                f"fields.arm_5d.{swept}",
+                warm[f"{until}_sweeps"],
+                "sweeps",
+                reference=f"cold sweeps until {until}",
+                reference_value=warm[f"cold_{until}_sweeps"],
+            )
         )
-    )
-    records.append(
-        BenchRecord.compare(
-            "fields.arm_5d.warm_until_converged_after_1_cell_shift",
-            warm["converged_s"] * 1e3,
-            "ms",
-            reference="cold relax of the same masks",
-            reference_value=cold_ms,
-        )
-    )
-    records.append(
-        BenchRecord.compare(
-            "fields.arm_5d.warm_until_converged_sweeps",
-            warm["converged_sweeps"],
-            "sweeps",
-            reference="cold sweeps",
-            reference_value=warm["cold_sweeps"],
-        )
-    )
 
     peak = peak_rss_delta("arm")
     if peak is not None:

@@ -45,6 +45,7 @@ import numpy as np
 
 from cbdsl.controllers.constrained import damped_pinv
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
+from cbdsl.errors import ParameterError
 from cbdsl.fields.field import HarmonicField
 from cbdsl.fields.grid import GridSpec
 from cbdsl.fields.topology import CellStatus
@@ -160,9 +161,10 @@ class HarmonicController(Controller):
         self._mapped = False
         #: re-map when the masks go stale; off keeps the current masks (benchmarks)
         self.remap = True
-        #: the per-tick sweep budget of refining a complete, not yet converged field
         self.refine_sweeps = REFINE_SWEEPS
         self.last_report = None
+        #: the configuration of the last re-map (a refresh at the same one does nothing)
+        self._mapped_at: np.ndarray | None = None
         sel = np.zeros((len(cspace.coords), n))
         sel[np.arange(len(cspace.coords)), cspace.coords] = 1.0
         self._selection = sel
@@ -176,16 +178,37 @@ class HarmonicController(Controller):
 
     # ------------------------------------------------------------- the field
 
+    @property
+    def refine_sweeps(self) -> int:
+        """The per-tick sweep budget of refining a complete, not yet converged field."""
+        return self._refine_sweeps
+
+    @refine_sweeps.setter
+    def refine_sweeps(self, sweeps: int) -> None:
+        if isinstance(sweeps, bool) or not isinstance(sweeps, int) or sweeps < 1:
+            raise ParameterError(
+                f"{self.label}: refine_sweeps is a whole number of sweeps of at least 1, "
+                f"not {sweeps!r}"
+            )
+        self._refine_sweeps = sweeps
+
     def refresh(self, q: np.ndarray) -> None:
         """Re-map the field when the masks no longer hold at ``q``, else refine it a little.
 
         A re-map relaxes warm only until the field is complete (``until="complete"``:
         one or two sweeps after a small base move); later ticks refine it towards the
-        tolerance, at most :attr:`refine_sweeps` sweeps each (more only where a
-        field would otherwise be left incomplete), so the controller always acts on a
-        complete field and no tick pays for a whole relaxation.
+        tolerance, at most :attr:`refine_sweeps` sweeps each. While the refined values
+        are not complete yet the field keeps its last complete ones
+        (:meth:`~cbdsl.fields.field.HarmonicField.refine`), so the controller acts on
+        a complete field and no tick pays for a whole relaxation. A refresh at the
+        configuration, right after a re-map there (activation, then the same
+        tick's evaluation), does nothing.
         """
         if self._mapped and (not self.remap or not self.cspace.stale(q)):
+            same = self._mapped_at is not None and np.array_equal(q, self._mapped_at)
+            self._mapped_at = None
+            if same:
+                return
             if self.field.refinable:
                 self.last_report = self.field.refine(self.refine_sweeps)
             return
@@ -193,6 +216,7 @@ class HarmonicController(Controller):
         self.field.set_masks(obstacles, goals)
         self.last_report = self.field.relax(warm=True, until="complete")
         self._mapped = True
+        self._mapped_at = np.array(q, dtype=float)
 
     def activate(self, obs: Observation) -> None:
         self._turning = False

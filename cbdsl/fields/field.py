@@ -27,11 +27,12 @@ the field is complete (:mod:`cbdsl.fields.completeness`); otherwise it keeps
 sweeping at a tighter tolerance, within ``max_sweeps``.
 
 After a mask change a controller need not wait for ``tol``: an *anytime*
-relaxation (``relax(warm=True, until="complete")``) stops at the first check —
-after 1, 2, 4, 8, … sweeps — that finds the field complete, and says so
-(``complete=True, converged=False``); :meth:`~HarmonicField.refine` then goes on
+relaxation (``relax(warm=True, until="complete")``) sweeps in chunks of 1, 2, 4,
+8, … sweeps and stops at the first check that finds the field complete, and says
+so (``complete=True, converged=False``); :meth:`~HarmonicField.refine` then goes on
 towards ``tol`` in bounded chunks, along exactly the sweeps one uninterrupted
-relaxation takes, and never leaves the field incomplete. Far from the goal the
+relaxation takes, and while the refined values are incomplete the field keeps
+showing its last complete ones. Far from the goal the
 relative residual falls slowly (``V`` is tiny there) while the order of the
 values, which is all descent needs, is right after a sweep or two.
 """
@@ -165,6 +166,9 @@ class HarmonicField:
         self._stages = 0
         self._run_sweeps = 0
         self._last: RelaxReport | None = None
+        #: the report of the values queries read (after a refine() that kept the last
+        #: complete values, not the same as ``_last``, the runs' state)
+        self._shown: RelaxReport | None = None
         self._steps: np.ndarray | None = None  # the 3ⁿ − 1 neighbour steps, for checks
         self._fresh = False  # the parts and display values are those of the runs now
 
@@ -190,6 +194,7 @@ class HarmonicField:
         self._packed = None
         self._runs = {}
         self._last = None
+        self._shown = None
         self._fresh = False
 
     # ----------------------------------------------------------------- relax
@@ -205,7 +210,7 @@ class HarmonicField:
         ``until="converged"``: until the relative residual is below ``tol`` and the
         field is complete (tightening the tolerance while it is settled but not
         complete, see the module docstring). ``until="complete"`` (*anytime*): sweep
-        only until the field is complete — checked after 1, 2, 4, 8, … sweeps — and
+        only until the field is complete — checked after chunks of 1, 2, 4, 8, … sweeps — and
         report ``complete=True, converged=False`` if the residual is still above
         ``tol`` then; :meth:`refine` goes on towards ``tol`` later, in bounded chunks,
         along exactly the sweeps an uninterrupted relaxation would take. Settling
@@ -228,31 +233,64 @@ class HarmonicField:
         if not self._any_goal:
             return self._no_goal(t0, was_warm)
         self._start_stage(self.settings.tol)
-        return self._drive(call.until, self._call_budget(call.max_sweeps), t0, was_warm)
+        self._shown = self._drive(call.until, self._call_budget(call.max_sweeps), t0, was_warm)
+        return self._shown
 
     def refine(self, max_sweeps: int) -> RelaxReport:
-        """Go on relaxing towards ``tol``: at most ``max_sweeps`` sweeps, then at least to complete.
+        """Go on relaxing towards ``tol``, at most ``max_sweeps`` sweeps; never lose completeness.
 
         Continues the relaxation the last :meth:`relax` left (after
         ``until="complete"``, or a ``max_sweeps`` bound) exactly where it stopped.
-        If the field is not complete after ``max_sweeps`` sweeps it goes on until it
-        is (as ``relax(until="complete")``), so a caller always holds a complete
-        field. Nothing to do (converged, or out of the settings' sweeps): a report
-        of the field as it is, with ``sweeps=0``.
+        The values between two complete states can be incomplete for a while; if
+        the field was complete before this call and the refined values are not yet,
+        the field keeps its last complete values (what every query reads) and the
+        report says so, while the refinement goes on from where it is at the next
+        call. Nothing to do (converged, or out of the settings' sweeps): a report of
+        the field as it is, with ``sweeps=0``.
         """
         call = _RefineCall(max_sweeps=max_sweeps)
         if self._last is None:
             raise ParameterError("relax the field before refining it")
         t0 = time.perf_counter()
+        shown = self._shown or self._last
         if not self.refinable:
-            return self._last.model_copy(
+            return shown.model_copy(
                 update={"sweeps": 0, "seconds": time.perf_counter() - t0, "warm": True}
             )
+        kept = self._keep() if shown.complete else None
         report = self._drive("converged", self._call_budget(call.max_sweeps), t0, True)
-        if report.complete or not self.refinable:
+        if report.complete or kept is None:
+            self._shown = report
             return report
-        more = self._drive("complete", self._call_budget(None), t0, True)
-        return more.model_copy(update={"sweeps": report.sweeps + more.sweeps})
+        self._m, self._e, self._parts, self._packed = kept
+        self._shown = shown.model_copy(
+            update={
+                "sweeps": report.sweeps,
+                "seconds": time.perf_counter() - t0,
+                "warm": True,
+                "reason": (
+                    f"refining: after {report.sweeps} more sweeps the refined values are not "
+                    f"complete yet ({report.stuck} reachable cells with no strictly "
+                    "descending neighbour), so the field keeps its last complete values; "
+                    "refine() goes on"
+                ),
+            }
+        )
+        return self._shown
+
+    def _keep(self) -> tuple:
+        """Copies of the values queries read: ``(M, E, parts, packed parts)``.
+
+        Copies, because the runs sweep (and unpack into) the very arrays the field
+        shows.
+        """
+        assert self._m is not None
+        parts = [(w, m.copy(), None if e is None else e.copy()) for w, m, e in self._parts]
+        if len(parts) == 1:
+            m, e = parts[0][1], parts[0][2]
+        else:
+            m, e = self._m.copy(), None if self._e is None else self._e.copy()
+        return m, e, parts, pack_parts(parts)
 
     @property
     def refinable(self) -> bool:
@@ -305,7 +343,10 @@ class HarmonicField:
                 for p, run in self._runs.items():
                     if run.finished or done >= budget:
                         continue
-                    step = budget - done if until == "converged" else min(chunk, budget - done)
+                    # a blend's problems share this call's sweeps, so that neither waits
+                    left = budget - done
+                    share = max(left // sum(not r.finished for r in self._runs.values()), 1)
+                    step = share if until == "converged" else min(chunk, left)
                     k = run.advance(step)
                     done += k
                     self._run_sweeps += k
@@ -362,7 +403,9 @@ class HarmonicField:
             self._solutions[p] = run.solution()  # frees a finished run's packed arrays
         if not self._fresh:
             self._blend()
+        # a refine() can go on only while the settings' sweeps last
         pending = any(not r.finished for r in runs.values())
+        pending = pending and self._run_sweeps < self.settings.max_sweeps
         self._last = RelaxReport(
             sweeps=sweeps,
             residual=residual,

@@ -38,6 +38,8 @@ _PER_PROBLEM = {
     "exponents (wide-range fields only)": 4,
     # held until the problem is settled: an anytime relaxation keeps them between chunks
     "red-black values and counts (while relaxing, per padded slot)": _RB_SLOT,
+    # refine() keeps the last complete values while the refined ones are incomplete
+    "last complete values (while refining)": 12,
 }
 
 
