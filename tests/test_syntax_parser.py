@@ -549,6 +549,13 @@ _HEAD_CASES = [
     "H^<Base,>φ",
     "H^<>φ",
     "H^<Base>φ ◁ G^<Gripper>phi(close) ; M^<Base,Manip>φ",
+    # one-token argument lists, (b0, hold=ee)
+    "move(t1, stow) ⇌ H^<Base>φ(b0, hold=ee)",
+    "f() ; g(x,y) ; h(a=b,c=d, e)",
+    "h(a=b, c)",  # a positional argument after a keyword: refused
+    "(a) ; (a, b) ; () ; (a=b)",  # in place of a composition: a group of one call, else errors
+    "h(main) ; k(x=1) ; m(x,  y) ; n( x)",  # keywords, numbers, other spacing: general tokens
+    "H^<Base>φ(b0)(c)",
 ]
 
 
@@ -627,3 +634,27 @@ def test_descent_knows_its_two_start_rules() -> None:
 
     with pytest.raises(ValueError, match="'policy' and 'expression'"):
         descend(scan("a\n", _scanner()), None, "statement")
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "robot r\nworld w\nmove(to, posture) = H^<Base>φ(to) ◁ H^<Manip>φ(posture)\n"
+        "main = move(a, b)\n",
+        "robot r\nworld w\nf() = a\nmain = f\n",
+        "robot r\nworld w\nf(a=b) = a\nmain = f\n",
+        "robot r\nworld w\nmain = (a)\n",
+    ],
+)
+def test_a_one_token_argument_list_as_parameters_and_groups(text: str) -> None:
+    from cbdsl.syntax.lexer import ARGS, scan
+    from cbdsl.syntax.parser import _run, _scanner
+
+    assert ARGS in scan(text, _scanner()).kinds
+    results = []
+    for fast in (True, False):
+        try:
+            results.append(_run(text, "a.cb", "policy", fast=fast))
+        except CbdslError as err:
+            results.append([d.render(text) for d in err.diagnostics])
+    assert results[0] == results[1]

@@ -43,7 +43,7 @@ from cbdsl.source import Span
 from cbdsl.syntax import build
 from cbdsl.syntax.ast import Expr, Name
 from cbdsl.syntax.build import MAX_NESTING, Nesting, Rejected, cover, trusted
-from cbdsl.syntax.lexer import HEAD, Scan, split_head
+from cbdsl.syntax.lexer import ARGS, HEAD, Scan, split_args, split_head
 
 __all__ = ["Fallback", "descend"]
 
@@ -53,6 +53,12 @@ _new_tuple = tuple.__new__
 _HEADS: dict[str, tuple[list[tuple[str, int]], int]] = {}
 _MAX_HEADS = 4096
 _STEP_ENDS = frozenset({"THEN", "RETRY"})
+
+
+def _name_at(text: str, file: str | None, line: int, column: int) -> Name:
+    """A name written at ``line:column`` (inside a one-token head or argument list)."""
+    at = _new_tuple(Span, (file, line, column, line, column + len(text)))
+    return trusted(Name, {"span": at, "kind": "name", "text": text})
 
 
 class Fallback(Exception):  # noqa: N818 - a signal, not an error the user sees
@@ -152,6 +158,11 @@ class _Descent:
                 if self.kinds[self.i] == "NAME":
                     params = self._names()
                 self._expect("RPAREN")
+            elif self.kinds[self.i] == ARGS:
+                items, _end = self._args_token()
+                if any(type(item) is not Name for item in items):
+                    raise Fallback  # a parameter is a name: lark says so
+                params = tuple(items)
             self._expect("_EQUALS")
             return build.definition(name, params, self._sequence())
         if kind == "ROBOT" or kind == "WORLD":
@@ -245,10 +256,17 @@ class _Descent:
             return self.nesting.regroup(inner, cover(self._at(i), close))
         if kinds[i] == HEAD:
             return self._controller_after(*self._head(i))
+        if kinds[i] == ARGS:  # "(a)": a group holding one call
+            at = self._at(i)
+            items, _end = self._args_token()
+            if len(items) != 1 or type(items[0]) is not Name:
+                raise Fallback
+            name = items[0]
+            return self.nesting.regroup(build.call(name, (), (), name.span), at)
         name = self._name()
         if kinds[self.i] == "_CARET":
             return self._controller(name)
-        if kinds[self.i] != "LPAREN":
+        if kinds[self.i] != "LPAREN" and kinds[self.i] != ARGS:
             return build.call(name, (), (), name.span)
         args, kwargs, end = self._arguments()
         return build.call(name, args, kwargs, cover(name.span, end))
@@ -264,17 +282,7 @@ class _Descent:
                 _HEADS.clear()
             layout = _HEADS[value] = split_head(value)
         names, phi = layout
-        made = [
-            trusted(
-                Name,
-                {
-                    "span": _new_tuple(Span, (file, line, column + at, line, column + at + len(t))),
-                    "kind": "name",
-                    "text": t,
-                },
-            )
-            for t, at in names
-        ]
+        made = [_name_at(t, file, line, column + at) for t, at in names]
         phi_at = _new_tuple(Span, (file, line, column + phi, line, column + len(value)))
         return made[0], tuple(made[1:]), phi_at
 
@@ -300,7 +308,7 @@ class _Descent:
             last = signature.span
         args: tuple[Any, ...] = ()
         kwargs: tuple[Any, ...] = ()
-        if kinds[self.i] == "LPAREN":
+        if kinds[self.i] == "LPAREN" or kinds[self.i] == ARGS:
             args, kwargs, last = self._arguments()
         return build.controller(type_, resources, signature, args, kwargs, cover(type_.span, last))
 
@@ -314,8 +322,28 @@ class _Descent:
         end = self._at(self._expect("RSQUARE"))
         return build.signature(sigma, tau, cover(start, end))
 
+    def _args_token(self) -> tuple[list[Any], Span]:
+        """Token ``i``, an :data:`~cbdsl.syntax.lexer.ARGS`: its items (names and
+        keywords, in order) and the span of its ``)``."""
+        i = self.i
+        self.i = i + 1
+        value = self.values[i]
+        file, line, column = self.file, self.lines[i], self.columns[i]
+        items: list[Any] = []
+        for key, at, val, val_at in split_args(value):
+            name = _name_at(key, file, line, column + at)
+            if val is not None:
+                name = build.keyword(name, _name_at(val, file, line, column + val_at))
+            items.append(name)
+        end = column + len(value) - 1
+        return items, _new_tuple(Span, (file, line, end, line, end + 1))
+
     def _arguments(self) -> tuple[tuple[Any, ...], tuple[Any, ...], Span]:
         """``( [argument (, argument)*] )``: positional, keyword, and the span of ``)``."""
+        if self.kinds[self.i] == ARGS:
+            items, end = self._args_token()
+            args, kwargs = build.arguments(items)
+            return args, kwargs, end
         self.i += 1
         kinds = self.kinds
         items = []

@@ -33,6 +33,7 @@ from typing import Any, NamedTuple
 
 __all__ = [
     "ERROR",
+    "ARGS",
     "HEAD",
     "Lexeme",
     "OPERATORS",
@@ -50,6 +51,10 @@ ERROR = "$ERROR"
 #: the common one. Only the recursive-descent parser reads it; :meth:`Scan.lexemes`
 #: gives lark the tokens it is made of.
 HEAD = "_HEAD"
+#: The type of an argument (or parameter) list of names written as ``fmt`` writes it,
+#: ``(b0, hold=ee)``: ``(``, names or ``name=name`` items joined by ``,`` and at most one
+#: space, ``)``; scanned as one token like :data:`HEAD` and expanded for lark alike.
+ARGS = "_ARGS"
 
 OPERATORS = frozenset({"SUBJECT_TO", "THEN", "RETRY", "_SEMICOLON"})
 #: A line that begins with one of these goes on the statement before.
@@ -128,6 +133,8 @@ class Scan(NamedTuple):
         ):
             if k == HEAD:
                 out.extend(_head_lexemes(v, line, col, start))
+            elif k == ARGS:
+                out.extend(_args_lexemes(v, line, col, start))
             else:
                 out.append(Lexeme(k, v, line, col, start, start + len(v)))
         return out
@@ -145,6 +152,42 @@ def split_head(value: str) -> tuple[list[tuple[str, int]], int]:
         names.append((resource, offset))
         offset += len(resource) + 1
     return names, close + 1
+
+
+def split_args(value: str) -> list[tuple[str, int, str | None, int]]:
+    """An :data:`ARGS` token's items: ``(name, offset, value or None, value's offset)``.
+
+    A plain name has no value (offset ``-1``); ``key=value`` has both (offsets in the
+    token's text).
+    """
+    items: list[tuple[str, int, str | None, int]] = []
+    if len(value) == 2:
+        return items
+    at = 1
+    for part in value[1:-1].split(","):
+        if part[0] == " ":
+            part = part[1:]
+            at += 1
+        key, eq, val = part.partition("=")
+        items.append((key, at, val, at + len(key) + 1) if eq else (key, at, None, -1))
+        at += len(part) + 1
+    return items
+
+
+def _args_lexemes(value: str, line: int, column: int, start: int) -> list[Lexeme]:
+    def lexeme(kind: str, text: str, at: int) -> Lexeme:
+        return Lexeme(kind, text, line, column + at, start + at, start + at + len(text))
+
+    out = [lexeme("LPAREN", "(", 0)]
+    for n, (name, at, val, val_at) in enumerate(split_args(value)):
+        if n:
+            out.append(lexeme("_COMMA", ",", value.rindex(",", 0, at)))
+        out.append(lexeme("NAME", name, at))
+        if val is not None:
+            out.append(lexeme("_EQUALS", "=", val_at - 1))
+            out.append(lexeme("NAME", val, val_at))
+    out.append(lexeme("RPAREN", ")", len(value) - 1))
+    return out
 
 
 def _head_lexemes(value: str, line: int, column: int, start: int) -> list[Lexeme]:
@@ -196,13 +239,34 @@ class Scanner(NamedTuple):
         kept.sort(key=lambda t: (-t.priority, -t.pattern.max_width, -len(t.pattern.value), t.name))
         skip = "|".join(t.pattern.to_regexp() for t in terminals if t.name in ignore)
         groups = "|".join(f"(?P<{t.name}>{t.pattern.to_regexp()})" for t in kept)
-        head = _head_pattern({t.name: t for t in terminals}, keywords.get("NAME", {}))
-        if head is not None:
-            groups = f"(?P<{HEAD}>{head})|{groups}"
+        by_name = {t.name: t for t in terminals}
+        reserved = keywords.get("NAME", {})
+        for kind, made in ((ARGS, _args_pattern), (HEAD, _head_pattern)):
+            extra = made(by_name, reserved)
+            if extra is not None:
+                groups = f"(?P<{kind}>{extra})|{groups}"
         # A character no terminal matches is caught by the last group, so that
         # finditer never skips input silently.
         pattern = re.compile(f"(?:{skip})?(?:{groups}|(?P<_BAD>[\\s\\S]))")
         return cls(pattern, keywords)
+
+
+def _plain_name(terminals: dict[str, Any], keywords: dict[str, str]) -> str:
+    """The regex of a ``NAME`` that is not a keyword (so that it is one in lark's scan too)."""
+    name_re = terminals["NAME"].pattern.to_regexp()
+    reserved = "|".join(re.escape(k) for k in sorted(keywords, key=len, reverse=True))
+    return f"(?!(?:{reserved})(?!\\w)){name_re}" if reserved else name_re
+
+
+def _args_pattern(terminals: dict[str, Any], keywords: dict[str, str]) -> str | None:
+    """The regex of an :data:`ARGS` token (``None`` if a terminal it is made of is gone)."""
+    parts = ("NAME", "LPAREN", "RPAREN", "_COMMA", "_EQUALS")
+    if not all(p in terminals for p in parts):
+        return None
+    lparen, rparen, comma, equals = (terminals[p].pattern.to_regexp() for p in parts[1:])
+    name = _plain_name(terminals, keywords)
+    item = f"{name}(?:{equals}{name})?"
+    return f"{lparen}(?:{item}(?:{comma} ?{item})*)?{rparen}"
 
 
 def _head_pattern(terminals: dict[str, Any], keywords: dict[str, str]) -> str | None:
@@ -215,12 +279,10 @@ def _head_pattern(terminals: dict[str, Any], keywords: dict[str, str]) -> str | 
     parts = ("NAME", "_CARET", "_LANGLE", "_COMMA", "_RANGLE", "PHI", "PHI_ASCII")
     if not all(p in terminals for p in parts):
         return None
-    name_re = terminals["NAME"].pattern.to_regexp()
     caret, langle, comma, rangle, phi, phi_ascii = (
         terminals[p].pattern.to_regexp() for p in parts[1:]
     )
-    reserved = "|".join(re.escape(k) for k in sorted(keywords, key=len, reverse=True))
-    name = f"(?!(?:{reserved})(?!\\w)){name_re}" if reserved else name_re
+    name = _plain_name(terminals, keywords)
     return f"{name}{caret}{langle}{name}(?:{comma}{name})*{rangle}(?:{phi}|{phi_ascii})(?!\\w)"
 
 
