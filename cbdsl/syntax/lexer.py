@@ -32,8 +32,8 @@ from collections.abc import Iterable
 from typing import Any, NamedTuple
 
 __all__ = [
-    "ERROR",
     "ARGS",
+    "ERROR",
     "HEAD",
     "Lexeme",
     "OPERATORS",
@@ -41,6 +41,7 @@ __all__ = [
     "Scan",
     "Scanner",
     "scan",
+    "split_args",
     "split_head",
 ]
 
