@@ -77,13 +77,8 @@ def test_the_arm_field_is_complete_one_sweep_after_a_one_cell_shift() -> None:
     assert check_completeness(field).complete
 
 
-@pytest.mark.parametrize(
-    "scenario, k",
-    [(base_boxes, 1.0), (base_boxes, 0.5), (base_boxes, 0.0), (arm_boxes, 1.0)],
-    ids=["base-dirichlet", "base-blend", "base-neumann", "arm"],
-)
-def test_refining_in_chunks_takes_the_uninterrupted_sweeps_bit_for_bit(scenario, k) -> None:
-    sc = scenario()
+def _two_shifted_fields(sc, k: float) -> tuple[HarmonicField, HarmonicField]:
+    """Two identical fields relaxed cold on ``sc``, then given its one-cell shift."""
     moved = sc.shifted(axis=0, by=1)
     fields = []
     for _ in range(2):
@@ -92,7 +87,16 @@ def test_refining_in_chunks_takes_the_uninterrupted_sweeps_bit_for_bit(scenario,
         f.relax(warm=False)
         f.set_masks(moved.obstacles, moved.goals)
         fields.append(f)
-    chunked, whole = fields
+    return fields[0], fields[1]
+
+
+@pytest.mark.parametrize(
+    "scenario, k",
+    [(base_boxes, 1.0), (base_boxes, 0.5), (base_boxes, 0.0), (arm_boxes, 1.0)],
+    ids=["base-dirichlet", "base-blend", "base-neumann", "arm"],
+)
+def test_refining_in_chunks_takes_the_uninterrupted_sweeps_bit_for_bit(scenario, k) -> None:
+    chunked, whole = _two_shifted_fields(scenario(), k)
     first = chunked.relax(warm=True, until="complete")
     sweeps = first.sweeps
     while chunked.refinable:
@@ -194,16 +198,7 @@ def test_refine_keeps_the_last_complete_values_and_its_budget(k: float) -> None:
     """Between two complete states the refined base field is incomplete for a while
     (measured: some 40 sweeps after a one-cell shift): the field shows its last
     complete values meanwhile, and no call sweeps more than it was given."""
-    sc = base_boxes()
-    moved = sc.shifted(axis=0, by=1)
-    fields = []
-    for _ in range(2):
-        f = HarmonicField(sc.grid, RelaxSettings(boundary_k=k))
-        f.set_masks(sc.obstacles, sc.goals)
-        f.relax(warm=False)
-        f.set_masks(moved.obstacles, moved.goals)
-        fields.append(f)
-    field, whole = fields
+    field, whole = _two_shifted_fields(base_boxes(), k)
     first = field.relax(warm=True, until="complete")
     assert first.complete
     kept = calls = 0

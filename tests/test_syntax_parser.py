@@ -537,6 +537,20 @@ def test_parsed_nodes_equal_their_validated_copies() -> None:
 
 # ---- the scanner's one-token controller head -------------------------------------------
 
+
+def _same_both_ways(text: str, start: str) -> None:
+    """Recursive descent (with its fallback) and lark alone: the same tree or messages."""
+    from cbdsl.syntax.parser import _run
+
+    results = []
+    for fast in (True, False):
+        try:
+            results.append(_run(text, "h.cb", start, fast=fast))
+        except CbdslError as err:
+            results.append([d.render(text) for d in err.diagnostics])
+    assert results[0] == results[1]
+
+
 _HEAD_CASES = [
     "M^<Base,Manip>φ",  # the head fmt writes: one token
     "M^<Base,Manip>phi(B)",
@@ -563,20 +577,14 @@ _HEAD_CASES = [
 def test_a_head_token_reads_as_the_tokens_it_is_made_of(text: str) -> None:
     """Descent over the one-token head and lark over its expansion give the same result."""
     from cbdsl.syntax.lexer import HEAD, scan
-    from cbdsl.syntax.parser import _run, _scanner
+    from cbdsl.syntax.parser import _scanner
 
     tokens = [t for t in scan(text, _scanner()).lexemes() if t.type != "_NL"]
     assert HEAD not in {t.type for t in tokens}
     for t in tokens:  # every expanded token sits where its text is
         assert text[t.start_pos : t.end_pos] == t.value
         assert text[t.column - 1 : t.end_column - 1] == t.value
-    results = []
-    for fast in (True, False):
-        try:
-            results.append(_run(text, "h.cb", "expression", fast=fast))
-        except CbdslError as err:
-            results.append([d.render(text) for d in err.diagnostics])
-    assert results[0] == results[1]
+    _same_both_ways(text, "expression")
 
 
 def test_the_head_token_is_used_for_the_form_fmt_writes() -> None:
@@ -648,13 +656,7 @@ def test_descent_knows_its_two_start_rules() -> None:
 )
 def test_a_one_token_argument_list_as_parameters_and_groups(text: str) -> None:
     from cbdsl.syntax.lexer import ARGS, scan
-    from cbdsl.syntax.parser import _run, _scanner
+    from cbdsl.syntax.parser import _scanner
 
     assert ARGS in scan(text, _scanner()).kinds
-    results = []
-    for fast in (True, False):
-        try:
-            results.append(_run(text, "a.cb", "policy", fast=fast))
-        except CbdslError as err:
-            results.append([d.render(text) for d in err.diagnostics])
-    assert results[0] == results[1]
+    _same_both_ways(text, "policy")
