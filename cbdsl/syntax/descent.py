@@ -5,8 +5,9 @@ generated from it, is the reference and the error path (:mod:`cbdsl.syntax.parse
 it says what was expected where input goes wrong. This module parses the same
 grammar by hand, one function per rule, over the scanner's parallel token lists
 (:class:`~cbdsl.syntax.lexer.Scan`), building nodes with the same functions the
-lark callbacks use (:mod:`cbdsl.syntax.build`). That is about twice as fast as
-driving lark's table: no per-token objects, no state stack, no child lists.
+lark callbacks use (:mod:`cbdsl.syntax.build`). With the scanner's one-token
+heads and argument lists it is some three times faster than lark's own parse:
+no per-token objects, no state stack, no child lists.
 
 It only parses input that is correct. On any token it does not expect, and on
 a construct :mod:`~cbdsl.syntax.build` rejects, it raises :class:`Fallback`,
@@ -42,7 +43,7 @@ from typing import Any
 from cbdsl.source import Span
 from cbdsl.syntax import build
 from cbdsl.syntax.ast import Expr, Name
-from cbdsl.syntax.build import MAX_NESTING, Nesting, Rejected, cover, trusted
+from cbdsl.syntax.build import MAX_NESTING, Nesting, Rejected, cover
 from cbdsl.syntax.lexer import ARGS, HEAD, Scan, split_args, split_head
 
 __all__ = ["Fallback", "descend"]
@@ -57,8 +58,7 @@ _STEP_ENDS = frozenset({"THEN", "RETRY"})
 
 def _name_at(text: str, file: str | None, line: int, column: int) -> Name:
     """A name written at ``line:column`` (inside a one-token head or argument list)."""
-    at = _new_tuple(Span, (file, line, column, line, column + len(text)))
-    return trusted(Name, {"span": at, "kind": "name", "text": text})
+    return build.name(text, _new_tuple(Span, (file, line, column, line, column + len(text))))
 
 
 class Fallback(Exception):  # noqa: N818 - a signal, not an error the user sees
@@ -99,11 +99,7 @@ class _Descent:
         if self.kinds[i] != "NAME":
             raise Fallback
         self.i = i + 1
-        line = self.lines[i]
-        column = self.columns[i]
-        text = self.values[i]
-        at = _new_tuple(Span, (self.file, line, column, line, column + len(text)))
-        return build.name(text, at)
+        return build.name(self.values[i], self._at(i))
 
     def _names(self) -> tuple[Name, ...]:
         """``NAME (, NAME)*``"""
