@@ -523,8 +523,7 @@ def test_errors_are_cbdsl_errors_with_exit_code_one() -> None:
 
 
 def test_parsed_nodes_equal_their_validated_copies() -> None:
-    # The parser builds nodes without re-validating them; every one must still be a
-    # node pydantic would have built from the same data.
+    # Every parsed node is one pydantic builds from the same data, and dumps back to it.
     p = parse_policy(POLICY + 'option s = "a\\"b"\nq = M^<B>φ[θ_i,x/Θ,X](-1, 2.5e-3, k=v)\n')
     again = type(p).model_validate(p.model_dump())
     assert again == p and repr(again) == repr(p)
@@ -535,113 +534,103 @@ def test_parsed_nodes_equal_their_validated_copies() -> None:
         p.main.body.steps = ()  # frozen
 
 
-# ---- the scanner's one-token controller head -------------------------------------------
+# ---- tokens, threads and deep callers --------------------------------------------------
 
 
 def _same_both_ways(text: str, start: str) -> None:
-    """Recursive descent (with its fallback) and lark alone: the same tree or messages."""
+    """The shipped parser tables and tables built from the grammar: the same tree or messages."""
     from cbdsl.syntax.parser import _run
 
     results = []
-    for fast in (True, False):
+    for shipped in (True, False):
         try:
-            results.append(_run(text, "h.cb", start, fast=fast))
+            results.append(_run(text, "h.cb", start, shipped=shipped))
         except CbdslError as err:
             results.append([d.render(text) for d in err.diagnostics])
     assert results[0] == results[1]
 
 
-_HEAD_CASES = [
-    "M^<Base,Manip>φ",  # the head fmt writes: one token
+_TOKEN_CASES = [
+    "M^<Base,Manip>φ",  # the head fmt writes
     "M^<Base,Manip>phi(B)",
     "H^<Base>φ[x/X](B, hold=ee)",
-    "H^< Base , Manip >φ",  # spaces inside: the general tokens
-    "H^<Base>φx",  # φx is a name: not a head, and not a controller
+    "H^< Base , Manip >φ",
+    "H^<Base>φx",  # φx is a name: not a controller
     "main^<Base>φ",  # a keyword as the type
     "H^<phi>φ",  # a keyword as a resource
     "H^<Base>φφ",
     "H^<Base,>φ",
     "H^<>φ",
     "H^<Base>φ ◁ G^<Gripper>phi(close) ; M^<Base,Manip>φ",
-    # one-token argument lists, (b0, hold=ee)
     "move(t1, stow) ⇌ H^<Base>φ(b0, hold=ee)",
     "f() ; g(x,y) ; h(a=b,c=d, e)",
     "h(a=b, c)",  # a positional argument after a keyword: refused
     "(a) ; (a, b) ; () ; (a=b)",  # in place of a composition: a group of one call, else errors
-    "h(main) ; k(x=1) ; m(x,  y) ; n( x)",  # keywords, numbers, other spacing: general tokens
+    "h(main) ; k(x=1) ; m(x,  y) ; n( x)",
     "H^<Base>φ(b0)(c)",
 ]
 
 
-@pytest.mark.parametrize("text", _HEAD_CASES)
-def test_a_head_token_reads_as_the_tokens_it_is_made_of(text: str) -> None:
-    """Descent over the one-token head and lark over its expansion give the same result."""
-    from cbdsl.syntax.lexer import HEAD, scan
+@pytest.mark.parametrize("text", _TOKEN_CASES)
+def test_every_token_sits_where_its_text_is(text: str) -> None:
+    from cbdsl.syntax.lexer import scan
     from cbdsl.syntax.parser import _scanner
 
-    tokens = [t for t in scan(text, _scanner()).lexemes() if t.type != "_NL"]
-    assert HEAD not in {t.type for t in tokens}
-    for t in tokens:  # every expanded token sits where its text is
+    tokens = [t for t in scan(text, _scanner()).tokens if t.type != "_NL"]
+    assert "".join(t.value for t in tokens) == text.replace(" ", "")
+    for t in tokens:
         assert text[t.start_pos : t.end_pos] == t.value
         assert text[t.column - 1 : t.end_column - 1] == t.value
     _same_both_ways(text, "expression")
 
 
-def test_the_head_token_is_used_for_the_form_fmt_writes() -> None:
-    from cbdsl.syntax.lexer import HEAD, scan
+def test_keywords_are_carved_out_of_names() -> None:
+    from cbdsl.syntax.lexer import scan
     from cbdsl.syntax.parser import _scanner
 
-    kinds = scan("M^<Base,Manip>φ ◁ H^<Base>phi(B)", _scanner()).kinds
-    assert kinds[:3] == [HEAD, "SUBJECT_TO", HEAD]
-    assert scan("H^<Base>φx", _scanner()).kinds[0] == "NAME"
-    assert scan("main^<Base>φ", _scanner()).kinds[0] == "MAIN"
+    kinds = [t.type for t in scan("M^<Base,Manip>φ ◁ H^<Base>phi(B)", _scanner()).tokens]
+    assert kinds[:8] == ["NAME", "_CARET", "_LANGLE", "NAME", "_COMMA", "NAME", "_RANGLE", "PHI"]
+    assert "PHI_ASCII" in kinds
+    assert scan("H^<Base>φx", _scanner()).tokens[3].type == "NAME"
+    assert scan("main^<Base>φ", _scanner()).tokens[0].type == "MAIN"
 
 
-def test_parses_on_several_threads_leave_the_collector_on() -> None:
-    import gc
+def test_parses_on_several_threads_keep_their_own_file_names() -> None:
     import threading
 
-    text = "robot r\nworld w\nmain = " + " → ".join(f"H^<Base>φ(g{i})" for i in range(300)) + "\n"
-    expected = parse_policy(text)
-    results: list[object] = []
+    body = "main = " + " → ".join(f"H^<Base>φ(g{i})" for i in range(300)) + "\n"
+    texts = {f"t{k}.cb": f"robot r{k}\nworld w\n{body}" for k in range(4)}
+    expected = {name: parse_policy(text, file=name) for name, text in texts.items()}
+    results: dict[str, list[object]] = {name: [] for name in texts}
 
-    def work() -> None:
+    def work(name: str) -> None:
         for _ in range(5):
-            results.append(parse_policy(text))
+            results[name].append(parse_policy(texts[name], file=name))
 
-    assert gc.isenabled()
-    threads = [threading.Thread(target=work) for _ in range(4)]
+    threads = [threading.Thread(target=work, args=(name,)) for name in texts]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
-    assert gc.isenabled()
-    assert len(results) == 20 and all(r == expected for r in results)
+    for name, got in results.items():
+        assert len(got) == 5 and all(r == expected[name] for r in got)
+        assert got[0].main.body.steps[-1].span.file == name
 
 
-def test_descent_falls_back_when_the_callers_stack_is_already_deep() -> None:
+def test_a_parse_needs_no_room_on_the_callers_stack() -> None:
     import sys
 
     from cbdsl.syntax.parser import _run
 
     text = "(" * MAX_NESTING + "a" + ")" * MAX_NESTING
-    expected = _run(text, None, "expression", fast=False)
+    expected = _run(text, None, "expression")
 
     def at_depth(n: int) -> object:
         return at_depth(n - 1) if n else _run(text, None, "expression")
 
-    # leave the parse less room than its nesting needs (about five frames a level)
+    # lark's parser does not recurse: a parse works with little stack left
     depth = sys.getrecursionlimit() - 3 * MAX_NESTING
     assert at_depth(depth - 50) == expected
-
-
-def test_descent_knows_its_two_start_rules() -> None:
-    from cbdsl.syntax.descent import descend
-    from cbdsl.syntax.lexer import scan
-    from cbdsl.syntax.parser import _scanner
-
-    with pytest.raises(ValueError, match="'policy' and 'expression'"):
-        descend(scan("a\n", _scanner()), None, "statement")
 
 
 @pytest.mark.parametrize(
@@ -654,9 +643,5 @@ def test_descent_knows_its_two_start_rules() -> None:
         "robot r\nworld w\nmain = (a)\n",
     ],
 )
-def test_a_one_token_argument_list_as_parameters_and_groups(text: str) -> None:
-    from cbdsl.syntax.lexer import ARGS, scan
-    from cbdsl.syntax.parser import _scanner
-
-    assert ARGS in scan(text, _scanner()).kinds
+def test_argument_lists_as_parameters_and_groups(text: str) -> None:
     _same_both_ways(text, "policy")

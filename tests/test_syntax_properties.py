@@ -250,61 +250,46 @@ def test_random_expressions_only_raise_cbdsl_errors(text: str) -> None:
     assert same_shape(parse_expression(format_expression(expr)), expr)
 
 
-# ---- the recursive-descent parser and lark's own parser agree ------------------------------
+# ---- the shipped parser tables and tables built from the grammar agree ---------------------
 
 
 def _both_ways(text: str, start: str) -> tuple[object, object]:
-    """The result of the fast path and of lark's parser alone (or the error each raised)."""
+    """The result with the shipped tables and with tables built now (or the errors of each)."""
     from cbdsl.syntax.parser import _run
 
     out = []
-    for fast in (True, False):
+    for shipped in (True, False):
         try:
-            out.append(_run(text, "x.cb", start, fast=fast))
+            out.append(_run(text, "x.cb", start, shipped=shipped))
         except CbdslError as err:
             out.append(("error", [d.render(text) for d in err.diagnostics]))
     return out[0], out[1]
 
 
-def _descended(text: str, start: str) -> object:
-    """What recursive descent alone builds; it must not fall back on clean text."""
-    from cbdsl.syntax.descent import descend
-    from cbdsl.syntax.lexer import scan
-    from cbdsl.syntax.parser import _scanner
-
-    return descend(scan(text, _scanner()), "x.cb", start)
-
-
 @given(policies, st.booleans())
-def test_descent_builds_the_tree_lark_builds(policy: Policy, ascii: bool) -> None:
+def test_shipped_tables_build_the_tree_built_tables_build(policy: Policy, ascii: bool) -> None:
     text = format_policy(policy, ascii=ascii)
-    fast, lark = _both_ways(text, "policy")
-    assert fast == lark  # spans included: the very same tree, and the same comments
-    assert _descended(text, "policy") == lark[0]  # by descent itself, not a fallback
+    shipped, built = _both_ways(text, "policy")
+    assert shipped == built  # spans included: the very same tree, and the same comments
+    assert shipped[0] != "error"
 
 
 @given(expressions, st.booleans())
-def test_descent_agrees_with_lark_on_expressions(expr, ascii: bool) -> None:
+def test_shipped_tables_agree_with_built_ones_on_expressions(expr, ascii: bool) -> None:
     text = format_expression(expr, ascii=ascii)
-    fast, lark = _both_ways(text, "expression")
-    assert fast == lark
-    assert _descended(text, "expression") == lark[0]
+    shipped, built = _both_ways(text, "expression")
+    assert shipped == built and shipped[0] != "error"
 
 
 @settings(max_examples=300)
 @given(mutated_policies())
-def test_descent_agrees_with_lark_on_mutated_policies(text: str) -> None:
-    from cbdsl.syntax.descent import Fallback
-
-    fast, lark = _both_ways(text, "policy")
-    assert fast == lark  # the same tree, or the same messages
-    if lark[0] == "error":  # what _both_ways gives for a CbdslError
-        with pytest.raises(Fallback):  # descent never builds a tree for text lark refuses
-            _descended(text, "policy")
+def test_shipped_tables_agree_with_built_ones_on_mutated_policies(text: str) -> None:
+    # the same tree, or the same messages: the expected tokens come from the tables
+    shipped, built = _both_ways(text, "policy")
+    assert shipped == built
 
 
-def test_descent_parses_every_shipped_policy_without_falling_back() -> None:
+def test_shipped_tables_agree_with_built_ones_on_every_shipped_policy() -> None:
     for text in POLICY_TEXTS:
-        fast, lark = _both_ways(text, "policy")
-        assert fast == lark
-        assert _descended(text, "policy") == lark[0]
+        shipped, built = _both_ways(text, "policy")
+        assert shipped == built and shipped[0] != "error"

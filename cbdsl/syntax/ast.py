@@ -74,9 +74,14 @@ NAME_PATTERN = r"^[^\W\d]\w*$"
 
 
 class Node(BaseModel):
-    """Base of every tree node: frozen, no extra fields, and a span."""
+    """Base of every tree node: frozen, no extra fields, and a span.
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    Patterns are matched by Python's ``re``, as the scanner matches the grammar's
+    terminals (its ``\\w`` takes subscript digits such as ``x₁₂``; the default
+    engine's does not).
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid", regex_engine="python-re")
 
     span: Span
 

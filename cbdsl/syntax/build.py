@@ -1,26 +1,24 @@
 """Building the frozen tree nodes from values the grammar has already checked.
 
-Both parsers build their nodes here, so they build the same tree by
-construction: the recursive-descent parser (:mod:`cbdsl.syntax.descent`, clean
-input) and the callbacks lark's own parser runs (:mod:`cbdsl.syntax.parser`,
-the error path and the reference). Each function takes the parts of one node
-and its :class:`~cbdsl.source.Span` and returns the node, or raises
-:class:`Rejected` for what the grammar accepts but the language does not (a
-positional argument after a keyword, a number too large, nesting too deep).
+The callbacks lark's parser runs on each reduction (:mod:`cbdsl.syntax.parser`)
+build their nodes here. Each function takes the parts of one node and its
+:class:`~cbdsl.source.Span` and returns the node, or raises :class:`Rejected`
+for what the grammar accepts but the language does not (a positional argument
+after a keyword, a number too large, nesting too deep).
 
-Nodes are made without pydantic's validation (:func:`trusted`): a parse builds
-thousands of them and their values are valid by construction (a ``NAME`` token
-is a valid :class:`~cbdsl.syntax.ast.Name`, spans are 1-based …).
-``tests/test_syntax_parser.py`` checks that parsed trees equal their fully
-validated copies.
+Nodes are built by their pydantic constructors, so every parsed tree is
+validated like any other. Spans are made from positions the scanner counted
+(:func:`span`, :func:`cover`), without the checks of
+:class:`~cbdsl.source.Span`'s constructor: they are ints of at least 1 by
+construction.
 """
 
 from __future__ import annotations
 
+import math
+import sys
 from collections.abc import Iterable
 from typing import Any
-
-from pydantic import BaseModel
 
 from cbdsl.source import Span
 from cbdsl.syntax.ast import (
@@ -71,7 +69,6 @@ __all__ = [
     "span",
     "string",
     "subject_to",
-    "trusted",
 ]
 
 #: The deepest expression tree accepted (operators nested inside operators).
@@ -88,45 +85,9 @@ class Rejected(Exception):  # noqa: N818 - turned into a Diagnostic by the parse
         self.hint = hint
 
 
-# ---- making nodes ----------------------------------------------------------------------
+# ---- spans ----------------------------------------------------------------------
 
-_new = object.__new__
 _new_tuple = tuple.__new__
-
-
-def _slot_setter(name: str) -> Any:
-    return BaseModel.__dict__[name].__set__
-
-
-_set_dict = _slot_setter("__dict__")
-_set_fields_set = _slot_setter("__pydantic_fields_set__")
-_set_extra = _slot_setter("__pydantic_extra__")
-_set_private = _slot_setter("__pydantic_private__")
-
-#: One fields-set per node class, shared by the nodes the parser builds: sets are
-#: tracked by the cyclic collector, and one per node made a third of the objects
-#: it had to scan after a parse. pydantic copies it before changing it
-#: (``model_copy(update=…)``), and frozen nodes never change it.
-_FIELDS_SET: dict[type[Any], set[str]] = {}
-
-
-def trusted(cls: type[Any], values: dict[str, Any]) -> Any:
-    """A frozen model made from ``values`` (every field, in field order), unvalidated.
-
-    What ``model_construct`` does, without its generic handling of defaults and
-    aliases (which costs more than validating): the dict becomes the node's
-    ``__dict__`` and pydantic's three other slots are written through their
-    descriptors.
-    """
-    node = _new(cls)
-    _set_dict(node, values)
-    fields_set = _FIELDS_SET.get(cls)
-    if fields_set is None:
-        fields_set = _FIELDS_SET[cls] = set(values)
-    _set_fields_set(node, fields_set)
-    _set_extra(node, None)
-    _set_private(node, None)
-    return node
 
 
 def span(file: str | None, line: int, column: int, end_line: int, end_column: int) -> Span:
@@ -143,22 +104,33 @@ def cover(first: Span, last: Span) -> Span:
 
 
 def name(text: str, at: Span) -> Name:
-    return trusted(Name, {"span": at, "kind": "name", "text": text})
+    return Name(span=at, text=text)
+
+
+def _shown(text: str) -> str:
+    return text if len(text) <= 24 else f"{text[:12]}…"
 
 
 def number(text: str, at: Span) -> Number:
-    """A ``NUMBER`` token's value: an ``int`` unless written with ``.`` or an exponent."""
+    """A ``NUMBER`` token's value: an ``int`` unless written with ``.`` or an exponent.
+
+    Every number must be a finite float too (whatever reads it may compute in
+    floats): ``1e999`` and a 400-digit integer are refused, as is an integer
+    longer than Python converts from text (4,300 digits).
+    """
     value: int | float
     if "." in text or "e" in text or "E" in text:
         value = float(text)
-        if value in (float("inf"), float("-inf")):
-            raise Rejected(f"the number {text} is too large", at)
+        if math.isinf(value):
+            raise Rejected(f"the number {_shown(text)} is too large", at)
     else:
         try:
             value = int(text)
         except ValueError:  # longer than Python's int-to-text limit
             raise Rejected(f"the number {text[:12]}… is too long", at) from None
-    return trusted(Number, {"span": at, "kind": "number", "value": value})
+        if abs(value) > sys.float_info.max:
+            raise Rejected(f"the number {_shown(text)} is too large", at)
+    return Number(span=at, value=value)
 
 
 def string(literal: str, at: Span) -> String:
@@ -176,7 +148,7 @@ def string(literal: str, at: Span) -> String:
                 out.append(ch)
                 i += 1
         body = "".join(out)
-    return trusted(String, {"span": at, "kind": "string", "value": body})
+    return String(span=at, value=body)
 
 
 def symbols(names: Iterable[Name]) -> tuple[Symbol, ...]:
@@ -184,24 +156,16 @@ def symbols(names: Iterable[Name]) -> tuple[Symbol, ...]:
     out = []
     for n in names:
         canonical, index = resolve_symbol(n.text)
-        out.append(
-            trusted(Symbol, {"span": n.span, "kind": "symbol", "name": canonical, "index": index})
-        )
+        out.append(Symbol(span=n.span, name=canonical, index=index))
     return tuple(out)
 
 
 def signature(sigma: Iterable[Name], tau: Iterable[Name], at: Span) -> Signature:
-    return trusted(
-        Signature,
-        {"span": at, "kind": "signature", "sigma": symbols(sigma), "tau": symbols(tau)},
-    )
+    return Signature(span=at, sigma=symbols(sigma), tau=symbols(tau))
 
 
 def keyword(key: Name, value: Any) -> Keyword:
-    return trusted(
-        Keyword,
-        {"span": cover(key.span, value.span), "kind": "keyword", "name": key, "value": value},
-    )
+    return Keyword(span=cover(key.span, value.span), name=key, value=value)
 
 
 def arguments(items: Iterable[Any]) -> tuple[tuple[Any, ...], tuple[Keyword, ...]]:
@@ -224,16 +188,7 @@ def arguments(items: Iterable[Any]) -> tuple[tuple[Any, ...], tuple[Keyword, ...
 
 def setting(key: Name, value: Any, unit: Name | None) -> StepSetting:
     last = value if unit is None else unit
-    return trusted(
-        StepSetting,
-        {
-            "span": cover(key.span, last.span),
-            "kind": "setting",
-            "key": key,
-            "value": value,
-            "unit": unit,
-        },
-    )
+    return StepSetting(span=cover(key.span, last.span), key=key, value=value, unit=unit)
 
 
 # ---- expressions -----------------------------------------------------------------------
@@ -269,7 +224,7 @@ class Nesting:
 
     def regroup(self, inner: Expr, at: Span) -> Expr:
         """``( inner )``: the same node, its span widened to the parentheses."""
-        wider = trusted(type(inner), {**inner.__dict__, "span": at})
+        wider = inner.model_copy(update={"span": at})
         level = self.levels.pop(id(inner), None)
         if level is not None:
             self.levels[id(wider)] = level
@@ -284,47 +239,22 @@ def controller(
     kwargs: tuple[Keyword, ...],
     at: Span,
 ) -> Controller:
-    return trusted(
-        Controller,
-        {
-            "span": at,
-            "kind": "controller",
-            "type": type_,
-            "resources": resources,
-            "signature": signature,
-            "args": args,
-            "kwargs": kwargs,
-        },
+    return Controller(
+        span=at, type=type_, resources=resources, signature=signature, args=args, kwargs=kwargs
     )
 
 
 def call(name: Name, args: tuple[Any, ...], kwargs: tuple[Keyword, ...], at: Span) -> Call:
-    return trusted(Call, {"span": at, "kind": "call", "name": name, "args": args, "kwargs": kwargs})
+    return Call(span=at, name=name, args=args, kwargs=kwargs)
 
 
 def subject_to(nesting: Nesting, sub: Expr, dom: Expr, op: Span) -> SubjectTo:
-    node = trusted(
-        SubjectTo,
-        {
-            "span": cover(sub.span, dom.span),
-            "kind": "subject_to",
-            "subordinate": sub,
-            "dominant": dom,
-            "op_span": op,
-        },
-    )
+    node = SubjectTo(span=cover(sub.span, dom.span), subordinate=sub, dominant=dom, op_span=op)
     return nesting.nest(node, (sub, dom))
 
 
 def concurrent(nesting: Nesting, members: tuple[Expr, ...]) -> Concurrent:
-    node = trusted(
-        Concurrent,
-        {
-            "span": cover(members[0].span, members[-1].span),
-            "kind": "concurrent",
-            "members": members,
-        },
-    )
+    node = Concurrent(span=cover(members[0].span, members[-1].span), members=members)
     return nesting.nest(node, members)
 
 
@@ -332,16 +262,7 @@ def annotated(
     nesting: Nesting, step: Expr, settings: tuple[StepSetting, ...], op: Span, end: Span
 ) -> AnnotatedStep:
     """``step @ {settings}``; ``op`` is the ``@`` and ``end`` the closing brace."""
-    node = trusted(
-        AnnotatedStep,
-        {
-            "span": cover(step.span, end),
-            "kind": "annotated",
-            "step": step,
-            "settings": settings,
-            "op_span": op,
-        },
-    )
+    node = AnnotatedStep(span=cover(step.span, end), step=step, settings=settings, op_span=op)
     return nesting.nest(node, (step,))
 
 
@@ -349,22 +270,8 @@ def sequence(
     nesting: Nesting, steps: tuple[Expr, ...], links: Iterable[tuple[bool, Span]]
 ) -> Sequence:
     """Steps joined by ``links``: ``(retry, where)`` per operator, ``→`` or ``⇌``."""
-    made = tuple(
-        trusted(
-            SeqLink,
-            {"span": at, "kind": "link", "op": SeqOp.RETRY if retry else SeqOp.THEN},
-        )
-        for retry, at in links
-    )
-    node = trusted(
-        Sequence,
-        {
-            "span": cover(steps[0].span, steps[-1].span),
-            "kind": "sequence",
-            "steps": steps,
-            "links": made,
-        },
-    )
+    made = tuple(SeqLink(span=at, op=SeqOp.RETRY if retry else SeqOp.THEN) for retry, at in links)
+    node = Sequence(span=cover(steps[0].span, steps[-1].span), steps=steps, links=made)
     return nesting.nest(node, steps)
 
 
@@ -372,29 +279,17 @@ def sequence(
 
 
 def robot_or_world(robot: bool, target: Any, keyword_at: Span) -> RobotDecl | WorldDecl:
-    cls, kind = (RobotDecl, "robot") if robot else (WorldDecl, "world")
-    return trusted(cls, {"span": cover(keyword_at, target.span), "kind": kind, "target": target})
+    cls = RobotDecl if robot else WorldDecl
+    return cls(span=cover(keyword_at, target.span), target=target)
 
 
 def option(key: Name, value: Any, keyword_at: Span) -> OptionDecl:
-    return trusted(
-        OptionDecl,
-        {"span": cover(keyword_at, value.span), "kind": "option", "key": key, "value": value},
-    )
+    return OptionDecl(span=cover(keyword_at, value.span), key=key, value=value)
 
 
 def definition(name: Name, params: tuple[Name, ...], body: Expr) -> Definition:
-    return trusted(
-        Definition,
-        {
-            "span": cover(name.span, body.span),
-            "kind": "definition",
-            "name": name,
-            "params": params,
-            "body": body,
-        },
-    )
+    return Definition(span=cover(name.span, body.span), name=name, params=params, body=body)
 
 
 def main(body: Expr, keyword_at: Span) -> MainDecl:
-    return trusted(MainDecl, {"span": cover(keyword_at, body.span), "kind": "main", "body": body})
+    return MainDecl(span=cover(keyword_at, body.span), body=body)

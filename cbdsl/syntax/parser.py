@@ -1,14 +1,11 @@
 """Parsing policy files and bare expressions into the typed tree, with errors in words.
 
 The pipeline: :func:`cbdsl.syntax.lexer.scan` (tokens, line ends, comments) →
-the recursive-descent parser of :mod:`cbdsl.syntax.descent`, which builds the
-frozen :mod:`cbdsl.syntax.ast` nodes directly (:mod:`cbdsl.syntax.build`).
-Where that parser gives up (the text does not parse, or a construct is
-refused), lark's LALR parser for ``grammar/cbdsl.lark`` parses it again (tables
-built once per process, cached on disk; see :mod:`cbdsl.syntax.grammar`),
-calling the rule callbacks of :class:`_TreeBuilder`, which build the same nodes
-with the same functions. lark's parser is the reference; property tests check
-that both build the same tree.
+lark's LALR parser for ``grammar/cbdsl.lark`` (its tables shipped with the
+grammar, see :mod:`cbdsl.syntax.grammar`), fed those tokens one by one and
+calling the rule callbacks of :class:`_TreeBuilder` as it reduces, which build
+the frozen :mod:`cbdsl.syntax.ast` nodes directly (:mod:`cbdsl.syntax.build`),
+with no intermediate parse tree.
 
 Errors. Lark's ``UnexpectedToken`` and unknown characters never leave this
 module: each becomes a :class:`~cbdsl.errors.Diagnostic` at the offending
@@ -19,12 +16,15 @@ one run reports every statement that does not parse; the
 
 Trees deeper than :data:`MAX_NESTING` operators are refused (the formatter,
 checker and JSON output recurse over the tree).
+
+Parses may run on several threads at once: the one parser object is shared,
+and what belongs to one parse (the file name in spans, the nesting table) is
+kept per thread.
 """
 
 from __future__ import annotations
 
 import functools
-import gc
 import threading
 from typing import Any, NamedTuple
 
@@ -33,9 +33,8 @@ from cbdsl.source import Span
 from cbdsl.syntax import build
 from cbdsl.syntax.ast import Comment, Expr, Keyword, Name, Policy, Signature, StepSetting
 from cbdsl.syntax.build import MAX_NESTING, Nesting, Rejected, cover
-from cbdsl.syntax.descent import Fallback, descend
 from cbdsl.syntax.grammar import lark_parser
-from cbdsl.syntax.lexer import ERROR, Lexeme, Scan, Scanner, scan
+from cbdsl.syntax.lexer import ERROR, Lexeme, Scanner, scan
 from cbdsl.syntax.messages import after_text, describe_expected, name_role, statement_boundary
 
 __all__ = ["MAX_NESTING", "MAX_SYNTAX_ERRORS", "lark_terminals", "parse_expression", "parse_policy"]
@@ -59,23 +58,30 @@ class _Arguments(NamedTuple):
 _NO_ARGUMENTS = _Arguments((), (), None)
 
 
-class _TreeBuilder:
-    """The callbacks lark's parser calls on each reduction; one method per grammar rule.
-
-    Children arrive as lark passes them (filtered of ``_``-named tokens); the
-    nodes are made by :mod:`cbdsl.syntax.build`, as the recursive-descent
-    parser makes them. ``file`` and ``nesting`` are set for each parse (under
-    :data:`_LOCK`).
-    """
+class _ParseState(threading.local):
+    """What belongs to the parse running on this thread: its file name and nesting table."""
 
     def __init__(self) -> None:
         self.file: str | None = None
         self.nesting = Nesting()
 
+
+class _TreeBuilder:
+    """The callbacks lark's parser calls on each reduction; one method per grammar rule.
+
+    Children arrive as lark passes them (filtered of ``_``-named tokens); the
+    nodes are made by :mod:`cbdsl.syntax.build`. The file name and nesting
+    table of the parse are read from :data:`_STATE`, this thread's.
+    """
+
+    @property
+    def nesting(self) -> Nesting:
+        return _STATE.nesting
+
     # -- spans --------------------------------------------------------------------
     def _at(self, item: Any) -> Span:
         if isinstance(item, Lexeme):
-            return build.span(self.file, item.line, item.column, item.line, item.end_column)
+            return build.span(_STATE.file, item.line, item.column, item.line, item.end_column)
         return item.span
 
     def _span(self, first: Any, last: Any) -> Span:
@@ -183,13 +189,12 @@ class _TreeBuilder:
         return c[0]
 
 
+_STATE = _ParseState()
 _BUILDER = _TreeBuilder()
-#: Parses share the builder (its file name and nesting table); one at a time.
-_LOCK = threading.Lock()
 
 
-def _lark() -> Any:
-    return lark_parser(_BUILDER)
+def _lark(shipped: bool = True) -> Any:
+    return lark_parser(_BUILDER, shipped)
 
 
 def lark_terminals() -> tuple[list[Any], list[str]]:
@@ -244,7 +249,8 @@ def _lone_name(stack: list[Any]) -> bool:
 class _Parse:
     """One run of the parser over one text."""
 
-    def __init__(self, text: str, file: str | None, start: str) -> None:
+    def __init__(self, text: str, file: str | None, start: str, shipped: bool = True) -> None:
+        self.shipped = shipped
         self.text = text
         self.file = file
         self.start = start
@@ -285,29 +291,20 @@ class _Parse:
                 )
         return Diagnostic(message=message, span=span, file=self.file, expected=items, hint=hint)
 
-    def run(self, fast: bool = True) -> tuple[Any, list[Any]]:
-        """The tree and comments, by recursive descent; by lark's parser where that gives up.
+    def run(self) -> tuple[Any, list[Any]]:
+        """The tree and the comments; raises the syntax errors."""
+        scanned = scan(self.text, _scanner())
+        return self.parse_tokens(scanned.tokens), scanned.comments
 
-        ``fast=False`` goes straight to lark's parser (tests compare the two).
-        """
-        tokens = scan(self.text, _scanner())
-        if fast:
-            try:
-                return descend(tokens, self.file, self.start), tokens.comments
-            except Fallback:
-                pass
-        return self.run_lark(tokens), tokens.comments
-
-    def run_lark(self, scanned: Scan) -> Any:
-        """The tree by lark's own parser, recovering at statement ends; raises the errors."""
+    def parse_tokens(self, tokens: list[Lexeme]) -> Any:
+        """The tree by lark's parser, recovering at statement ends; raises the errors."""
         from lark.exceptions import UnexpectedToken
 
-        tokens = scanned.lexemes()
         last = tokens[-1] if tokens else Lexeme("$END", "", 1, 1, 0, 0)
         end = Lexeme("$END", "", last.line, last.end_column, last.end_pos, last.end_pos)
-        _BUILDER.nesting = Nesting()
+        _STATE.nesting = Nesting()
 
-        interactive = _lark().parse_interactive(None, self.start)
+        interactive = _lark(self.shipped).parse_interactive(None, self.start)
         state = interactive.parser_state
         checkpoint = (list(state.state_stack), list(state.value_stack))
         recover = self.start == "policy"
@@ -337,7 +334,7 @@ class _Parse:
                 break
             state.state_stack[:] = checkpoint[0]
             state.value_stack[:] = checkpoint[1]
-            _BUILDER.nesting = Nesting()
+            _STATE.nesting = Nesting()
             while i < n and tokens[i].type != "_NL":
                 i += 1
             i += 1
@@ -350,22 +347,14 @@ class _Parse:
             raise CbdslSyntaxError.from_diagnostics([diagnostic]) from None
 
 
-def _run(text: str, file: str | None, start: str, fast: bool = True) -> tuple[Any, list[Any]]:
-    # A parse allocates tens of thousands of small objects and no reference
-    # cycles; pausing the cyclic collector meanwhile saves it from scanning them
-    # over and over (a tenth to a fifth of the parse time).
-    with _LOCK:
-        # read under the lock: a parse on another thread, which pauses the
-        # collector too, has restored it by the time this one reads it
-        collecting = gc.isenabled()
-        _BUILDER.file = file
-        gc.disable()
-        try:
-            return _Parse(text, file, start).run(fast)
-        finally:
-            if collecting:
-                gc.enable()
-            _BUILDER.nesting = Nesting()
+def _run(text: str, file: str | None, start: str, shipped: bool = True) -> tuple[Any, list[Any]]:
+    """Tree and comments; ``shipped=False`` parses with tables built from the grammar."""
+    _STATE.file = file
+    try:
+        return _Parse(text, file, start, shipped).run()
+    finally:
+        _STATE.file = None
+        _STATE.nesting = Nesting()
 
 
 def parse_policy(text: str, file: str | None = None) -> Policy:
