@@ -265,13 +265,39 @@ def _json_of_parse(cache: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_the_parser_tables_are_cached_on_disk_and_loaded_back(tmp_path: Path) -> None:
-    built = _json_of_parse(str(tmp_path))
-    cached = list(tmp_path.glob("grammar-lark*.pickle"))
-    assert built.returncode == 0 and len(cached) == 1
-    loaded = _json_of_parse(str(tmp_path))
-    assert loaded.returncode == 0 and loaded.stdout == built.stdout
+class _Planted:
+    """A pickle that, when loaded, creates the file it names (standing for any code)."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = str(marker)
+
+    def __reduce__(self) -> tuple[object, tuple[str, str]]:
+        return (open, (self.marker, "w"))
+
+
+def test_a_pickle_planted_in_the_cache_folder_is_never_loaded(tmp_path: Path) -> None:
+    import pickle
+
+    import lark
+
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    marker = tmp_path / "executed"
+    planted = b"0\n" + pickle.dumps(_Planted(marker))
+    # where the parser tables were once cached (lark loads such a file's first pickle
+    # before it checks anything), and a few other names a cache might use
+    version = f"{sys.version_info[0]}{sys.version_info[1]}"
+    names = [f"grammar-lark{lark.__version__}-py{version}.pickle", "grammar.pickle", "tables.pkl"]
+    for name in names:
+        (cache / name).write_bytes(planted)
+    before = sorted(p.name for p in cache.iterdir())
+    first = _json_of_parse(str(cache))
+    again = _json_of_parse(str(cache))
+    assert not marker.exists()
+    assert first.returncode == 0 and json.loads(first.stdout)["kind"] == "policy"
+    assert again.stdout == first.stdout
+    assert sorted(p.name for p in cache.iterdir()) == before  # nothing written there either
     blocked = tmp_path / "not-a-folder"
     blocked.write_text("", encoding="utf-8")
-    without = _json_of_parse(str(blocked / "cache"))  # cannot be created: no cache, same result
-    assert without.returncode == 0 and without.stdout == built.stdout
+    without = _json_of_parse(str(blocked / "cache"))  # no cache folder at all: the same result
+    assert without.returncode == 0 and without.stdout == first.stdout
