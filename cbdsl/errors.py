@@ -14,17 +14,23 @@ compiler-style form::
         main = H^<Base>φ H^<Manip>φ
                          ^~~~~~~~~~
       expected: '◁', ';', '→', '⇌' or ')'
+
+Everything rendered passes through :func:`terminal_safe`: control characters
+(C0 but the tab, DEL, C1), line and paragraph separators, bidirectional-text
+controls and lone surrogates are shown as escapes (``\\x1b``, ``\\u202e``), so a
+policy or file name holding ``ESC [2J`` cannot clear or reorder the user's
+terminal; the caret line stays under the right characters.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from enum import StrEnum
-from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict
 
-from cbdsl.source import Span, excerpt
+from cbdsl.source import Span, read_source, source_lines
 
 __all__ = [
     "BindingError",
@@ -39,8 +45,50 @@ __all__ = [
     "Severity",
     "UsageError",
     "WorldFileError",
+    "excerpt",
+    "terminal_safe",
     "words",
 ]
+
+#: What a terminal must not be sent raw: C0 controls but the tab, DEL and C1,
+#: U+2028/U+2029 and the bidirectional embeddings, overrides and isolates
+#: (U+061C, U+200E/F, U+202A–U+202E, U+2066–U+2069), and lone surrogates.
+_UNSAFE = re.compile(
+    "[\x00-\x08\x0a-\x1f\x7f-\x9f\u061c\u200e\u200f\u2028-\u202e\u2066-\u2069\ud800-\udfff]"
+)
+
+
+def _escape(ch: str) -> str:
+    code = ord(ch)
+    return f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
+
+
+def terminal_safe(text: str) -> str:
+    """``text`` with every character a terminal would act on shown as an escape."""
+    return _UNSAFE.sub(lambda m: _escape(m.group()), text)
+
+
+def excerpt(text: str, span: Span) -> str:
+    """The source line that ``span`` starts on, with a caret line under the region.
+
+    The line is shown through :func:`terminal_safe`, and the caret line counts
+    each escape's width. Tabs are kept in the caret line so that the caret
+    stays under the right character in a terminal. Returns ``""`` when the
+    line is not in ``text``.
+    """
+    line = source_lines(text).line(span.line)
+    if line is None:
+        return ""
+    start = min(span.column - 1, len(line))
+    stop = span.end_column - 1 if span.end_line == span.line else len(line)
+    stop = max(start + 1, min(stop, max(len(line), start + 1)))
+    if _UNSAFE.search(line) is None:
+        pad = "".join(ch if ch == "\t" else " " for ch in line[:start])
+        return f"    {line}\n    {pad}^{'~' * (stop - start - 1)}"
+    shown = [_escape(ch) if _UNSAFE.match(ch) else ch for ch in line]
+    pad = "".join(ch if ch == "\t" else " " * len(ch) for ch in shown[:start])
+    width = sum(len(ch) for ch in shown[start:stop]) or 1
+    return f"    {''.join(shown)}\n    {pad}^{'~' * (width - 1)}"
 
 
 class Severity(StrEnum):
@@ -85,8 +133,9 @@ class Diagnostic(BaseModel):
 
         Without ``source_text`` the file named by the span is read if it exists.
         """
-        head = f"{self.severity.value}: {self.message}"
-        lines = [f"{self.where}: {head}" if self.where else head]
+        head = f"{self.severity.value}: {terminal_safe(self.message)}"
+        where = self.where
+        lines = [f"{terminal_safe(where)}: {head}" if where else head]
         if self.span is not None:
             text = source_text if source_text is not None else _read_quietly(self.span.file)
             if text:
@@ -94,20 +143,21 @@ class Diagnostic(BaseModel):
                 if shown:
                     lines.append(shown)
         if self.expected:
-            lines.append(f"  expected: {words(self.expected)}")
+            lines.append(f"  expected: {terminal_safe(words(self.expected))}")
         if self.choices:
-            lines.append(f"  valid choices: {', '.join(self.choices)}")
+            lines.append(f"  valid choices: {terminal_safe(', '.join(self.choices))}")
         if self.hint:
-            lines.append(f"  hint: {self.hint}")
+            lines.append(f"  hint: {terminal_safe(self.hint)}")
         return "\n".join(lines)
 
 
 def _read_quietly(file: str | None) -> str | None:
+    """The text of ``file`` for an excerpt, or ``None`` if it cannot be read as a policy."""
     if not file:
         return None
     try:
-        return Path(file).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
+        return read_source(file)
+    except CbdslError:
         return None
 
 
@@ -159,16 +209,20 @@ class CbdslError(Exception):
         return self.diagnostics[0].span
 
     def render(self, sources: Mapping[str, str] | None = None) -> str:
-        """Every diagnostic rendered, one after the other."""
-        sources = sources or {}
-        return "\n".join(
-            d.render(sources.get(d.span.file) if d.span and d.span.file else None)
-            for d in self.diagnostics
-        )
+        """Every diagnostic rendered, one after the other; each file is read at most once."""
+        texts: dict[str, str | None] = dict(sources or {})
+        out = []
+        for d in self.diagnostics:
+            file = d.span.file if d.span else None
+            if file and file not in texts:
+                texts[file] = _read_quietly(file)
+            out.append(d.render((texts.get(file) or "") if file else None))
+        return "\n".join(out)
 
     def __str__(self) -> str:
         return "\n".join(
-            f"{d.where}: {d.message}" if d.where else d.message for d in self.diagnostics
+            terminal_safe(f"{d.where}: {d.message}" if d.where else d.message)
+            for d in self.diagnostics
         )
 
 

@@ -1,15 +1,39 @@
-"""Source positions: where in which file a thing was written.
+"""Source positions and source text: where in which file a thing was written.
 
 Every AST node, every robot or world file value that can be wrong, and every
 user-facing error carries a :class:`Span`. Lines and columns are 1-based, as
-editors and compilers print them; ``end_column`` is exclusive.
+editors and compilers print them; ``end_column`` is exclusive. Lines are those
+:meth:`str.splitlines` counts, as the policy scanner counts them.
+
+:class:`SourceLines` indexes a text's lines once (:func:`source_lines` keeps
+the last few), so that finding a span's line or offsets costs no more than the
+line itself, however many diagnostics a large file has. :func:`read_source`
+is the one way a policy file is read: regular files only, at most
+:data:`MAX_SOURCE_BYTES`, UTF-8, every failure a
+:class:`~cbdsl.errors.CbdslIOError`.
 """
 
 from __future__ import annotations
 
+import functools
+import re
+from pathlib import Path
 from typing import Any, NamedTuple
 
-__all__ = ["Span", "excerpt", "offsets"]
+__all__ = [
+    "MAX_SOURCE_BYTES",
+    "SourceLines",
+    "Span",
+    "offsets",
+    "read_source",
+    "source_lines",
+]
+
+#: The largest policy file read [bytes] (16 MiB): far beyond any real policy.
+MAX_SOURCE_BYTES = 16 * 1024 * 1024
+
+#: What :meth:`str.splitlines` ends a line at.
+_LINE_BREAK = re.compile("\r\n|[\n\r\x0b\x0c\x1c-\x1e\x85\u2028\u2029]")
 
 
 class _Place(NamedTuple):
@@ -104,26 +128,129 @@ class Span(_Place):
         )
 
 
-def excerpt(text: str, span: Span) -> str:
-    """The source line that ``span`` starts on, with a caret line under the region.
+class SourceLines:
+    """A text's lines, indexed once: line ``n`` (1-based) is ``text[starts[n-1]:ends[n-1]]``.
 
-    Tabs are kept in the caret line so that the caret stays under the right
-    character in a terminal. Returns ``""`` when the line is not in ``text``.
+    The same lines as ``text.splitlines()`` (a final line break starts no line).
     """
-    lines = text.splitlines()
-    if not 1 <= span.line <= len(lines):
-        return ""
-    line = lines[span.line - 1]
-    start = min(span.column - 1, len(line))
-    stop = span.end_column - 1 if span.end_line == span.line else len(line)
-    stop = max(start + 1, min(stop, max(len(line), start + 1)))
-    pad = "".join(ch if ch == "\t" else " " for ch in line[:start])
-    return f"    {line}\n    {pad}^{'~' * (stop - start - 1)}"
+
+    __slots__ = ("ends", "starts", "text")
+
+    def __init__(self, text: str) -> None:
+        starts = [0]
+        ends = []
+        for m in _LINE_BREAK.finditer(text):
+            ends.append(m.start())
+            starts.append(m.end())
+        if starts[-1] == len(text):
+            starts.pop()  # nothing after the last line break
+        else:
+            ends.append(len(text))
+        self.text = text
+        self.starts = starts
+        self.ends = ends
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+    def line(self, number: int) -> str | None:
+        """Line ``number`` (1-based) without its line break; ``None`` past the last line."""
+        if not 1 <= number <= len(self.starts):
+            return None
+        return self.text[self.starts[number - 1] : self.ends[number - 1]]
+
+    def offset(self, line: int, column: int) -> int:
+        """The character offset of ``line:column`` (a line past the last starts at the end)."""
+        start = self.starts[line - 1] if line <= len(self.starts) else len(self.text)
+        return start + column - 1
+
+
+@functools.lru_cache(maxsize=8)
+def source_lines(text: str) -> SourceLines:
+    """The line index of ``text``, made once for the last few texts asked about."""
+    return SourceLines(text)
 
 
 def offsets(text: str, span: Span) -> tuple[int, int]:
     """The character offsets ``[start, end)`` of ``span`` in ``text``."""
-    lines = text.splitlines(keepends=True)
-    start = sum(len(line) for line in lines[: span.line - 1]) + span.column - 1
-    end = sum(len(line) for line in lines[: span.end_line - 1]) + span.end_column - 1
-    return start, end
+    lines = source_lines(text)
+    return lines.offset(span.line, span.column), lines.offset(span.end_line, span.end_column)
+
+
+def _refusal(name: str, info: Any) -> str | None:
+    """Why the file ``os.stat`` described as ``info`` is not read as a policy, if it is not."""
+    import stat
+
+    if stat.S_ISDIR(info.st_mode):
+        return f"{name} is a folder, not a policy file"
+    if not stat.S_ISREG(info.st_mode):
+        return (
+            f"{name} is not a regular file (a device, pipe or socket): policies are read from files"
+        )
+    if info.st_size > MAX_SOURCE_BYTES:
+        return (
+            f"{name} is too large: {info.st_size} bytes, "
+            f"and a policy file may hold at most {MAX_SOURCE_BYTES} bytes (16 MiB)"
+        )
+    return None
+
+
+def _read_at_most(fd: int, limit: int) -> bytes:
+    """Up to ``limit`` bytes from ``fd``, until its end."""
+    import os
+
+    chunks = []
+    left = limit
+    while left > 0:
+        chunk = os.read(fd, min(left, 1 << 20))
+        if not chunk:
+            break
+        chunks.append(chunk)
+        left -= len(chunk)
+    return b"".join(chunks)
+
+
+def read_source(path: str | Path) -> str:
+    """A policy file's text, or a :class:`~cbdsl.errors.CbdslIOError` saying why not.
+
+    Read as text mode reads it (universal line ends), a leading byte-order mark dropped.
+
+    Only regular files are read, and only up to :data:`MAX_SOURCE_BYTES`: a
+    device, a FIFO or a folder is refused before anything is read from it.
+    """
+    import os
+
+    from cbdsl.errors import CbdslIOError
+
+    name = str(path)
+    try:
+        refused = _refusal(name, os.stat(name))  # before opening: opening a device can act
+        if refused:
+            raise CbdslIOError(refused)
+        # O_NONBLOCK: should a FIFO replace the file now, opening it does not wait for a writer
+        fd = os.open(name, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError:
+        raise CbdslIOError(f"no such file: {name}") from None
+    except OSError as exc:
+        raise CbdslIOError(f"cannot read {name}: {exc.strerror or exc}") from None
+    try:
+        refused = _refusal(name, os.fstat(fd))  # what was opened, if it changed since
+        if refused:
+            raise CbdslIOError(refused)
+        data = _read_at_most(fd, MAX_SOURCE_BYTES + 1)
+    except OSError as exc:
+        raise CbdslIOError(f"cannot read {name}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if len(data) > MAX_SOURCE_BYTES:  # it grew while being read
+        raise CbdslIOError(
+            f"{name} is too large: a policy file may hold at most {MAX_SOURCE_BYTES} bytes (16 MiB)"
+        )
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise CbdslIOError(
+            f"cannot read {name}: not UTF-8 text ({exc.reason} at byte {exc.start})"
+        ) from None
+    # line ends as text-mode reading gives them: "\r\n" and a lone "\r" become "\n"
+    return text.replace("\r\n", "\n").replace("\r", "\n").removeprefix("\ufeff")
