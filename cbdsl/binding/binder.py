@@ -200,12 +200,7 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
 
 def bind_file(path: str | Path, mode: Mode | None = None) -> BoundPolicy:
     """Read, parse and bind a policy file."""
-    from cbdsl.errors import CbdslIOError
+    from cbdsl.source import read_source
     from cbdsl.syntax import parse_policy
 
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CbdslIOError(f"cannot read {path}: {exc.strerror or exc}") from None
-    return bind(parse_policy(text, file=str(path)), mode=mode)
+    return bind(parse_policy(read_source(path), file=str(path)), mode=mode)

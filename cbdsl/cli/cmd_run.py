@@ -320,14 +320,11 @@ def summary_lines(s: dict) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from cbdsl.binding.binder import bind
     from cbdsl.composition.tree import Mode
-    from cbdsl.errors import CbdslIOError
     from cbdsl.report.writers import write_run
+    from cbdsl.source import read_source
     from cbdsl.syntax import parse_policy
 
-    try:
-        text = Path(args.policy).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CbdslIOError(f"cannot read {args.policy}: {exc.strerror or exc}") from None
+    text = read_source(args.policy)
     mode = Mode(args.subject_to) if args.subject_to else None
     policy = parse_policy(text, file=args.policy)
     if args.robot is not None or args.world is not None:

@@ -17,6 +17,7 @@ These commands import lark and pydantic only (never pinocchio or numba).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -65,19 +66,9 @@ def _source(files: list[str], expr: str | None, command: str) -> None:
 
 
 def _read(path: str) -> str:
-    from cbdsl.errors import CbdslIOError
+    from cbdsl.source import read_source
 
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise CbdslIOError(f"no such file: {path}") from None
-    except IsADirectoryError:
-        raise CbdslIOError(f"{path} is a folder, not a policy file") from None
-    except UnicodeDecodeError as exc:
-        raise CbdslIOError(f"cannot read {path}: not UTF-8 text ({exc.reason})") from None
-    except OSError as exc:
-        raise CbdslIOError(f"cannot read {path}: {exc.strerror or exc}") from None
-    return text.removeprefix("\ufeff")
+    return read_source(path)
 
 
 def _report(diagnostics: Any, text: str) -> None:
@@ -106,7 +97,7 @@ def run_parse(args: argparse.Namespace) -> int:
 
 
 def run_fmt(args: argparse.Namespace) -> int:
-    from cbdsl.errors import CbdslError, CbdslSyntaxError, UsageError
+    from cbdsl.errors import CbdslError, CbdslSyntaxError, UsageError, terminal_safe
     from cbdsl.syntax import format_expression, format_policy, parse_expression, parse_policy
 
     _source(args.files, args.expr, "fmt")
@@ -135,19 +126,18 @@ def run_fmt(args: argparse.Namespace) -> int:
             continue
         if args.check:
             if formatted != text:
-                print(f"would reformat {path}", file=sys.stderr)
+                print(f"would reformat {terminal_safe(path)}", file=sys.stderr)
                 status = max(status, 1)
         elif args.write:
             if formatted != text:
                 _write(path, formatted)
-                print(f"reformatted {path}", file=sys.stderr)
+                print(f"reformatted {terminal_safe(path)}", file=sys.stderr)
         else:
             sys.stdout.write(formatted)
     return status
 
 
 def _write(path: str, text: str) -> None:
-    import os
     import tempfile
 
     from cbdsl.errors import CbdslIOError
@@ -162,10 +152,25 @@ def _write(path: str, text: str) -> None:
         raise CbdslIOError(f"cannot write {path}: {exc.strerror or exc}") from None
 
 
-def run_check(args: argparse.Namespace) -> int:
+def _diagnostics(name: str, given: str | None) -> tuple[list[Any], str]:
+    """The diagnostics of one file (or ``--expr`` text) and its text; raises what stops it."""
     from cbdsl.binding.checks import check_with_binding
-    from cbdsl.errors import CbdslError, CbdslSyntaxError, Severity
+    from cbdsl.errors import CbdslSyntaxError
     from cbdsl.syntax import check_expression, parse_expression, parse_policy
+
+    text = given if given is not None else _read(name)
+    try:
+        if given is not None:
+            return check_expression(parse_expression(text, file=name), file=name), text
+        return check_with_binding(parse_policy(text, file=name)), text
+    except CbdslSyntaxError as exc:
+        return list(exc.diagnostics), text
+
+
+def run_check(args: argparse.Namespace) -> int:
+    """Check every file, whatever goes wrong with one of them, then print the summary."""
+    from cbdsl.cli.app import INTERNAL_ERROR
+    from cbdsl.errors import CbdslError, Severity, terminal_safe
 
     _source(args.files, args.expr, "check")
     sources = (
@@ -175,18 +180,26 @@ def run_check(args: argparse.Namespace) -> int:
     errors = warnings = 0
     for name, given in sources:
         try:
-            text = given if given is not None else _read(name)
-        except CbdslError as exc:
+            diagnostics, text = _diagnostics(name, given)
+        except CbdslError as exc:  # unreadable, or a robot or world file that is wrong
             print(exc.render(), file=sys.stderr)
             status = max(status, exc.exit_code)
+            errors += len(exc.diagnostics)
             continue
-        try:
-            if given is not None:
-                diagnostics = check_expression(parse_expression(text, file=name), file=name)
-            else:
-                diagnostics = check_with_binding(parse_policy(text, file=name))
-        except CbdslSyntaxError as exc:
-            diagnostics = list(exc.diagnostics)
+        except BrokenPipeError:
+            raise
+        except Exception as exc:  # a bug in cbdsl: said, and the other files still checked
+            if os.environ.get("CBDSL_DEBUG"):
+                raise
+            print(
+                f"cbdsl: internal error checking {terminal_safe(name)}: "
+                f"{type(exc).__name__}: {terminal_safe(str(exc))}\n"
+                "  this is a bug in cbdsl; run again with CBDSL_DEBUG=1 for a traceback",
+                file=sys.stderr,
+            )
+            status = max(status, INTERNAL_ERROR)
+            errors += 1
+            continue
         _report(diagnostics, text)
         n_errors = sum(d.severity is Severity.ERROR for d in diagnostics)
         errors += n_errors

@@ -219,16 +219,13 @@ def _ascii(session: ReplSession, args: list[str]) -> Reply:
 
 
 def _load(session: ReplSession, args: list[str]) -> Reply:
-    from cbdsl.source import offsets
+    from cbdsl.source import offsets, read_source
     from cbdsl.syntax import parse_policy
 
     if len(args) != 1:
         raise UsageError(":load takes one policy file")
     path = Path(args[0])
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CbdslIOError(f"cannot read {path}: {exc.strerror or exc}") from None
+    text = read_source(path)
     policy = parse_policy(text, file=str(path))
     buffer = Buffer()
     for stmt in policy.statements:

@@ -26,6 +26,7 @@ against the world) with ``check_policy(policy, passes=(*DEFAULT_PASSES, …))``.
 from __future__ import annotations
 
 import difflib
+import math
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
@@ -492,6 +493,8 @@ def _setting_diagnostics(setting: StepSetting, file: str | None) -> Iterator[Dia
                 choices=tuple(TIME_UNITS),
                 hint=_did_you_mean(unit.text, TIME_UNITS),
             )
+        elif math.isinf(float(value.value) * TIME_UNITS[unit.text if unit else "s"]):
+            yield _error("this timeout is too long: it overflows in seconds", value.span, file)
     elif not isinstance(value, Number) or not isinstance(value.value, int) or value.value < 0:
         yield _error(f"retries takes {STEP_SETTINGS['retries']}", value.span, file)
     elif unit is not None:
