@@ -301,3 +301,118 @@ def test_a_pickle_planted_in_the_cache_folder_is_never_loaded(tmp_path: Path) ->
     blocked.write_text("", encoding="utf-8")
     without = _json_of_parse(str(blocked / "cache"))  # no cache folder at all: the same result
     assert without.returncode == 0 and without.stdout == first.stdout
+
+
+# ---- one file's failure does not stop the others; files that are not policies ------------
+
+
+def test_check_goes_on_after_a_file_fails_and_prints_the_summary(capsys, tmp_path: Path) -> None:
+    binary = tmp_path / "binary.cb"
+    binary.write_bytes(b"robot r\nmain = \xff\n")
+    broken = tmp_path / "broken.cb"
+    broken.write_text("robot pioneer2_edubot\nworld experiment1\nmain = a ◁\n", encoding="utf-8")
+    code, _, err = run(capsys, "check", str(binary), str(broken), str(EXPERIMENT1))
+    assert code == 2  # the worst: an unreadable file
+    assert f"cannot read {binary}: not UTF-8 text" in err
+    assert f"{broken}:3:11: error: expected a composition" in err
+    assert err.splitlines()[-1] == "2 errors, 0 warnings in 3 files"
+
+
+def test_an_internal_error_in_one_file_leaves_the_others_checked(
+    capsys, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    from cbdsl.binding import checks
+
+    real = checks.check_with_binding
+
+    def with_a_bug(policy):  # a bug that shows on one file only
+        if policy.file.endswith("bug.cb"):
+            raise RuntimeError("a bug")
+        return real(policy)
+
+    monkeypatch.setattr(checks, "check_with_binding", with_a_bug)
+    bug = tmp_path / "bug.cb"
+    bug.write_text(EXPERIMENT1.read_text(encoding="utf-8"), encoding="utf-8")
+    broken = tmp_path / "broken.cb"
+    broken.write_text("robot pioneer2_edubot\nworld experiment1\nmain = a ◁\n", encoding="utf-8")
+    code, _, err = run(capsys, "check", str(bug), str(broken))
+    assert code == 70
+    assert f"cbdsl: internal error checking {bug}: RuntimeError: a bug" in err
+    assert f"{broken}:3:11: error:" in err
+    assert err.splitlines()[-1] == "2 errors, 0 warnings in 2 files"
+
+
+def test_run_refuses_a_policy_that_is_not_utf8_as_check_does(capsys, tmp_path: Path) -> None:
+    binary = tmp_path / "binary.cb"
+    binary.write_bytes(EXPERIMENT1.read_bytes() + b"# \xff\n")
+    for command in ("run", "check", "parse", "fmt"):
+        code, _, err = run(capsys, command, str(binary))
+        assert code == 2, command
+        assert f"cannot read {binary}: not UTF-8 text (invalid start byte at byte" in err
+
+
+def _not_policies(tmp_path: Path) -> dict[str, tuple[Path, str]]:
+    from cbdsl.source import MAX_SOURCE_BYTES
+
+    fifo = tmp_path / "fifo.cb"
+    os.mkfifo(fifo)  # opening it to read would wait for a writer
+    large = tmp_path / "large.cb"
+    with large.open("wb") as f:
+        f.truncate(MAX_SOURCE_BYTES + 1)  # sparse: nothing written
+    folder = tmp_path / "folder.cb"
+    folder.mkdir()
+    return {
+        "device": (Path("/dev/zero"), "is not a regular file"),
+        "fifo": (fifo, "is not a regular file"),
+        "folder": (folder, "is a folder, not a policy file"),
+        "large": (large, f"may hold at most {MAX_SOURCE_BYTES} bytes (16 MiB)"),
+    }
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="FIFOs are POSIX")
+@pytest.mark.parametrize("kind", ["device", "fifo", "folder", "large"])
+def test_files_that_are_not_policies_are_refused_before_reading(
+    capsys, tmp_path: Path, kind: str
+) -> None:
+    path, said = _not_policies(tmp_path)[kind]
+    for command in ("check", "parse", "fmt", "run"):
+        code, _, err = run(capsys, command, str(path))
+        assert code == 2 and f"{path} " in err and said in err, (command, err)
+
+
+# ---- numbers too large for what reads them ---------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("literal", "said"),
+    [
+        ("9" * 5000, "the number 999999999999… is too long"),  # past Python's int-from-text limit
+        ("9" * 400, "the number 999999999999… is too large"),  # no float holds it
+        ("1e999", "the number 1e999 is too large"),
+        ("-1.5e400", "the number -1.5e400 is too large"),
+    ],
+)
+def test_huge_number_literals_are_located_errors(
+    capsys, tmp_path: Path, literal: str, said: str
+) -> None:
+    policy = tmp_path / "huge.cb"
+    policy.write_text(
+        f"robot pioneer2_edubot\nworld experiment1\nmain = H^<Base>φ(B, k={literal})\n",
+        encoding="utf-8",
+    )
+    for command in ("check", "parse", "fmt", "run"):
+        code, _, err = run(capsys, command, str(policy))
+        assert code == 1 and f"{policy}:3:23: error: {said}" in err, (command, err[:300])
+    code, _, err = run(capsys, "check", "--expr", f"H^<Base>φ({literal})")
+    assert code == 1 and f"<expr>:1:11: error: {said}" in err
+
+
+def test_a_timeout_that_overflows_in_seconds_is_an_error(capsys, tmp_path: Path) -> None:
+    policy = tmp_path / "long.cb"
+    policy.write_text(
+        "robot pioneer2_edubot\nworld experiment1\n"
+        "main = H^<Base>φ(B) → H^<Base>φ(B) @ {timeout = 1e307 min}\n",
+        encoding="utf-8",
+    )
+    code, _, err = run(capsys, "check", str(policy))
+    assert code == 1 and f"{policy}:3:49: error: this timeout is too long" in err
