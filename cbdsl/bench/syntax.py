@@ -5,8 +5,8 @@ Figures (medians over repeated runs):
 * ``syntax.parse_check.experiment2``: :func:`~cbdsl.syntax.parse_policy` then
   :func:`~cbdsl.syntax.check_policy` on the longest shipped policy
   (``policies/experiment2.cb``), warm. Target 2 ms. Reference: lark alone
-  parsing the same text with the same grammar into its own parse tree (no
-  typed nodes, no checks), in the same run.
+  building its own parse tree (no typed nodes, no checks) from the same tokens
+  with the same tables, in the same run.
 * ``syntax.parse_check.atoms_1000_ops`` and ``syntax.parse_check.calls_1000_ops``
   (informational, no target): the same on generated policies of 1,000
   operators, every operand a full controller atom (Experiment 1's composition,
@@ -18,7 +18,8 @@ Figures (medians over repeated runs):
   excerpts come from one line index, so the time grows with the file, not with
   the file times its diagnostics.
 * ``syntax.check_cold``: ``python -m cbdsl check policies/experiment1.cb`` in a
-  fresh process, process start included, after one untimed run. Target 0.35 s.
+  fresh process, process start included, after one untimed run that writes
+  the bytecode (as an installed cbdsl has it). Target 0.35 s.
   Reference: the same interpreter doing nothing (``python -c pass``), in the
   same run.
 """
@@ -28,6 +29,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from cbdsl.bench.record import BenchRecord, median_time
@@ -78,37 +80,54 @@ def definitions_policy(count: int = 40_000) -> str:
     return f"robot pioneer2_edubot\nworld experiment1\n{defs}main = d0\n"
 
 
-def _count_operators(text: str) -> int:
-    """Operators in ``main`` (the definitions of the call policy hold a few more)."""
+def _generated_name(kind: str, text: str) -> str:
+    """``syntax.parse_check.KIND_N_ops``, N the operators in ``main`` (not the definitions)."""
     main = text[text.index("main = ") :]
-    return sum(main.count(op) for op in ("◁", ";", "→", "⇌"))
+    count = sum(main.count(op) for op in ("◁", ";", "→", "⇌"))
+    return f"syntax.parse_check.{kind}_{count}_ops"
 
 
-def _warm(
-    name: str, text: str, repeats: int, target: float | None, count: bool = True
-) -> BenchRecord:
+def _lark_tree(text: str) -> Callable[[], object]:
+    """lark's parser alone building its own parse tree (no typed nodes, no checks) of ``text``.
+
+    Fed the same tokens as cbdsl's parse (lark's own lexer does not know which
+    line ends end a statement, nor comments).
+    """
     from lark import Lark
 
-    from cbdsl.syntax import check_policy, parse_policy
     from cbdsl.syntax.grammar import OPTIONS, grammar_text
+    from cbdsl.syntax.lexer import Lexeme, scan
+    from cbdsl.syntax.parser import _scanner
+
+    bare = Lark(grammar_text(), **OPTIONS)
+
+    def parse() -> object:
+        tokens = scan(text, _scanner()).tokens
+        last = tokens[-1]
+        state = bare.parse_interactive(None, "policy").parser_state
+        for token in tokens:
+            state.feed_token(token)
+        end = Lexeme("$END", "", last.line, last.end_column, last.end_pos, last.end_pos)
+        return state.feed_token(end, True)
+
+    return parse
+
+
+def _warm(name: str, text: str, repeats: int, target: float | None) -> BenchRecord:
+    from cbdsl.syntax import check_policy, parse_policy
 
     def ours() -> None:
         check_policy(parse_policy(text))
 
-    bare = Lark(grammar_text(), **OPTIONS)
-
-    def lark_alone() -> None:
-        bare.parse(text, start="policy")
-
     assert not check_policy(parse_policy(text))
     value = median_time(ours, repeats, warmup=2)
-    reference = median_time(lark_alone, repeats, warmup=2)
+    reference = median_time(_lark_tree(text), repeats, warmup=2)
     return BenchRecord.compare(
-        f"syntax.parse_check.{name}_{_count_operators(text)}_ops" if count else name,
+        name,
         value,
         "s",
         target=target,
-        reference="lark parse tree alone",
+        reference="lark parse tree alone, same tokens",
         reference_value=reference,
     )
 
@@ -131,15 +150,9 @@ def _large(repeats: int) -> BenchRecord:
     )
 
 
-def _process_seconds(argv: list[str], runs: int) -> float:
-    import os
+def _process_seconds(argv: list[str], runs: int, env: dict[str, str]) -> float:
     import statistics
 
-    import cbdsl
-
-    # the child must import this very cbdsl, wherever it was imported from
-    root = str(Path(cbdsl.__file__).resolve().parent.parent)
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
     times = []
     for _ in range(runs):
         t0 = time.perf_counter()
@@ -151,13 +164,31 @@ def _process_seconds(argv: list[str], runs: int) -> float:
 
 
 def _cold(runs: int) -> BenchRecord:
+    """A fresh process as an installed cbdsl starts: with its bytecode written.
+
+    Bytecode goes to a temporary folder (``PYTHONPYCACHEPREFIX``), so nothing is
+    written beside the sources, even where ``PYTHONDONTWRITEBYTECODE`` is set.
+    """
+    import os
+    import tempfile
+
+    import cbdsl
     from cbdsl.paths import data_dir
 
+    # the child must import this very cbdsl, wherever it was imported from
+    root = str(Path(cbdsl.__file__).resolve().parent.parent)
     policy = str(Path(data_dir("policies")) / "experiment1.cb")
     argv = [sys.executable, "-m", "cbdsl", "check", policy]
-    _process_seconds(argv, 1)  # the files in the OS's cache, bytecode written
-    value = _process_seconds(argv, runs)
-    floor = _process_seconds([sys.executable, "-c", "pass"], runs)
+    with tempfile.TemporaryDirectory(prefix="cbdsl-bench-pyc-") as pyc:
+        env = {
+            **{k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"},
+            "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")]),
+            "PYTHONPYCACHEPREFIX": pyc,
+        }
+        _process_seconds(argv, 1, env)  # bytecode written, the files in the OS's cache
+        _process_seconds([sys.executable, "-c", "pass"], 1, env)
+        value = _process_seconds(argv, runs, env)
+        floor = _process_seconds([sys.executable, "-c", "pass"], runs, env)
     return BenchRecord.compare(
         "syntax.check_cold",
         value,
@@ -174,10 +205,11 @@ def run(quick: bool) -> list[BenchRecord]:
 
     repeats = 7 if quick else 25
     shipped = (Path(data_dir("policies")) / "experiment2.cb").read_text(encoding="utf-8")
+    atoms, calls = atom_policy(), call_policy()
     return [
-        _warm("syntax.parse_check.experiment2", shipped, 4 * repeats, 0.002, count=False),
-        _warm("atoms", atom_policy(), repeats, None),
-        _warm("calls", call_policy(), repeats, None),
+        _warm("syntax.parse_check.experiment2", shipped, 4 * repeats, 0.002),
+        _warm(_generated_name("atoms", atoms), atoms, repeats, None),
+        _warm(_generated_name("calls", calls), calls, repeats, None),
         _large(1 if quick else 3),
         _cold(5 if quick else 9),
     ]
