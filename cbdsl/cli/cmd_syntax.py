@@ -10,8 +10,13 @@
   file (syntax, names, arity, recursion, controller types, σ/τ symbols,
   header), compiler-style on stderr; exit 1 if there is an error.
 
-Exit codes: 0 fine, 1 problems in the input, 2 usage or unreadable files.
-These commands import lark and pydantic only (never pinocchio or numba).
+``check`` goes on after a file it cannot read or check (even through a bug),
+and its summary counts that file. Files are read by
+:func:`cbdsl.source.read_source` (regular files up to 16 MiB, UTF-8).
+
+Exit codes: 0 fine, 1 problems in the input, 2 usage or unreadable files, 70
+an internal error in one of the checked files. These commands never import
+pinocchio or numba.
 """
 
 from __future__ import annotations
