@@ -40,6 +40,7 @@ def test_wheel_holds_the_data_folders(wheel: Path) -> None:
     names = set(zipfile.ZipFile(wheel).namelist())
     for needed in (
         "cbdsl/_data/grammar/cbdsl.lark",
+        "cbdsl/_data/grammar/cbdsl.tables.json",
         "cbdsl/_data/robots/pioneer2_edubot.toml",
         "cbdsl/_data/robots/pioneer2_edubot.urdf",
         "cbdsl/_data/policies/experiment1.cb",
@@ -70,6 +71,8 @@ def test_installed_wheel_finds_its_data(wheel: Path, tmp_path: Path) -> None:
         "g = p.data_dir('grammar'); print(g)\n"
         "pol = p.data_dir('policies') / 'experiment1.cb'\n"
         "s.parse_policy(pol.read_text(encoding='utf-8'))\n"
+        "import cbdsl.syntax.parser as sp\n"
+        "assert sp._lark().source_path == '<deserialized>'  # the shipped tables\n"
         "print(r.robot_path('pioneer2_edubot'))\n"
     )
     env = {**os.environ, "PYTHONPATH": str(target), "CBDSL_CACHE_DIR": str(tmp_path / "cache")}
