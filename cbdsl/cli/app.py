@@ -79,8 +79,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if os.environ.get("CBDSL_DEBUG"):
             raise
         sys.stdout.flush()
+        from cbdsl.errors import terminal_safe
+
         print(
-            f"cbdsl: internal error: {type(exc).__name__}: {exc}\n"
+            f"cbdsl: internal error: {type(exc).__name__}: {terminal_safe(str(exc))}\n"
             "  this is a bug in cbdsl; run again with CBDSL_DEBUG=1 for a traceback",
             file=sys.stderr,
         )
