@@ -101,7 +101,7 @@ def tables() -> str:
     parser = Lark(grammar_text(), **OPTIONS)
     data, memo = parser.memo_serialize([TerminalDef, Rule])
     document = {**_stamp(), "data": _encode(data), "memo": _encode(memo)}
-    return json.dumps(document, ensure_ascii=False, sort_keys=True, indent=0) + "\n"
+    return json.dumps(document, ensure_ascii=False, sort_keys=True, separators=(",", ":")) + "\n"
 
 
 def write_tables() -> Path:
