@@ -4,9 +4,13 @@ The pipeline runs one way, one folder a stage::
 
     syntax → binding → controllers/composition → scheduler → sim (backend) → report
 
-This top-level module exports only light names (errors, spans); the heavy
-stages (pinocchio, numba, pymunk) are imported from their own subpackages.
+This top-level module imports only light names (errors, spans). The running
+API — :func:`load_policy`, :func:`run` and what they return (``docs/api.md``) —
+is exported lazily: ``import cbdsl`` loads none of it, and the heavy stages
+(pinocchio, numba, pymunk) load only when a policy is bound or run.
 """
+
+from typing import Any
 
 from cbdsl.errors import (
     BindingError,
@@ -34,10 +38,33 @@ __all__ = [
     "CheckError",
     "DataFileError",
     "Diagnostic",
+    "LoadedPolicy",
     "ParameterError",
     "RobotFileError",
+    "Run",
+    "RunSettings",
+    "RunSummary",
     "Severity",
     "Span",
     "UsageError",
     "WorldFileError",
+    "load_policy",
+    "run",
 ]
+
+#: Names served lazily from :mod:`cbdsl.running`.
+_LAZY = frozenset({"LoadedPolicy", "Run", "RunSettings", "RunSummary", "load_policy", "run"})
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import cbdsl.running
+
+        value = getattr(cbdsl.running, name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'cbdsl' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})

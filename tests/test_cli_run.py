@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from cbdsl.cli.app import main
-from cbdsl.cli.cmd_run import replace_header, replace_main
+from cbdsl.running.loading import replace_header, replace_main
 from cbdsl.syntax import parse_policy
 
 
@@ -87,11 +87,12 @@ def test_run_writes_logs_and_a_plot(tmp_path, capsys) -> None:
             "--json",
         ]
     )
-    assert code == 0
+    assert code == 3  # 1 s is too short to converge: a timeout
     summaries = json.loads(capsys.readouterr().out)
     assert [s["label"] for s in summaries] == ["with composition", "main = H^<Base>φ(B)"]
-    assert all(s["ticks"] >= 20 for s in summaries)
-    assert summaries[0]["base_path_length_m"] > 0.05
+    assert all(s["ticks"]["count"] >= 20 for s in summaries)
+    assert all(s["outcome"] == "timeout" for s in summaries)
+    assert summaries[0]["base"]["path_length_m"] > 0.05
     for folder in (tmp_path / "out", tmp_path / "out" / "compare1"):
         assert {p.name for p in folder.iterdir()} >= {
             "trajectory.csv",
@@ -131,10 +132,11 @@ def test_the_hand_returns_to_its_line_after_a_knock(tmp_path, capsys) -> None:
             "--json",
         ]
     )
-    assert code == 0
     (s,) = json.loads(capsys.readouterr().out)
+    assert code == 3 and s["outcome"] == "timeout"  # M goes on improving: 8 s is a timeout
     assert s["events"]["perturbation"] == 1
-    assert s["H^<Manip>φ(line): hand error max after reaching [m]"] > 0.03  # the knock was real
+    line = s["metrics"]["H^<Manip>φ(line)"]
+    assert line["hand_error_max_after_reaching_m"] > 0.03  # the knock was real
     import csv
 
     import numpy as np
@@ -183,4 +185,4 @@ def test_experiment2_picks_the_cup_up(tmp_path, capsys) -> None:
     assert code == 0 and s["outcome"] == "converged", s["reason"]
     events = [json.loads(line) for line in (tmp_path / "out" / "events.jsonl").open()]
     assert [e["subject"] for e in events if e["kind"] == "grasp"] == ["cup"]
-    assert s["H^<Manip>φ(grasp): hand error median after reaching [m]"] < 0.01
+    assert s["metrics"]["H^<Manip>φ(grasp)"]["hand_error_median_after_reaching_m"] < 0.01

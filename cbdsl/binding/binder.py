@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from cbdsl.binding.bound import Actuation, BoundPolicy, BoundStep
-from cbdsl.binding.checks import check_with_binding, load_context, top_level_steps
+from cbdsl.binding.checks import check_context, top_level_steps
 from cbdsl.binding.factories import BindEnv, factory_for
 from cbdsl.composition.sequence import Link
 from cbdsl.composition.tree import (
@@ -153,10 +153,10 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
     """
     from cbdsl.robot.catalog import load_robot
 
-    errors = [d for d in check_with_binding(policy) if d.severity is Severity.ERROR]
+    diags, ctx = check_context(policy)
+    errors = [d for d in diags if d.severity is Severity.ERROR]
     if errors:
         raise CheckError.from_diagnostics(errors)
-    ctx, _ = load_context(policy)
     assert ctx is not None  # the checks above passed
     try:
         robot = load_robot(str(ctx.robot.path))

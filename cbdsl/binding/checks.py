@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from cbdsl.composition.tree import Mode
@@ -53,6 +53,7 @@ __all__ = [
     "OPTIONS",
     "PolicyOptions",
     "binding_diagnostics",
+    "check_context",
     "check_with_binding",
     "definition_diagnostics",
     "load_context",
@@ -590,9 +591,14 @@ def _grid_warnings(ctx: BindingContext, atoms: list[_Atom], diags: list[Diagnost
 
 def binding_diagnostics(policy: Policy) -> list[Diagnostic]:
     """Everything wrong with binding ``policy`` to its robot and world file (see module)."""
+    return _binding_pass(policy)[0]
+
+
+def _binding_pass(policy: Policy) -> tuple[list[Diagnostic], BindingContext | None]:
+    """:func:`binding_diagnostics`, and the context they were found in (``None`` if none)."""
     ctx, diags = load_context(policy)
     if ctx is None:
-        return diags
+        return diags, None
     for seq in _nested_sequences(ctx.main):
         diags.append(
             _diag(
@@ -612,11 +618,11 @@ def binding_diagnostics(policy: Policy) -> list[Diagnostic]:
     # every definition's own atoms, so that one main does not use yet is checked too
     seen = {(d.message, d.span) for d in diags}
     for definition in policy.definitions:
-        for d in _definition_diagnostics(ctx, definition):
+        for d in _definition_diagnostics(replace(ctx, main=definition.body), definition):
             if (d.message, d.span) not in seen:
                 seen.add((d.message, d.span))
                 diags.append(d)
-    return diags
+    return diags, ctx
 
 
 def definition_diagnostics(policy: Policy, definition: Definition) -> list[Diagnostic]:
@@ -654,7 +660,18 @@ def _definition_diagnostics(ctx: BindingContext, definition: Definition) -> list
 
 def check_with_binding(policy: Policy) -> list[Diagnostic]:
     """The language's checks, then (when they found no error) the binding checks."""
+    return check_context(policy)[0]
+
+
+def check_context(policy: Policy) -> tuple[list[Diagnostic], BindingContext | None]:
+    """:func:`check_with_binding`, and the context the binding checks read.
+
+    The context (``None`` when the language's checks or the header failed) is
+    what :func:`cbdsl.binding.binder.bind` binds, so robot and world files are
+    read once for checking and binding.
+    """
     diags = check_policy(policy)
     if errors_only(diags):
-        return diags
-    return diags + binding_diagnostics(policy)
+        return diags, None
+    found, ctx = _binding_pass(policy)
+    return diags + found, ctx

@@ -5,8 +5,10 @@ Each subcommand lives in its own module under :mod:`cbdsl.cli` and provides
 function ``(args) -> int``. Handlers import what they need lazily.
 
 Exit codes: 0 success, 1 a problem in the user's input (policy, robot or world
-file), 2 a usage or I/O problem, 70 an internal error (a bug in cbdsl; set
-``CBDSL_DEBUG=1`` to see its traceback).
+file), 2 a usage or I/O problem, 3 a run that failed or timed out (``cbdsl
+run``: 0 means it converged), 70 an internal error (a bug in cbdsl; set
+``CBDSL_DEBUG=1`` to see its traceback), 130 interrupted by SIGINT (Ctrl-C),
+143 by SIGTERM (``cbdsl run`` writes its files, marked ``interrupted``, first).
 """
 
 from __future__ import annotations
@@ -66,10 +68,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()
         print(exc.render(), file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         sys.stdout.flush()
         print("cbdsl: interrupted", file=sys.stderr)
-        return 130
+        return int(getattr(exc, "exit_code", 130))
     except BrokenPipeError:
         # the reader went away (``cbdsl parse … | head``); not an error of ours
         devnull = os.open(os.devnull, os.O_WRONLY)

@@ -1,12 +1,19 @@
-"""``cbdsl run POLICY``: bind a policy, run it on a simulator, write its log and plot.
+"""``cbdsl run POLICY``: bind a policy, run it on a simulator, write its files and plot.
 
-    cbdsl run policies/experiment1.cb --out out/exp1 --plot out/exp1/exp1.png \\
+    cbdsl run policies/experiment1.cb --out out/exp1 --plot out/exp1 \\
         --compare 'H^<Base>φ(B)'
 
-``--compare EXPR`` runs the same policy again with ``main = EXPR`` (same
-robot, world and definitions), e.g. the base controller alone: the thesis's
-"base without composition". Files: ``trajectory.csv``, ``events.jsonl`` and
-``summary.json`` per run in ``--out`` (the comparison runs in subfolders).
+A thin shell over :mod:`cbdsl.running` (``docs/api.md``). ``--compare EXPR``
+runs the same policy again with ``main = EXPR`` (same robot, world and
+definitions), e.g. the base controller alone: the thesis's "base without
+composition". Files (``docs/run-files.md``): ``trajectory.csv`` and
+``events.jsonl`` streamed as the run goes, ``summary.json`` at its end, per
+run in ``--out`` (the comparison runs in ``compare1/``, ``compare2/``, …).
+Destinations are checked before anything is simulated; SIGINT and SIGTERM end
+the run with its files marked ``interrupted``.
+
+Exit codes: 0 the run converged; 3 it failed or timed out; 1 bad input; 2 a
+usage or I/O problem; 130 interrupted by SIGINT, 143 by SIGTERM.
 """
 
 from __future__ import annotations
@@ -15,18 +22,15 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-__all__ = [
-    "perturbations",
-    "plot_bound",
-    "register",
-    "replace_header",
-    "replace_main",
-    "replace_statement",
-    "run_summary",
-    "simulate",
-    "summary_lines",
-]
+if TYPE_CHECKING:
+    from cbdsl.running import Run, RunSettings
+
+__all__ = ["EXIT_FAILED", "exit_code", "perturbations", "register", "settings_from"]
+
+#: The exit code of a run that failed or timed out.
+EXIT_FAILED = 3
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -56,18 +60,36 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=float,
         default=60.0,
         metavar="S",
-        help="simulated time limit [s] (default 60)",
+        help="simulated time limit [s], in (0, 86400] (default 60)",
     )
     p.add_argument(
         "--period",
         type=float,
         default=0.05,
         metavar="S",
-        help="control period [s] (default 0.05: 20 Hz)",
+        help="control period [s], in [0.001, 1] (default 0.05: 20 Hz)",
     )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write the run's files")
-    p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="write a figure")
+    p.add_argument("--seed", type=int, default=0, help="seeds the sensor noise (≥ 0, default 0)")
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="write the run's files into DIR (new or empty; see --force)",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="let --out be a folder that holds files: cbdsl's own files in it are replaced",
+    )
+    p.add_argument(
+        "--plot",
+        default=None,
+        metavar="PATH",
+        help="write a figure: a .png/.pdf/.svg file, or an existing folder (PATH/plot.png)",
+    )
+    p.add_argument(
+        "--realtime", action="store_true", help="pace the run to the wall clock (1 s per s)"
+    )
     p.add_argument(
         "--compare",
         action="append",
@@ -158,219 +180,120 @@ def perturbations(args: argparse.Namespace):
         raise UsageError(f"bad fault option: {detail}") from None
 
 
-def replace_statement(text: str, statement, new: str) -> str:
-    """``text`` with the source of one parsed ``statement`` replaced by ``new``."""
-    from cbdsl.source import offsets
+def settings_from(args: argparse.Namespace) -> RunSettings:
+    """The run's settings from the options; a value out of range is a usage error naming it."""
+    from cbdsl.running.settings import settings_from_options
 
-    start, end = offsets(text, statement.span)
-    return f"{text[:start]}{new}{text[end:]}"
-
-
-def replace_main(text: str, policy, expr: str) -> str:
-    """The policy's text with its ``main = …`` statement replaced by ``main = expr``."""
-    from cbdsl.syntax.ast import MainDecl
-
-    main = next(s for s in policy.statements if isinstance(s, MainDecl))
-    return replace_statement(text, main, f"main = {expr}")
-
-
-def replace_header(text: str, policy, *, robot: str | None = None, world: str | None = None) -> str:
-    """The policy's text with its ``robot`` and/or ``world`` declaration replaced.
-
-    Later statements keep their lines (a header statement is one line), so
-    diagnostics still point at the file as written.
-    """
-    from cbdsl.syntax.ast import RobotDecl, WorldDecl
-
-    for kind, value, word in ((WorldDecl, world, "world"), (RobotDecl, robot, "robot")):
-        if value is None:
-            continue
-        decl = next((s for s in policy.statements if isinstance(s, kind)), None)
-        new = f"{word} {_name_or_path(value)}"
-        text = replace_statement(text, decl, new) if decl is not None else f"{new}\n{text}"
-    return text
-
-
-def _check_header_options(args: argparse.Namespace) -> None:
-    """``--robot``/``--world`` name things that exist, or a usage error lists what does."""
-    from cbdsl.errors import CbdslError, UsageError
-    from cbdsl.robot.catalog import robot_path
-    from cbdsl.world.load import resolve_world
-
-    for flag, value, resolve in (
-        ("--robot", args.robot, robot_path),
-        ("--world", args.world, resolve_world),
-    ):
-        if value is None:
-            continue
-        try:
-            resolve(value)
-        except CbdslError as exc:
-            d = exc.diagnostics[0]
-            raise UsageError(f"{flag}: {d.message}", choices=d.choices, hint=d.hint) from None
-
-
-def _name_or_path(value: str) -> str:
-    """A bare name as it is; a path as a quoted string (the notation's file reference)."""
-    import re
-
-    if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", value):
-        return value
-    return json.dumps(value, ensure_ascii=False)
-
-
-def _hand_errors(bound, log) -> dict[str, float]:
-    """Distance of the hand from each arm controller's Cartesian target, over the run [m]."""
-    import numpy as np
-
-    from cbdsl.controllers.harmonic import HarmonicController
-    from cbdsl.controllers.harmonic_maps import ArmCSpace
-    from cbdsl.cspace.distance import goal_distance
-    from cbdsl.world.targets import PostureTarget
-
-    out: dict[str, float] = {}
-    ee = log.ee_history()
-    for i, step in enumerate(bound.steps):
-        for c in step.controllers:
-            inner = getattr(c, "inner", c)
-            if not isinstance(inner, HarmonicController) or not isinstance(inner.cspace, ArmCSpace):
-                continue
-            target = inner.cspace.target
-            if target is None or isinstance(target, PostureTarget):
-                continue
-            rows = np.array([t.step == i for t in log.ticks]) & np.isfinite(ee).all(axis=1)
-            if not rows.any():
-                continue
-            d, _ = goal_distance(target, ee[rows])
-            reached = np.flatnonzero(d <= inner.cspace.tolerance)
-            held = d[reached[0] :] if len(reached) else d
-            out[f"{inner.label}: hand error max after reaching [m]"] = float(held.max())
-            out[f"{inner.label}: hand error median after reaching [m]"] = float(np.median(held))
-            out[f"{inner.label}: share of ticks within tolerance after reaching"] = float(
-                np.mean(held <= inner.cspace.tolerance)
-            )
-    return out
-
-
-def simulate(
-    bound,
-    *,
-    backend: str = "pymunk",
-    max_time: float = 60.0,
-    period: float = 0.05,
-    seed: int = 0,
-    faults=None,
-):
-    """Run a bound policy on a fresh ``backend`` (pymunk or kinematic); returns its RunLog.
-
-    ``max_time`` and ``period`` are simulated seconds [s]; ``faults`` is a
-    PerturbationSpec (none by default). Used by ``cbdsl run`` and the REPL's ``:run``.
-    """
-    from cbdsl.scheduler import Scheduler, SchedulerSettings
-    from cbdsl.sim import KinematicBackend, PymunkBackend
-    from cbdsl.sim.adapter import spec_from
-
-    spec = spec_from(bound.robot_model, bound.world_model, seed=seed, perturbations=faults)
-    sim = (PymunkBackend if backend == "pymunk" else KinematicBackend)(spec)
-    settings = SchedulerSettings(max_time=max_time, period=period)
-    return Scheduler(bound, sim, settings).run(seed=seed)
-
-
-def run_summary(bound, log, label: str) -> dict:
-    """The summary record of one run: outcome, timing, base path and hand errors."""
-    import numpy as np
-
-    from cbdsl.report.writers import summary
-
-    q = log.q_history()
-    extra: dict[str, object] = {"label": label, "robot": bound.robot, "world": bound.world}
-    if len(q) and bound.actuation.base is not None:
-        extra["base_path_length_m"] = float(np.linalg.norm(np.diff(q[:, :2], axis=0), axis=1).sum())
-        extra["base_final"] = [round(float(v), 4) for v in q[-1, :3]]
-    extra.update(_hand_errors(bound, log))
-    return summary(log, extra)
-
-
-def plot_bound(bound, logs: dict, path: Path, title: str) -> None:
-    """The runs' figure (report.plots) in the bound policy's world, drawn for its robot."""
-    from cbdsl.report.plots import plot_runs
-
-    robot = bound.robot_model
-    plot_runs(
-        bound.world_model,
-        logs,
-        path,
-        base_height=robot.base.height if robot.base else 0.0,
-        footprint_radius=robot.base.swing_radius if robot.base else None,
-        title=f"{title} in {bound.world}",
+    return settings_from_options(
+        backend=args.backend,
+        seed=args.seed,
+        max_time=args.max_time,
+        period=args.period,
+        realtime=args.realtime,
+        faults=perturbations(args),
     )
 
 
-def summary_lines(s: dict) -> list[str]:
-    """A run's summary as the lines ``cbdsl run`` prints."""
-    lines = [f"{s['label']}: {s['outcome']} after {s['duration_s']:.2f} s ({s['ticks']} ticks)"]
-    if s.get("reason"):
-        lines.append(f"  reason: {s['reason']}")
-    for key, value in s.items():
-        if key.endswith(("[m]", "reaching")) or key in ("base_final", "base_path_length_m"):
-            lines.append(f"  {key}: {value if not isinstance(value, float) else round(value, 4)}")
-    return lines
+def exit_code(runs: list[Run]) -> int:
+    """0 when the policy's run converged, 3 when it failed or timed out, 128 + signal if cut."""
+    first = runs[0]
+    if first.outcome == "interrupted" or any(r.outcome == "interrupted" for r in runs):
+        signum = next(r.log.signal for r in runs if r.outcome == "interrupted")
+        return 128 + (signum if signum is not None else 2)
+    return 0 if first.outcome == "converged" else EXIT_FAILED
+
+
+def _interrupted_before(folder: Path | None, settings, policy: str, signum: int) -> int:
+    """A run cut short before it began: its summary says so. Returns the exit code."""
+    from cbdsl.report.log import RunLog
+    from cbdsl.report.writers import SUMMARY, write_json
+    from cbdsl.running import summarize
+    from cbdsl.running.interrupt import deferred
+
+    with deferred():
+        log = RunLog(coordinates=())
+        log.interrupt(signum, 0.0)
+        s = summarize(log, None, settings, label="with composition", policy=policy)
+        if folder is not None:
+            write_json(s.to_json(), folder / SUMMARY)
+    print(f"cbdsl: interrupted by {s.signal} before the run began", file=sys.stderr)
+    return 128 + signum
+
+
+def _simulate(args, settings, folder: Path | None) -> list[Run]:
+    """Load the policy (and its comparisons), then run each; stops at an interruption."""
+    import contextlib
+
+    from cbdsl.running import load_policy, run_bound
+    from cbdsl.running.destinations import claim_out_dir
+    from cbdsl.running.progress import Progress, progress_wanted
+
+    first = load_policy(args.policy, mode=args.subject_to, robot=args.robot, world=args.world)
+    variants = {"with composition": first}
+    for expr in args.compare:
+        variants[f"main = {expr}"] = first.with_main(expr)
+    runs: list[Run] = []
+    for k, (label, loaded) in enumerate(variants.items()):
+        out = folder if k == 0 or folder is None else folder / f"compare{k}"
+        if out is not None and k > 0:
+            claim_out_dir(out, force=True)
+        with contextlib.ExitStack() as stack:
+            listeners = []
+            if progress_wanted(json=args.json):
+                steps = [s.label for s in loaded.bound.steps]
+                listeners.append(stack.enter_context(Progress(label, settings.max_time, steps)))
+            runs.append(
+                run_bound(
+                    loaded.bound,
+                    settings,
+                    label=label,
+                    policy=args.policy,
+                    out=out,
+                    listeners=listeners,
+                    load_s=loaded.load_s,
+                )
+            )
+        if runs[-1].outcome == "interrupted":
+            break
+    return runs
+
+
+def _report(args, runs: list[Run], plot: Path | None) -> None:
+    from cbdsl.running import summary_lines
+
+    if args.json:
+        print(json.dumps([r.summary.to_json() for r in runs], indent=2, ensure_ascii=False))
+    else:
+        for r in runs:
+            print("\n".join(summary_lines(r.summary)))
+        if plot is not None:
+            print(f"plot: {plot}")
+        if args.out is not None:
+            print(f"files: {args.out}")
+    sys.stdout.flush()
 
 
 def run(args: argparse.Namespace) -> int:
-    from cbdsl.binding.binder import bind
-    from cbdsl.composition.tree import Mode
-    from cbdsl.errors import CbdslIOError
-    from cbdsl.report.writers import write_run
-    from cbdsl.syntax import parse_policy
+    from cbdsl.running import RunInterrupted, signals_interrupt
+    from cbdsl.running.destinations import claim_out_dir, plot_destination
+    from cbdsl.running.interrupt import deferred, pending
+    from cbdsl.running.loading import check_header_options
 
-    try:
-        text = Path(args.policy).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CbdslIOError(f"cannot read {args.policy}: {exc.strerror or exc}") from None
-    mode = Mode(args.subject_to) if args.subject_to else None
-    policy = parse_policy(text, file=args.policy)
-    if args.robot is not None or args.world is not None:
-        _check_header_options(args)
-        text = replace_header(text, policy, robot=args.robot, world=args.world)
-        policy = parse_policy(text, file=args.policy)
-    runs = {"with composition": bind(policy, mode=mode)}
-    for expr in args.compare:
-        alt = replace_main(text, policy, expr)
-        runs[f"main = {expr}"] = bind(parse_policy(alt, file=args.policy), mode=mode)
-    logs, summaries = {}, []
-    for k, (label, bound) in enumerate(runs.items()):
-        log = simulate(
-            bound,
-            backend=args.backend,
-            max_time=args.max_time,
-            period=args.period,
-            seed=args.seed,
-            faults=perturbations(args),
-        )
-        logs[label] = log
-        s = run_summary(bound, log, label)
-        summaries.append(s)
-        if args.out is not None:
-            folder = args.out if k == 0 else args.out / f"compare{k}"
-            write_run(
-                log,
-                folder,
-                extra={
-                    key: v
-                    for key, v in s.items()
-                    if key not in ("outcome", "reason", "duration_s", "ticks", "events")
-                },
-            )
-    first = next(iter(runs.values()))
-    if args.plot is not None:
-        plot_bound(first, logs, args.plot, f"{Path(args.policy).name} on {first.robot}")
-    if args.json:
-        print(json.dumps(summaries, indent=2, ensure_ascii=False))
-    else:
-        for s in summaries:
-            print("\n".join(summary_lines(s)))
-        if args.plot is not None:
-            print(f"plot: {args.plot}")
-    sys.stdout.flush()
-    return 0 if all(s["outcome"] != "failed" for s in summaries) else 1
+    with signals_interrupt():
+        settings = settings_from(args)
+        folder = claim_out_dir(args.out, force=args.force) if args.out is not None else None
+        plot = plot_destination(args.plot) if args.plot is not None else None
+        check_header_options(args.robot, args.world)
+        try:
+            runs = _simulate(args, settings, folder)
+        except RunInterrupted as exc:
+            return _interrupted_before(folder, settings, args.policy, exc.signum)
+        with deferred():
+            cut = runs[-1].outcome == "interrupted"
+            if plot is not None and not cut:
+                title = f"{Path(args.policy).name} on {runs[0].summary.robot}"
+                runs[0].plot(plot, others=runs[1:], title=title)
+            _report(args, runs, None if cut else plot)
+        late = pending()
+    code = exit_code(runs)
+    return 128 + late if late is not None and code < 128 else code

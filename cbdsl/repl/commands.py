@@ -273,45 +273,44 @@ def _run_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-time", type=float, default=60.0)
     p.add_argument("--period", type=float, default=0.05)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", type=Path, default=None)
-    p.add_argument("--plot", type=Path, default=None)
+    p.add_argument("--out", default=None)
+    p.add_argument("--force", action="store_true")
+    p.add_argument("--plot", default=None)
     return p
 
 
 def _run(session: ReplSession, args: list[str]) -> Reply:
     from cbdsl.binding.binder import bind
-    from cbdsl.cli.cmd_run import plot_bound, run_summary, simulate, summary_lines
+    from cbdsl.cli.cmd_run import settings_from
     from cbdsl.composition.tree import Mode
+    from cbdsl.running import run_bound, summary_lines
+    from cbdsl.running.destinations import claim_out_dir, plot_destination
 
     opts = _run_parser().parse_args(args)
+    opts.realtime = False
+    opts.impulse = opts.displace_joint = opts.move_object = opts.saturate = []
+    opts.noise = None
+    settings = settings_from(opts)
+    folder = claim_out_dir(opts.out, force=opts.force) if opts.out is not None else None
+    plot = plot_destination(opts.plot) if opts.plot is not None else None
     policy, _ = _main_of(session)
     if _has_errors(session):
         return Reply(session.problems() + "\nnot run: fix the errors first", ok=False)
     bound = bind(policy, mode=Mode(opts.subject_to) if opts.subject_to else None)
-    log = simulate(
-        bound,
-        backend=opts.backend,
-        max_time=opts.max_time,
-        period=opts.period,
-        seed=opts.seed,
-    )
-    s = run_summary(bound, log, "main")
+    result = run_bound(bound, settings, label="main", out=folder)
     lines = [
         f"  {e.time:7.2f} s  {e.kind}"
         + (f" (step {e.step + 1})" if e.step is not None else "")
         + (f": {e.detail}" if e.detail else "")
-        for e in log.events
+        for e in result.events
     ]
-    lines += summary_lines(s)
-    if opts.out is not None:
-        from cbdsl.report.writers import write_run
-
-        write_run(log, opts.out)
-        lines.append(f"files: {opts.out}")
-    if opts.plot is not None:
-        plot_bound(bound, {"main": log}, opts.plot, f"session on {bound.robot}")
-        lines.append(f"plot: {opts.plot}")
-    return Reply("\n".join(lines), ok=s["outcome"] != "failed")
+    lines += summary_lines(result.summary)
+    if folder is not None:
+        lines.append(f"files: {folder}")
+    if plot is not None:
+        result.plot(plot, title=f"session on {bound.robot}")
+        lines.append(f"plot: {plot}")
+    return Reply("\n".join(lines), ok=result.outcome == "converged")
 
 
 # ------------------------------------------------------------------ the table
@@ -343,7 +342,8 @@ COMMANDS: dict[str, Command] = {
         Command("controllers", ":controllers", "the controller types", _controllers),
         Command(
             "run",
-            ":run [--max-time S] [--backend B] [--subject-to M] [--seed N] [--out D] [--plot F]",
+            ":run [--max-time S] [--period S] [--backend B] [--subject-to M] [--seed N]"
+            " [--out D [--force]] [--plot F]",
             "bind main and run it on the simulator; prints its events and summary",
             _run,
         ),

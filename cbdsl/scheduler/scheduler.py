@@ -16,6 +16,7 @@ below its period.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,7 +26,7 @@ from cbdsl.binding.bound import BoundPolicy
 from cbdsl.composition.sequence import SequenceMachine, SequenceState, StepOutcome, Transition
 from cbdsl.composition.tree import CompositeResult, evaluate_tree
 from cbdsl.controllers.controller import Observation, Status
-from cbdsl.report.log import Event, MemberRecord, RunLog, TickRecord
+from cbdsl.report.log import Activation, Event, MemberRecord, RunLog, TickRecord
 from cbdsl.sim.protocol import Backend, Command, State
 
 __all__ = ["Scheduler", "SchedulerSettings", "StepMonitor"]
@@ -34,7 +35,7 @@ __all__ = ["Scheduler", "SchedulerSettings", "StepMonitor"]
 class SchedulerSettings(BaseModel):
     """Timing and convergence settings of a run."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     period: float = Field(0.05, gt=0.0, le=1.0, description="control period [s]")
     max_time: float = Field(600.0, gt=0.0, description="simulated time limit of the run [s]")
@@ -52,6 +53,7 @@ class SchedulerSettings(BaseModel):
     settle_time: float = Field(
         0.5, ge=0.0, description="a step converges once it has been at equilibrium this long [s]"
     )
+    realtime: bool = Field(False, description="pace the ticks to the wall clock")
 
 
 @dataclass
@@ -176,26 +178,74 @@ class Scheduler:
             closed_on_nothing=state.closed_on_nothing,
         )
 
-    def _switch(self, t: Transition | None, obs: Observation, log: RunLog) -> None:
+    def _switch(
+        self,
+        t: Transition | None,
+        obs: Observation,
+        log: RunLog,
+        machine: SequenceMachine,
+        outcome: StepOutcome = StepOutcome.RUNNING,
+        reason: str | None = None,
+    ) -> None:
         if t is None:
             return
         if t.halt is not None:
             for c in self.policy.steps[t.halt].controllers:
                 c.halt()
+            ended = "timeout" if outcome is StepOutcome.RUNNING else outcome.value
+            why = None if outcome is StepOutcome.CONVERGED else (machine.reasons or [reason])[-1]
+            log.close_activation(obs.time, ended, why)
         if t.activate is not None:
             self.monitor.reset()
             for c in self.policy.steps[t.activate].controllers:
                 c.activate(obs)
+            log.activations.append(
+                Activation(
+                    index=t.activate,
+                    label=self.policy.steps[t.activate].label,
+                    start_s=obs.time,
+                    retry=machine.retries_used[t.activate],
+                )
+            )
         step = t.activate if t.activate is not None else t.halt
         label = self.policy.steps[step].label if step is not None else None
-        log.events.append(Event(obs.time, t.event, step=step, detail=t.reason or label))
+        log.add_event(Event(obs.time, t.event, step=step, detail=t.reason or label))
+
+    def _record(self, state: State, obs: Observation, step: int, result, scale: float, wall):
+        pol = self.policy
+        return TickRecord(
+            time=state.time,
+            step=step,
+            q=obs.q,
+            command=result.command * scale,
+            scale=scale,
+            members=tuple(
+                MemberRecord(
+                    m.controller.label,
+                    m.evaluation.potential,
+                    m.evaluation.status.value,
+                    m.improvement,
+                )
+                for m in result.members
+            ),
+            ee=None if pol.ee_position is None else pol.ee_position(state.q_true),
+            wall_s=wall,
+            objects=state.objects,
+        )
 
     # --------------------------------------------------------------- the run
 
-    def run(self, seed: int | None = None) -> RunLog:
-        """Run until the policy converges or fails, or ``max_time`` passes."""
-        pol, cfg = self.policy, self.settings
-        log = RunLog(coordinates=pol.actuation.coordinates)
+    def run(self, seed: int | None = None, log: RunLog | None = None) -> RunLog:
+        """Run until the policy converges or fails, or ``max_time`` passes.
+
+        Records into ``log`` (a fresh one by default). A ``KeyboardInterrupt``
+        (or a subclass carrying a ``signum``, raised by a signal handler) ends
+        the run between ticks: the log is marked ``interrupted`` and returned.
+        With ``settings.realtime`` each tick waits for the wall clock to catch
+        up with simulated time.
+        """
+        pol = self.policy
+        log = log if log is not None else RunLog(coordinates=pol.actuation.coordinates)
         machine = SequenceMachine(
             links=pol.links,
             timeouts=[s.timeout for s in pol.steps],
@@ -204,8 +254,29 @@ class Scheduler:
         )
         state = self.backend.reset(seed)
         obs = self._observe(state)
-        self._switch(machine.start(state.time), obs, log)
+        log.wall_start = time.perf_counter()
+        try:
+            self._switch(machine.start(state.time), obs, log, machine)
+            state = self._loop(machine, state, obs, log)
+        except KeyboardInterrupt as exc:
+            log.interrupt(getattr(exc, "signum", None), log.ticks[-1].time if log.ticks else 0.0)
+            log.wall_end = time.perf_counter()
+            return log
+        log.wall_end = time.perf_counter()
+        if machine.state is SequenceState.RUNNING:
+            log.outcome, log.reason = "timeout", f"the run exceeded {self.settings.max_time:g} s"
+            log.close_activation(state.time, "timeout", log.reason)
+        else:
+            log.outcome = machine.state.value
+            log.reason = "; ".join(machine.reasons) if machine.reasons else None
+        self.backend.apply(Command())
+        return log
+
+    def _loop(self, machine: SequenceMachine, state: State, obs: Observation, log: RunLog):
+        pol, cfg = self.policy, self.settings
+        clock0, sim0 = time.perf_counter(), state.time
         while machine.state is SequenceState.RUNNING and state.time < cfg.max_time - 1e-9:
+            began = time.perf_counter()
             step = machine.active
             result = evaluate_tree(
                 pol.steps[step].tree,
@@ -217,45 +288,38 @@ class Scheduler:
                 sideslip=pol.actuation.sideslip,
             )
             command, scale = self.command_for(result, state)
-            log.ticks.append(
-                TickRecord(
-                    time=state.time,
-                    step=step,
-                    q=obs.q,
-                    command=result.command * scale,
-                    scale=scale,
-                    members=tuple(
-                        MemberRecord(
-                            m.controller.label,
-                            m.evaluation.potential,
-                            m.evaluation.status.value,
-                            m.improvement,
-                        )
-                        for m in result.members
-                    ),
-                    ee=None if pol.ee_position is None else pol.ee_position(state.q_true),
-                )
-            )
             outcome, reason = self.monitor.outcome(result, state.time)
+            before = state
+            events = []
             if outcome is StepOutcome.RUNNING:
                 self.backend.apply(command)
                 state = self.backend.advance(cfg.period)
-                for e in self.backend.events():
-                    log.events.append(
-                        Event(
-                            e.time,
-                            e.kind.value,
-                            step=step,
-                            detail=e.detail,
-                            data={"subject": e.subject},
-                        )
+                events = self.backend.events()
+            wall = time.perf_counter() - began
+            log.add_tick(self._record(before, obs, step, result, scale, wall))
+            for e in events:
+                log.add_event(
+                    Event(
+                        e.time,
+                        e.kind.value,
+                        step=step,
+                        detail=e.detail,
+                        data={"subject": e.subject},
                     )
-                obs = self._observe(state)
-            self._switch(machine.tick(outcome, state.time, reason), obs, log)
-        if machine.state is SequenceState.RUNNING:
-            log.outcome, log.reason = "timeout", f"the run exceeded {cfg.max_time:g} s"
-        else:
-            log.outcome = machine.state.value
-            log.reason = "; ".join(machine.reasons) if machine.reasons else None
-        self.backend.apply(Command())
-        return log
+                )
+            log.sim_time = state.time
+            obs = self._observe(state)
+            self._switch(
+                machine.tick(outcome, state.time, reason), obs, log, machine, outcome, reason
+            )
+            if cfg.realtime:
+                self._pace(clock0 + (state.time - sim0), log)
+        return state
+
+    @staticmethod
+    def _pace(due: float, log: RunLog) -> None:
+        """Sleep until the wall clock reads ``due``; note how late the run is [s]."""
+        late = time.perf_counter() - due
+        if late < 0.0:
+            time.sleep(-late)
+        log.max_lag_s = max(log.max_lag_s or 0.0, late)

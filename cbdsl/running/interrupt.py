@@ -1,0 +1,73 @@
+"""SIGINT and SIGTERM as a clean end of a run.
+
+Inside :func:`signals_interrupt` both signals raise :class:`RunInterrupted`
+(a ``KeyboardInterrupt`` carrying the signal's number). The scheduler catches
+it between ticks and ends the run ``interrupted``; before a run has begun it
+ends the command. While :func:`deferred` is in force (a run's final files are
+being written) a signal is only noted, so those files are never cut short;
+:func:`pending` tells the caller afterwards. A process exits with
+``128 + signum`` (130 for SIGINT, 143 for SIGTERM) after an interruption.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+
+__all__ = ["RunInterrupted", "deferred", "pending", "signals_interrupt"]
+
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_state = {"installed": False, "deferring": 0, "pending": None}
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """A run ended by signal ``signum``; :attr:`exit_code` is ``128 + signum``."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+    @property
+    def exit_code(self) -> int:
+        return 128 + self.signum
+
+
+def _handler(signum: int, frame) -> None:
+    if _state["deferring"]:
+        _state["pending"] = _state["pending"] or signum
+        return
+    raise RunInterrupted(signum)
+
+
+@contextlib.contextmanager
+def signals_interrupt() -> Iterator[None]:
+    """Turn SIGINT and SIGTERM into :class:`RunInterrupted` (main thread only; else a no-op)."""
+    if threading.current_thread() is not threading.main_thread() or _state["installed"]:
+        yield
+        return
+    previous = {s: signal.signal(s, _handler) for s in _SIGNALS}
+    _state.update(installed=True, pending=None)
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+        _state["installed"] = False
+
+
+@contextlib.contextmanager
+def deferred() -> Iterator[None]:
+    """Note, rather than raise, a signal that arrives inside this block."""
+    _state["deferring"] += 1
+    try:
+        yield
+    finally:
+        _state["deferring"] -= 1
+
+
+def pending() -> int | None:
+    """The signal that arrived while deferred (the first one), if any; clears it."""
+    signum, _state["pending"] = _state["pending"], None
+    return signum
