@@ -118,7 +118,7 @@ def trajectory_row(t: TickRecord, labels: Sequence[str], objects: Sequence[str])
         *(f"{v:.9g}" for v in t.command),
         f"{t.scale:.6g}",
         *ee,
-        f"{t.wall_s:.6g}",
+        f"{t.wall_s:.9g}",
     ]
     for name in objects:
         o = poses.get(name)

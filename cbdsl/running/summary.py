@@ -279,6 +279,10 @@ def _fmt(value: Any) -> str:
     return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
+def _xyz(values: list[float]) -> str:
+    return ", ".join(f"{v:.3f}" for v in values)
+
+
 def summary_lines(s: RunSummary) -> list[str]:
     """A run's summary as the lines ``cbdsl run`` prints."""
     t = s.ticks
@@ -305,11 +309,17 @@ def summary_lines(s: RunSummary) -> list[str]:
         if c.count:
             lines.append(f"  {where} contacts: {c.count} ({', '.join(c.obstacles)})")
     for name, o in s.objects.items():
-        where = ", ".join(f"{v:.3f}" for v in o.position)
-        extra = "held" if o.held else "not held"
-        if o.final_from_release_m is not None:
-            extra += f", {o.final_from_release_m:.3f} m from where it was released"
-        lines.append(f"  object {name}: ({where}) m, {extra}")
+        line = (
+            f"  object {name}: ended at ({_xyz(o.position)}) m, {'held' if o.held else 'not held'}"
+        )
+        r = o.release
+        if r is not None and o.final_from_release_xy_m is not None:
+            drop = r.position[2] - o.position[2]
+            line += (
+                f"; released at {r.time_s:.2f} s at ({_xyz(r.position)}) m: "
+                f"{o.final_from_release_xy_m:.3f} m from there horizontally, {drop:.3f} m lower"
+            )
+        lines.append(line)
     if s.base is not None:
         lines.append(f"  base_path_length_m: {s.base.path_length_m:.4g}")
         lines.append(f"  base_final: {s.base.final}")

@@ -193,8 +193,9 @@ class Scheduler:
             for c in self.policy.steps[t.halt].controllers:
                 c.halt()
             ended = "timeout" if outcome is StepOutcome.RUNNING else outcome.value
-            why = None if outcome is StepOutcome.CONVERGED else (machine.reasons or [reason])[-1]
-            log.close_activation(obs.time, ended, why)
+            log.close_activation(
+                obs.time, ended, None if outcome is StepOutcome.CONVERGED else reason
+            )
         if t.activate is not None:
             self.monitor.reset()
             for c in self.policy.steps[t.activate].controllers:
@@ -309,9 +310,11 @@ class Scheduler:
                 )
             log.sim_time = state.time
             obs = self._observe(state)
-            self._switch(
-                machine.tick(outcome, state.time, reason), obs, log, machine, outcome, reason
-            )
+            known = len(machine.reasons)
+            t = machine.tick(outcome, state.time, reason)
+            # the step's own reason: the first the machine noted this tick ("gave up …" follows)
+            why = machine.reasons[known] if len(machine.reasons) > known else reason
+            self._switch(t, obs, log, machine, outcome, why)
             if cfg.realtime:
                 self._pace(clock0 + (state.time - sim0), log)
         return state
