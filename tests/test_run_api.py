@@ -222,3 +222,22 @@ def test_import_cbdsl_is_light_and_the_api_loads_on_use() -> None:
         [sys.executable, "-c", probe], capture_output=True, text=True, cwd=ROOT, check=True
     )
     assert out.stdout.strip() == "[] []"
+
+
+def test_checking_and_binding_read_the_robot_file_once(monkeypatch) -> None:
+    """bind() binds the context its checks built: one description load for all the checks."""
+    import cbdsl.robot.builder  # noqa: F401 (building the model keeps its own reference)
+    import cbdsl.robot.description as description
+    from cbdsl.binding.binder import bind_file
+
+    loads: list[str] = []
+    real = description.load_description
+
+    def counting(path):
+        loads.append(str(path))
+        return real(path)
+
+    monkeypatch.setattr(description, "load_description", counting)
+    bound = bind_file(ROOT / "policies" / "experiment2.cb")  # main and three definitions
+    assert bound.robot == "pioneer2_edubot"
+    assert len(loads) == 1 and loads[0].endswith("pioneer2_edubot.toml")

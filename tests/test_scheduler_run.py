@@ -7,6 +7,7 @@ import pytest
 
 from cbdsl.binding.binder import bind, limit_margins
 from cbdsl.errors import CheckError
+from cbdsl.report.log import RunLog
 from cbdsl.robot import load_robot
 from cbdsl.scheduler import Scheduler, SchedulerSettings
 from cbdsl.sim import KinematicBackend
@@ -105,3 +106,44 @@ def test_a_timed_out_step_is_retried_within_its_own_bound() -> None:
     assert [e.kind for e in log.events].count("retry") == 2
     assert log.reason.count("step 1 timed out after 0.3 s") == 3
     assert log.reason.endswith("gave up on step 1 after 2 retries")
+
+
+def test_each_tick_records_its_wall_time_and_the_objects() -> None:
+    log, _ = run("G^<Gripper>φ(open) → M^<Manip>φ")
+    assert all(t.wall_s > 0 for t in log.ticks)
+    assert {o.name for t in log.ticks for o in t.objects} == {"cup"}
+    assert log.ticks[0].objects[0].position[:2] == (3.0, 7.5)
+    assert [(a.index, a.outcome) for a in log.activations] == [(0, "converged"), (1, "converged")]
+    assert log.activations[0].end_s == log.activations[1].start_s
+    assert log.sim_time == log.ticks[-1].time
+
+
+def test_realtime_pacing_keeps_simulated_time_behind_the_wall_clock() -> None:
+    import time
+
+    text = "robot pioneer2_edubot\nworld experiment2\nmain = M^<Manip>φ\n"
+    policy = bind(parse_policy(text, file="t.cb"))
+    backend = KinematicBackend(spec_from(load_robot("pioneer2_edubot"), load_world("experiment2")))
+    began = time.perf_counter()
+    log = Scheduler(policy, backend, SchedulerSettings(max_time=1.0, realtime=True)).run(seed=1)
+    assert time.perf_counter() - began >= log.sim_time - 0.05  # never ahead of the wall clock
+    assert log.max_lag_s is not None
+
+
+def test_an_interrupt_ends_the_run_between_ticks_and_marks_it() -> None:
+    class Interrupting:
+        def on_tick(self, tick) -> None:
+            if tick.time >= 0.5:
+                raise KeyboardInterrupt
+
+        def on_event(self, event) -> None:
+            return None
+
+    text = "robot pioneer2_edubot\nworld experiment2\nmain = M^<Manip>φ\n"
+    policy = bind(parse_policy(text, file="t.cb"))
+    backend = KinematicBackend(spec_from(load_robot("pioneer2_edubot"), load_world("experiment2")))
+    log = RunLog(coordinates=policy.actuation.coordinates, listeners=[Interrupting()])
+    Scheduler(policy, backend, SchedulerSettings(max_time=30.0)).run(seed=1, log=log)
+    assert log.outcome == "interrupted" and log.reason == "interrupted by a keyboard interrupt"
+    assert log.ticks[-1].time == pytest.approx(0.5)
+    assert log.activations[-1].outcome == "interrupted"
