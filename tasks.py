@@ -69,7 +69,7 @@ def task_demo(args: list[str]) -> int:
 
     Runs the composition and, for comparison, the base controller alone (the
     thesis's "base without composition"); writes the logs and the figure to
-    ``out/experiment1/``.
+    ``out/experiment1/``, replacing those of an earlier demo.
     """
     out = ROOT / "out" / "experiment1"
     cbdsl = str(BIN / "cbdsl")
@@ -81,6 +81,7 @@ def task_demo(args: list[str]) -> int:
         "40",
         "--out",
         str(out),
+        "--force",  # the demo's folder is its own: run again, replace its files
         "--plot",
         str(out / "experiment1.png"),
         "--compare",

@@ -220,8 +220,8 @@ def _interrupted_before(folder: Path | None, settings, policy: str, signum: int)
     return 128 + signum
 
 
-def _simulate(args, settings, folder: Path | None) -> list[Run]:
-    """Load the policy (and its comparisons), then run each; stops at an interruption."""
+def _simulate(args, settings, folder: Path | None, runs: list[Run]) -> None:
+    """Load the policy (and its comparisons), then run each into ``runs``; stops when one is cut."""
     import contextlib
 
     from cbdsl.running import load_policy, run_bound
@@ -232,7 +232,6 @@ def _simulate(args, settings, folder: Path | None) -> list[Run]:
     variants = {"with composition": first}
     for expr in args.compare:
         variants[f"main = {expr}"] = first.with_main(expr)
-    runs: list[Run] = []
     for k, (label, loaded) in enumerate(variants.items()):
         out = folder if k == 0 or folder is None else folder / f"compare{k}"
         if out is not None and k > 0:
@@ -255,7 +254,6 @@ def _simulate(args, settings, folder: Path | None) -> list[Run]:
             )
         if runs[-1].outcome == "interrupted":
             break
-    return runs
 
 
 def _report(args, runs: list[Run], plot: Path | None) -> None:
@@ -284,16 +282,20 @@ def run(args: argparse.Namespace) -> int:
         folder = claim_out_dir(args.out, force=args.force) if args.out is not None else None
         plot = plot_destination(args.plot) if args.plot is not None else None
         check_header_options(args.robot, args.world)
+        runs: list[Run] = []
+        between = None  # a signal between two runs (the finished ones keep their files)
         try:
-            runs = _simulate(args, settings, folder)
+            _simulate(args, settings, folder, runs)
         except RunInterrupted as exc:
-            return _interrupted_before(folder, settings, args.policy, exc.signum)
+            if not runs:
+                return _interrupted_before(folder, settings, args.policy, exc.signum)
+            between = exc.signum
         with deferred():
-            cut = runs[-1].outcome == "interrupted"
+            cut = between is not None or runs[-1].outcome == "interrupted"
             if plot is not None and not cut:
                 title = f"{Path(args.policy).name} on {runs[0].summary.robot}"
                 runs[0].plot(plot, others=runs[1:], title=title)
             _report(args, runs, None if cut else plot)
-        late = pending()
+        late = pending() if between is None else between
     code = exit_code(runs)
     return 128 + late if late is not None and code < 128 else code
