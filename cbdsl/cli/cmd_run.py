@@ -34,7 +34,12 @@ EXIT_FAILED = 3
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("run", help="run a policy on the simulator and record it")
+    p = sub.add_parser(
+        "run",
+        help="run a policy on the simulator and record it",
+        epilog="exit codes: 0 converged, 3 failed or timed out, 1 bad input, 2 usage or I/O, "
+        "130 SIGINT, 143 SIGTERM. The files and summary.json: docs/run-files.md.",
+    )
     p.add_argument("policy", help="a .cb policy file")
     p.add_argument(
         "--robot",
