@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 from cbdsl.composition.tree import Mode
@@ -618,7 +618,7 @@ def _binding_pass(policy: Policy) -> tuple[list[Diagnostic], BindingContext | No
     # every definition's own atoms, so that one main does not use yet is checked too
     seen = {(d.message, d.span) for d in diags}
     for definition in policy.definitions:
-        for d in _definition_diagnostics(replace(ctx, main=definition.body), definition):
+        for d in _definition_diagnostics(ctx, definition):
             if (d.message, d.span) not in seen:
                 seen.add((d.message, d.span))
                 diags.append(d)

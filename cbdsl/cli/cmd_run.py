@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -201,11 +202,10 @@ def settings_from(args: argparse.Namespace) -> RunSettings:
 
 def exit_code(runs: list[Run]) -> int:
     """0 when the policy's run converged, 3 when it failed or timed out, 128 + signal if cut."""
-    first = runs[0]
-    if first.outcome == "interrupted" or any(r.outcome == "interrupted" for r in runs):
-        signum = next(r.log.signal for r in runs if r.outcome == "interrupted")
-        return 128 + (signum if signum is not None else 2)
-    return 0 if first.outcome == "converged" else EXIT_FAILED
+    cut = [r.log.signal for r in runs if r.outcome == "interrupted"]
+    if cut:
+        return 128 + (cut[0] if cut[0] is not None else signal.SIGINT)
+    return 0 if runs[0].outcome == "converged" else EXIT_FAILED
 
 
 def _interrupted_before(folder: Path | None, settings, policy: str, signum: int) -> int:
