@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cbdsl.errors import CbdslError, CbdslIOError, UsageError
+from cbdsl.errors import CbdslError, UsageError
 
 if TYPE_CHECKING:
     from cbdsl.binding.bound import BoundPolicy
