@@ -28,12 +28,13 @@ from cbdsl.world.targets import (
 )
 from cbdsl.world.world import World
 
-__all__ = ["KIND_COLOURS", "draw_world", "plot_world"]
+__all__ = ["KIND_COLOURS", "KIND_LABELS", "draw_world", "plot_world"]
 
 #: Fill colour per obstacle kind: base only, arm only, both.
 KIND_COLOURS: dict[ObstacleKind, str] = {"base": "#d08c3a", "arm": "#4f81bd", "both": "#5a5a5a"}
 
-_KIND_LABELS: dict[ObstacleKind, str] = {
+#: Legend text per obstacle kind.
+KIND_LABELS: dict[ObstacleKind, str] = {
     "base": "stops the base (floor block)",
     "arm": "stops the arm (overhang)",
     "both": "stops base and arm (wall)",
@@ -55,7 +56,7 @@ def draw_world(
     seen: set[str] = set()
     for name, ob in world.obstacles.items():
         kind = obstacle_kind(ob, base_height)
-        label = None if kind in seen else _KIND_LABELS[kind]
+        label = None if kind in seen else KIND_LABELS[kind]
         seen.add(kind)
         hatch = "//" if kind == "arm" else None
         ax.add_patch(
