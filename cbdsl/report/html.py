@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import base64
 import html
+import json
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -288,7 +289,7 @@ def _path_traces(runs: Sequence[Run], tracks: list[rp.ObjectTrack]) -> list[Any]
                 hoverinfo="skip",
             )
         )
-        marks = _grasp_marks(main_log, track)
+        marks = rp.grasp_marks(main_log, track)
         if marks:
             a = np.array([m[1] for m in marks])
             traces.append(
@@ -310,22 +311,22 @@ def _path_traces(runs: Sequence[Run], tracks: list[rp.ObjectTrack]) -> list[Any]
     return traces
 
 
-def _grasp_marks(log: RunLog, track: rp.ObjectTrack) -> list[tuple[str, np.ndarray, float]]:
-    """(kind, position [m], time [s]) of each grasp and release of ``track``'s object."""
-    times = log.times()
-    out = []
-    for e in log.events:
-        if e.kind in ("grasp", "release") and e.data.get("subject") == track.name and len(times):
-            i = min(int(np.searchsorted(times, e.time)), len(times) - 1)
-            if np.isfinite(track.positions[i]).all():
-                out.append((e.kind, track.positions[i], e.time))
-    return out
-
-
 def _typed(a: np.ndarray) -> dict:
     """A float array as plotly.js's typed-array spec (little-endian float32, base64)."""
     data = np.ascontiguousarray(np.asarray(a, dtype="<f4"))
     return {"dtype": "f4", "bdata": base64.b64encode(data.tobytes()).decode("ascii")}
+
+
+def _single(spec: Any) -> Any:
+    """``spec`` (a figure's JSON data) with every float64 typed array made float32, to halve it."""
+    if isinstance(spec, dict):
+        if spec.get("dtype") == "f8" and isinstance(spec.get("bdata"), str):
+            a = np.frombuffer(base64.b64decode(spec["bdata"]), dtype="<f8")
+            return {**_typed(a), **({"shape": spec["shape"]} if "shape" in spec else {})}
+        return {k: _single(v) for k, v in spec.items()}
+    if isinstance(spec, list):
+        return [_single(v) for v in spec]
+    return spec
 
 
 def _polyline(segments: np.ndarray) -> np.ndarray:
@@ -436,7 +437,7 @@ def replay_figure(runs: Sequence[Run], max_frames: int = rp.MAX_FRAMES) -> dict:
     label, bound, log, _ = runs[0]
     world, robot = bound.world_model, bound.robot_model
     base_height = robot.base.height if robot.base else 0.0
-    tracks = rp.object_tracks(bound, log)
+    tracks = rp.object_tracks(bound.world_model, log)
     fig = make_subplots(
         rows=1,
         cols=2,
@@ -462,7 +463,7 @@ def replay_figure(runs: Sequence[Run], max_frames: int = rp.MAX_FRAMES) -> dict:
     shown = rp.frame_ticks(len(log.ticks), max_frames)
     names = [_frame_name(log.ticks[int(i)].time) for i in shown]
     _replay_layout(fig, world, zmax, names, _playback_period(log, shown))
-    spec = fig.to_plotly_json()
+    spec = _single(json.loads(fig.to_json()))
     frames = []
     for i, name in zip(shown, names, strict=True):
         tick = log.ticks[int(i)]
@@ -951,7 +952,14 @@ def build_page(runs: Sequence[Run], max_frames: int = rp.MAX_FRAMES) -> str:
         config=config,
         auto_play=False,
     )
-    plots_div = plots.to_html(full_html=False, include_plotlyjs=False, div_id=TIMEPLOTS_ID, config=config)
+    plots_div = pio.to_html(
+        _single(json.loads(plots.to_json())),
+        validate=False,
+        full_html=False,
+        include_plotlyjs=False,
+        div_id=TIMEPLOTS_ID,
+        config=config,
+    )
     n = len(log.ticks)
     shown = len(rp.frame_ticks(n, max_frames))
     every = rp.frame_stride(n, max_frames)

@@ -31,6 +31,7 @@ __all__ = [
     "base_pose",
     "frame_stride",
     "frame_ticks",
+    "grasp_marks",
     "held_intervals",
     "object_tracks",
     "robot_geometry",
@@ -160,9 +161,9 @@ def held_intervals(log: RunLog, name: str) -> list[tuple[float, float]]:
     return out
 
 
-def object_tracks(bound: Any, log: RunLog) -> list[ObjectTrack]:
-    """Every object of the world over the run's ticks (see the module docstring)."""
-    names = list(bound.world_model.objects)
+def object_tracks(world: Any, log: RunLog) -> list[ObjectTrack]:
+    """Every object of ``world`` over the run's ticks (see the module docstring)."""
+    names = list(world.objects)
     n = len(log.ticks)
     recorded = any(getattr(t, "objects", ()) for t in log.ticks)
     if recorded:
@@ -175,7 +176,7 @@ def object_tracks(bound: Any, log: RunLog) -> list[ObjectTrack]:
     ee = log.ee_history()
     tracks = []
     for name in names:
-        obj = bound.world_model.objects[name]
+        obj = world.objects[name]
         pos = np.tile(obj.centre, (n, 1)).astype(float)
         held = np.zeros(n, dtype=bool)
         for t0, t1 in held_intervals(log, name):
@@ -201,3 +202,21 @@ def _recorded_track(log: RunLog, name: str) -> ObjectTrack:
                 pos[i] = o.position
                 held[i] = bool(o.held)
     return ObjectTrack(name=name, positions=pos, held=held, recorded=True)
+
+
+def grasp_marks(log: RunLog, track: ObjectTrack) -> list[tuple[str, np.ndarray, float]]:
+    """``(kind, position [m], time [s])`` of each grasp and release of ``track``'s object.
+
+    The position is the object's at the first tick at or after the event.
+    """
+    times = log.times()
+    out = []
+    for e in log.events:
+        if e.kind not in ("grasp", "release") or e.data.get("subject") != track.name:
+            continue
+        if not len(times):
+            break
+        i = min(int(np.searchsorted(times, e.time - 1e-9)), len(times) - 1)
+        if np.isfinite(track.positions[i]).all():
+            out.append((e.kind, track.positions[i].copy(), float(e.time)))
+    return out

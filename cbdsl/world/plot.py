@@ -181,7 +181,7 @@ def plot_world(
     draw_world(ax, world, base_height, footprint_radius)
     title = world.name or "world"
     ax.set_title(f"{title}: obstacles for a base {base_height:g} m high")
-    ax.legend(loc="upper left", fontsize=7, framealpha=0.9)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, frameon=False)
     out = Path(path)
     formats = fig.canvas.get_supported_filetypes()
     suffix = out.suffix.lstrip(".").lower()
