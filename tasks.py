@@ -2,7 +2,7 @@
 """Developer entry point; needs nothing but python3.
 
     python3 tasks.py demo     # Experiment 1 with its plot (out/experiment1/)
-    python3 tasks.py test     # the full test suite (what CI runs)
+    python3 tasks.py test     # the full test suite (what CI runs; installs chromium if missing)
     python3 tasks.py lint     # ruff check + ruff format --check
     python3 tasks.py bench    # cbdsl bench (pass --quick, --json …)
 
@@ -50,7 +50,25 @@ def run(*cmd: str) -> int:
     return subprocess.run(cmd, cwd=ROOT).returncode
 
 
+#: The browser the report's tests drive (Debian's package; playwright is told its path).
+CHROMIUM = Path("/usr/bin/chromium")
+
+
+def ensure_chromium() -> None:
+    """Install Debian's chromium for the browser tests when it is missing (needs root)."""
+    if CHROMIUM.exists():
+        return
+    if not hasattr(os, "geteuid") or os.geteuid() != 0:
+        _say(f"{CHROMIUM} is missing: install it (apt-get install chromium) for the report tests")
+        return
+    _say("installing chromium for the report's browser tests (apt-get)")
+    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    subprocess.run(["apt-get", "update", "-q"], check=True, env=env)
+    subprocess.run(["apt-get", "install", "-y", "-q", "chromium"], check=True, env=env)
+
+
 def task_test(args: list[str]) -> int:
+    ensure_chromium()
     # pytest exits 5 when it collected nothing; that is a failure for us too.
     return run(str(PY), "-m", "pytest", *args)
 

@@ -375,7 +375,7 @@ def _robot_traces(scene: str, legend: bool) -> list[Any]:
     return [
         go.Scatter3d(
             mode="lines+markers",
-            line={"color": "#222222", "width": 7},
+            line={"color": "#222222", "width": 9},
             marker={"size": 3, "color": "#222222"},
             name="arm links",
             legendgroup="arm",
@@ -461,8 +461,8 @@ def replay_figure(runs: Sequence[Run], max_frames: int = rp.MAX_FRAMES) -> dict:
     animated = list(range(first, len(fig.data)))
     zmax = _closeup_zmax(bound, log)
     shown = rp.frame_ticks(len(log.ticks), max_frames)
-    names = [_frame_name(log.ticks[int(i)].time) for i in shown]
-    _replay_layout(fig, world, zmax, names, _playback_period(log, shown))
+    names = _frame_names([log.ticks[int(i)].time for i in shown])
+    _replay_layout(fig, world, zmax, names, _playback_period(log, rp.frame_stride(len(log.ticks), max_frames)))
     spec = _single(json.loads(fig.to_json()))
     frames = []
     for i, name in zip(shown, names, strict=True):
@@ -487,8 +487,19 @@ def replay_figure(runs: Sequence[Run], max_frames: int = rp.MAX_FRAMES) -> dict:
     return spec
 
 
-def _frame_name(time: float) -> str:
-    return f"{time:.3f}"
+def _frame_names(times: Sequence[float]) -> list[str]:
+    """Unique frame names that start with the time [s]: a tick that switches steps repeats it."""
+    names: list[str] = []
+    seen: set[str] = set()
+    for t in times:
+        name = base = f"{t:.3f}"
+        n = 1
+        while name in seen:
+            n += 1
+            name = f"{base} #{n}"
+        seen.add(name)
+        names.append(name)
+    return names
 
 
 def _closeup_zmax(bound: Any, log: RunLog) -> float:
@@ -497,12 +508,11 @@ def _closeup_zmax(bound: Any, log: RunLog) -> float:
     return max(0.8, round(top + 0.2, 1))
 
 
-def _playback_period(log: RunLog, shown: np.ndarray) -> float:
-    """Simulated seconds [s] between two shown frames."""
-    if len(shown) < 2:
-        return 0.05
-    t = log.times()
-    return float((t[shown[-1]] - t[shown[0]]) / (len(shown) - 1))
+def _playback_period(log: RunLog, every: int) -> float:
+    """Simulated seconds [s] between two shown frames: the stride times the control period."""
+    steps = np.diff(log.times())
+    period = float(np.median(steps[steps > 0])) if (steps > 0).any() else 0.05
+    return period * every
 
 
 def _replay_layout(fig: Any, world: Any, zmax: float, names: list[str], period: float) -> None:
@@ -569,7 +579,7 @@ def _replay_layout(fig: Any, world: Any, zmax: float, names: list[str], period: 
                 "transition": {"duration": 0},
                 "steps": [
                     {
-                        "label": n,
+                        "label": n.split(" ")[0],
                         "value": n,
                         "method": "animate",
                         "args": [[n], _animate_options(0)],
@@ -963,7 +973,7 @@ def build_page(runs: Sequence[Run], max_frames: int = rp.MAX_FRAMES) -> str:
     n = len(log.ticks)
     shown = len(rp.frame_ticks(n, max_frames))
     every = rp.frame_stride(n, max_frames)
-    period = _playback_period(log, rp.frame_ticks(n, max_frames))
+    period = _playback_period(log, every)
     title = f"{bound.robot} in {bound.world}: {label}"
     outcome = f"{s.get('outcome', log.outcome)} after {log.ticks[-1].time:.2f} s" if n else log.outcome
     events = "".join(

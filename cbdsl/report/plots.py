@@ -20,30 +20,26 @@ import numpy as np
 from cbdsl.errors import CbdslIOError
 from cbdsl.report.log import RunLog
 
-__all__ = ["plot_runs"]
+__all__ = ["plot_runs", "runs_figure"]
 
 _COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple")
 
 
-def plot_runs(
+def runs_figure(
     world: Any,
     runs: Mapping[str, RunLog],
-    path: str | Path,
     *,
     base_height: float,
     footprint_radius: float | None = None,
     title: str | None = None,
-) -> Path:
-    """Write a two-panel figure of ``runs`` (label → log) in ``world`` to ``path``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+) -> Any:
+    """The two-panel matplotlib ``Figure`` of ``runs`` (label → log) in ``world``."""
+    from matplotlib.figure import Figure
 
     from cbdsl.world.plot import draw_world
 
-    path = Path(path)
-    fig, (top, side) = plt.subplots(1, 2, figsize=(13, 5.5), gridspec_kw={"width_ratios": [3, 2]})
+    fig = Figure(figsize=(13, 5.5))
+    top, side = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 2]})
     draw_world(top, world, base_height, footprint_radius=footprint_radius)
     for (label, log), colour in zip(runs.items(), _COLOURS, strict=False):
         q = log.q_history()
@@ -64,13 +60,28 @@ def plot_runs(
         fig.suptitle(title)
     fig.tight_layout()
     _legend_below(fig, (top, side))
+    return fig
+
+
+def plot_runs(
+    world: Any,
+    runs: Mapping[str, RunLog],
+    path: str | Path,
+    *,
+    base_height: float,
+    footprint_radius: float | None = None,
+    title: str | None = None,
+) -> Path:
+    """Write :func:`runs_figure` of ``runs`` (label → log) in ``world`` to ``path``."""
+    path = Path(path)
+    fig = runs_figure(
+        world, runs, base_height=base_height, footprint_radius=footprint_radius, title=title
+    )
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=110, bbox_inches="tight")
     except (OSError, ValueError) as exc:
         raise CbdslIOError(f"cannot write {path}: {exc}") from None
-    finally:
-        plt.close(fig)
     return path
 
 

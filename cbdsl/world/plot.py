@@ -28,7 +28,7 @@ from cbdsl.world.targets import (
 )
 from cbdsl.world.world import World
 
-__all__ = ["KIND_COLOURS", "KIND_LABELS", "draw_world", "plot_world"]
+__all__ = ["KIND_COLOURS", "KIND_LABELS", "draw_world", "plot_world", "world_figure"]
 
 #: Fill colour per obstacle kind: base only, arm only, both.
 KIND_COLOURS: dict[ObstacleKind, str] = {"base": "#d08c3a", "arm": "#4f81bd", "both": "#5a5a5a"}
@@ -167,13 +167,8 @@ def _draw_start(ax: Any, world: World, footprint_radius: float | None, Circle: A
     )
 
 
-def plot_world(
-    world: World,
-    path: str | Path,
-    base_height: float,
-    footprint_radius: float | None = None,
-) -> Path:
-    """Draw ``world`` from above and save it to ``path`` (format from the suffix)."""
+def world_figure(world: World, base_height: float, footprint_radius: float | None = None) -> Any:
+    """A matplotlib ``Figure`` of ``world`` from above, its legend right of the axes."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7.5, 7.5), dpi=120)
@@ -182,6 +177,17 @@ def plot_world(
     title = world.name or "world"
     ax.set_title(f"{title}: obstacles for a base {base_height:g} m high")
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, frameon=False)
+    return fig
+
+
+def plot_world(
+    world: World,
+    path: str | Path,
+    base_height: float,
+    footprint_radius: float | None = None,
+) -> Path:
+    """Draw ``world`` from above and save it to ``path`` (format from the suffix)."""
+    fig = world_figure(world, base_height, footprint_radius)
     out = Path(path)
     formats = fig.canvas.get_supported_filetypes()
     suffix = out.suffix.lstrip(".").lower()

@@ -1,0 +1,244 @@
+"""report.html: what the page holds, and that it works in a real browser (headless Chromium).
+
+One short real run feeds every test: the thesis robot starts at Experiment 2's
+pick-up pose with its hand at the cup, grasps it and lifts it (``reach(grasp)
+→ grip(close) → reach(carry)``, 4 s on the kinematic backend). The browser
+tests drive Debian's ``/usr/bin/chromium`` through playwright
+(``python3 tasks.py test`` installs it when it is missing).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cbdsl.binding.binder import bind
+from cbdsl.cli.cmd_run import run_summary, simulate
+from cbdsl.report import replay
+from cbdsl.report.html import REPLAY_ID, TIMEPLOTS_ID, build_page, write_report
+from cbdsl.syntax import parse_policy
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+#: The page embeds ~5 MB of plotly.js; a loaded 2-core machine takes a while to parse it.
+LOAD_TIMEOUT_MS = 180_000
+
+_START = (
+    "[start]\nbase = [2.6008, 7.4624]\nheading_deg = 1.908\n"
+    "joints_deg = [100.08, 108.24, 174.62, 67.55, 50.44]\ngripper = 0.05\n\n"
+)
+
+
+def _policy(tmp: Path, main: str) -> str:
+    world = Path("policies/worlds/experiment2.toml").read_text(encoding="utf-8")
+    world = re.sub(r"\[start\]\n(?:[^\[\n][^\n]*\n)*", _START, world, count=1)
+    (tmp / "at_the_cup.toml").write_text(world, encoding="utf-8")
+    text = Path("policies/experiment2.cb").read_text(encoding="utf-8")
+    head = text[: text.index("main =")]
+    head = head.replace("world experiment2", f'world "{(tmp / "at_the_cup.toml").resolve()}"')
+    return head + f"main = {main}\n"
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """(label, bound, log, summary) of the grasp-and-lift run."""
+    tmp = tmp_path_factory.mktemp("report")
+    bound = bind(parse_policy(_policy(tmp, "reach(grasp) → grip(close) → reach(carry)")))
+    log = simulate(bound, backend="kinematic", max_time=4.0)
+    return ("with composition", bound, log, run_summary(bound, log, "with composition"))
+
+
+@pytest.fixture(scope="module")
+def report(run, tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("html") / "report.html"
+    return write_report([run], path)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if not CHROMIUM.exists():
+        pytest.fail(f"{CHROMIUM} is missing: `python3 tasks.py test` installs it (apt-get)")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def page(browser, report):
+    """The report opened in Chromium, with every console message and page error it raised."""
+    pg = browser.new_page(viewport={"width": 1400, "height": 1000})
+    messages: list[tuple[str, str]] = []
+    pg.on("console", lambda m: messages.append((m.type, m.text)))
+    pg.on("pageerror", lambda e: messages.append(("pageerror", str(e))))
+    fetched: list[str] = []
+
+    def offline(route) -> None:  # the page must need nothing but itself
+        url = route.request.url
+        if url.startswith(("file:", "data:", "blob:")):
+            route.continue_()
+        else:
+            fetched.append(url)
+            route.abort()
+
+    pg.route("**/*", offline)
+    pg.goto(report.as_uri(), timeout=LOAD_TIMEOUT_MS)
+    pg.wait_for_function(
+        f"() => ['{REPLAY_ID}', '{TIMEPLOTS_ID}'].every("
+        "id => { const g = document.getElementById(id); return g && g._fullLayout; })",
+        timeout=LOAD_TIMEOUT_MS,
+    )
+    pg.wait_for_timeout(1000)
+    pg.messages, pg.fetched = messages, fetched
+    yield pg
+    pg.close()
+
+
+def _pixels(png: bytes) -> np.ndarray:
+    from io import BytesIO
+
+    from PIL import Image
+
+    return np.asarray(Image.open(BytesIO(png)).convert("RGB"), dtype=int)
+
+
+def _closeup_box(page) -> dict:
+    """The close-up scene's box on the page (the second 3-D scene, which follows the base)."""
+    return page.evaluate(
+        f"""() => {{
+        const gd = document.getElementById('{REPLAY_ID}');
+        const r = gd.getBoundingClientRect(), s = gd._fullLayout.scene2.domain, w = r.width, h = gd._fullLayout.height;
+        const m = gd._fullLayout.margin, pw = w - m.l - m.r, ph = h - m.t - m.b;
+        return {{x: r.left + window.scrollX + m.l + s.x[0] * pw, y: r.top + window.scrollY + m.t + (1 - s.y[1]) * ph,
+                 width: (s.x[1] - s.x[0]) * pw, height: (s.y[1] - s.y[0]) * ph}};
+    }}"""
+    )
+
+
+# ------------------------------------------------------------------ the file
+
+
+def test_the_page_is_one_file_that_fetches_nothing(run, report) -> None:
+    text = report.read_text(encoding="utf-8")
+    assert not re.search(r"<script[^>]+src=", text), "a script is loaded from elsewhere"
+    assert not re.search(r"<link[^>]+href=", text), "a stylesheet is loaded from elsewhere"
+    assert f'id="{REPLAY_ID}"' in text and f'id="{TIMEPLOTS_ID}"' in text
+
+
+def test_the_page_states_its_decimation_rule(run) -> None:
+    n = len(run[2].ticks)
+    page = build_page([run], max_frames=n // 5)
+    k = replay.frame_stride(n, n // 5)
+    shown = len(replay.frame_ticks(n, n // 5))
+    assert k > 1
+    assert f"one tick in every {k} ({shown} frames of {n} ticks" in page
+    assert f"every tick ({n} frames of {n} ticks" in build_page([run])
+
+
+@pytest.mark.parametrize("n, most", [(1, 400), (7, 3), (400, 400), (401, 400), (2896, 400)])
+def test_frames_are_every_kth_tick_and_the_last(n: int, most: int) -> None:
+    idx = replay.frame_ticks(n, most)
+    k = replay.frame_stride(n, most)
+    assert idx[0] == 0 and idx[-1] == n - 1
+    assert len(idx) <= most + 1
+    assert set(np.diff(idx[:-1]).tolist()) <= {k}
+    if n > 1:
+        assert 0 < idx[-1] - idx[-2] <= k
+
+
+def test_compare_runs_share_the_report(run, tmp_path) -> None:
+    label, bound, log, s = run
+    short = simulate(bound, backend="kinematic", max_time=1.0)
+    other = ("main, 1 s", bound, short, run_summary(bound, short, "main, 1 s"))
+    text = write_report([run, other], tmp_path / "r.html").read_text(encoding="utf-8")
+    assert "base path, main, 1 s" in text and "hand path, main, 1 s" in text
+    assert '<th>with composition</th><th>main, 1 s</th>' in text
+    assert f"events of main, 1 s ({len(short.events)})" in text
+
+
+# ------------------------------------------------------------------ in the browser
+
+
+def test_the_page_loads_offline_without_console_errors(page) -> None:
+    errors = [m for m in page.messages if m[0] in ("error", "pageerror")]
+    assert errors == []
+    assert page.fetched == []
+
+
+def test_the_3d_view_renders(page) -> None:
+    box = _closeup_box(page)
+    pixels = _pixels(page.screenshot(clip=box, full_page=True))
+    dark = (pixels.sum(axis=2) < 200).sum()  # the arm's links are drawn near-black
+    assert pixels.std() > 10, "the 3-D view is blank"
+    assert dark > 100, "nothing dark (no arm) in the close-up"
+
+
+def test_moving_the_slider_moves_the_robot(page, run) -> None:
+    box = _closeup_box(page)
+    before = _pixels(page.screenshot(clip=box, full_page=True))
+    rail = page.locator(f"#{REPLAY_ID} .slider-rail-rect").bounding_box()
+    page.mouse.click(rail["x"] + 0.95 * rail["width"], rail["y"] + rail["height"] / 2)
+    page.wait_for_function(
+        f"() => document.getElementById('{REPLAY_ID}')._fullLayout.sliders[0].active > 0",
+        timeout=60_000,
+    )
+    page.wait_for_timeout(1500)
+    after = _pixels(page.screenshot(clip=box, full_page=True))
+    changed = np.abs(before - after).sum(axis=2) > 60
+    assert changed.mean() > 0.002, "the close-up did not change"
+    # the arm moved: near-black (link) pixels appear or vanish
+    links_before = before.sum(axis=2) < 200
+    links_after = after.sum(axis=2) < 200
+    assert (links_before ^ links_after).sum() > 50
+    # and the time plots' cursor followed the slider to the frame shown
+    active = page.evaluate(
+        f"() => {{ const s = document.getElementById('{REPLAY_ID}')._fullLayout.sliders[0];"
+        " return parseFloat(s.steps[s.active].value); }"
+    )
+    cursor = page.evaluate(f"() => document.getElementById('{TIMEPLOTS_ID}').layout.shapes[0].x0")
+    assert active > 1.0 and cursor == pytest.approx(active, abs=1e-3)
+    title = page.evaluate(f"() => document.getElementById('{REPLAY_ID}').layout.title.text")
+    assert f"t = {active:.2f} s" in title
+
+
+def test_the_timeline_lists_the_runs_events(page, run) -> None:
+    log = run[2]
+    rows = page.locator("#events tr.event")
+    assert rows.count() == len(log.events)
+    kinds = [rows.nth(i).get_attribute("data-kind") for i in range(rows.count())]
+    assert kinds == [e.kind for e in log.events]
+    assert "grasp" in kinds
+    names = page.evaluate(
+        f"() => document.getElementById('{TIMEPLOTS_ID}').data.map(t => t.name)"
+    )
+    for kind in {e.kind for e in log.events}:
+        count = sum(e.kind == kind for e in log.events)
+        assert f"{kind} ({count})" in names
+
+
+def test_a_screenshot_shows_robot_world_and_timeline(page, tmp_path) -> None:
+    path = tmp_path / "report.png"
+    page.evaluate("() => window.scrollTo(0, 0)")
+    page.screenshot(path=str(path), full_page=True)
+    pixels = _pixels(path.read_bytes())
+    replay_box = page.locator(f"#{REPLAY_ID}").bounding_box()
+    plots_box = page.locator(f"#{TIMEPLOTS_ID}").bounding_box()
+    for box in (replay_box, plots_box):
+        y0, y1 = int(box["y"]), int(box["y"] + box["height"])
+        x0, x1 = int(box["x"]), int(box["x"] + box["width"])
+        assert pixels[y0:y1, x0:x1].std() > 10
+    assert pixels.shape[0] >= plots_box["y"] + plots_box["height"] - 1
