@@ -9,6 +9,8 @@ tests drive Debian's ``/usr/bin/chromium`` through playwright
 
 from __future__ import annotations
 
+import base64
+import dataclasses
 import re
 from pathlib import Path
 
@@ -17,8 +19,16 @@ import pytest
 
 from cbdsl.binding.binder import bind
 from cbdsl.cli.cmd_run import run_summary, simulate
-from cbdsl.report import replay
-from cbdsl.report.html import REPLAY_ID, TIMEPLOTS_ID, build_page, write_report
+from cbdsl.report import RunLog, TickRecord, replay, series
+from cbdsl.report.html import (
+    REPLAY_ID,
+    TIMEPLOTS_ID,
+    build_page,
+    replay_figure,
+    time_figure,
+    write_report,
+)
+from cbdsl.sim.protocol import ObjectPose
 from cbdsl.syntax import parse_policy
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -120,10 +130,11 @@ def _closeup_box(page) -> dict:
     """The close-up scene's box on the page (the second 3-D scene, which follows the base)."""
     return page.evaluate(
         f"""() => {{
-        const gd = document.getElementById('{REPLAY_ID}');
-        const r = gd.getBoundingClientRect(), s = gd._fullLayout.scene2.domain, w = r.width, h = gd._fullLayout.height;
-        const m = gd._fullLayout.margin, pw = w - m.l - m.r, ph = h - m.t - m.b;
-        return {{x: r.left + window.scrollX + m.l + s.x[0] * pw, y: r.top + window.scrollY + m.t + (1 - s.y[1]) * ph,
+        const gd = document.getElementById('{REPLAY_ID}'), r = gd.getBoundingClientRect();
+        const s = gd._fullLayout.scene2.domain, m = gd._fullLayout.margin;
+        const pw = r.width - m.l - m.r, ph = gd._fullLayout.height - m.t - m.b;
+        return {{x: r.left + window.scrollX + m.l + s.x[0] * pw,
+                 y: r.top + window.scrollY + m.t + (1 - s.y[1]) * ph,
                  width: (s.x[1] - s.x[0]) * pw, height: (s.y[1] - s.y[0]) * ph}};
     }}"""
     )
@@ -161,12 +172,12 @@ def test_frames_are_every_kth_tick_and_the_last(n: int, most: int) -> None:
 
 
 def test_compare_runs_share_the_report(run, tmp_path) -> None:
-    label, bound, log, s = run
+    bound = run[1]
     short = simulate(bound, backend="kinematic", max_time=1.0)
     other = ("main, 1 s", bound, short, run_summary(bound, short, "main, 1 s"))
     text = write_report([run, other], tmp_path / "r.html").read_text(encoding="utf-8")
     assert "base path, main, 1 s" in text and "hand path, main, 1 s" in text
-    assert '<th>with composition</th><th>main, 1 s</th>' in text
+    assert "<th>with composition</th><th>main, 1 s</th>" in text
     assert f"events of main, 1 s ({len(short.events)})" in text
 
 
@@ -222,9 +233,7 @@ def test_the_timeline_lists_the_runs_events(page, run) -> None:
     kinds = [rows.nth(i).get_attribute("data-kind") for i in range(rows.count())]
     assert kinds == [e.kind for e in log.events]
     assert "grasp" in kinds
-    names = page.evaluate(
-        f"() => document.getElementById('{TIMEPLOTS_ID}').data.map(t => t.name)"
-    )
+    names = page.evaluate(f"() => document.getElementById('{TIMEPLOTS_ID}').data.map(t => t.name)")
     for kind in {e.kind for e in log.events}:
         count = sum(e.kind == kind for e in log.events)
         assert f"{kind} ({count})" in names
@@ -242,3 +251,59 @@ def test_a_screenshot_shows_robot_world_and_timeline(page, tmp_path) -> None:
         x0, x1 = int(box["x"]), int(box["x"] + box["width"])
         assert pixels[y0:y1, x0:x1].std() > 10
     assert pixels.shape[0] >= plots_box["y"] + plots_box["height"] - 1
+
+
+# ------------------------------------------------------------------ what the plots show
+
+
+def test_hand_errors_are_distances_to_the_target_within_its_step(run) -> None:
+    _, bound, log, _ = run
+    errors = {e.target: e for e in series.hand_errors(bound, log)}
+    grasp = errors["grasp"]
+    steps = np.array([t.step for t in log.ticks])
+    point = np.array(bound.world_model.targets["grasp"].point)
+    expected = np.linalg.norm(log.ee_history() - point, axis=1)
+    np.testing.assert_allclose(grasp.error[steps == 0], expected[steps == 0], atol=1e-12)
+    assert np.isnan(grasp.error[steps != 0]).all()
+    assert grasp.tolerance == bound.world_model.targets["grasp"].tolerance
+
+
+def test_joint_fractions_place_each_joint_in_its_limits(run) -> None:
+    _, bound, log, _ = run
+    joints = series.joint_fractions(bound, log)
+    assert [j.name for j in joints] == ["theta1", "theta2", "theta3", "theta4", "theta5"]
+    for j in joints:
+        np.testing.assert_allclose(j.lower + j.fraction * (j.upper - j.lower), j.angle, atol=1e-12)
+        assert ((j.fraction >= -1e-9) & (j.fraction <= 1 + 1e-9)).all()
+
+
+def test_recorded_wall_times_and_object_poses_reach_the_report(run) -> None:
+    """A log whose ticks carry ``wall_s`` and ``objects`` gets a wall-time plot and its poses."""
+    label, bound, log, s = run
+    fields = {f.name for f in dataclasses.fields(TickRecord)}
+
+    @dataclasses.dataclass(frozen=True)
+    class Recorded(TickRecord):
+        wall_s: float | None = None
+        objects: tuple[ObjectPose, ...] = ()
+
+    make = TickRecord if {"wall_s", "objects"} <= fields else Recorded
+    kept = [name for name in fields if name not in ("wall_s", "objects")]
+    cup = (9.0, 9.0, 0.05)  # not where the world puts it: the report must take it from the log
+    ticks = [
+        make(
+            **{k: getattr(t, k) for k in kept},
+            wall_s=0.001 * (i % 7 + 1),
+            objects=(ObjectPose("cup", cup, False),),
+        )
+        for i, t in enumerate(log.ticks)
+    ]
+    recorded = RunLog(coordinates=log.coordinates, ticks=ticks, events=log.events)
+    times = time_figure([(label, bound, recorded, s)])
+    assert "tick wall time [ms]" in [a.text for a in times.layout.annotations]
+    wall = next(t for t in times.data if t.name == "wall time")
+    np.testing.assert_allclose(np.asarray(wall.y), [1000 * t.wall_s for t in ticks])
+    spec = replay_figure([(label, bound, recorded, s)])
+    objects = next(d for d in spec["data"] if d.get("name", "").startswith("objects"))
+    x = np.frombuffer(base64.b64decode(objects["x"]["bdata"]), dtype="<f4")
+    assert x.tolist() == [9.0]

@@ -27,6 +27,7 @@ import html
 import json
 import math
 from collections.abc import Mapping, Sequence
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +38,16 @@ from cbdsl.report import replay as rp
 from cbdsl.report import series
 from cbdsl.report.log import Event, RunLog
 
-__all__ = ["REPLAY_ID", "TIMEPLOTS_ID", "build_page", "write_report"]
+__all__ = [
+    "REPLAY_ID",
+    "TIMEPLOTS_ID",
+    "build_page",
+    "events_table",
+    "replay_figure",
+    "summary_table",
+    "time_figure",
+    "write_report",
+]
 
 #: The HTML ids of the replay and the time plots (the page's glue and tests use them).
 REPLAY_ID = "replay"
@@ -175,7 +185,13 @@ def _target_traces(world: Any) -> list[Any]:
             base_pts.append((x, y, 0.0, name))
             if t.heading is not None:
                 hand_lines.append(
-                    ("base", [(x, y, 0.0), (x + 0.35 * math.cos(t.heading), y + 0.35 * math.sin(t.heading), 0.0)])
+                    (
+                        "base",
+                        [
+                            (x, y, 0.0),
+                            (x + 0.35 * math.cos(t.heading), y + 0.35 * math.sin(t.heading), 0.0),
+                        ],
+                    )
                 )
         elif isinstance(t, PointTarget):
             hand_pts.append((*t.point, name))
@@ -361,7 +377,12 @@ def _robot_frame(bound: Any, tick: Any, tracks: list[rp.ObjectTrack], i: int) ->
     held = [bool(t.held[i]) for t in tracks]
 
     def xyz(a: np.ndarray) -> dict:
-        return {"type": "scatter3d", "x": _typed(a[:, 0]), "y": _typed(a[:, 1]), "z": _typed(a[:, 2])}
+        return {
+            "type": "scatter3d",
+            "x": _typed(a[:, 0]),
+            "y": _typed(a[:, 1]),
+            "z": _typed(a[:, 2]),
+        }
 
     colours = [_HELD_COLOUR if h else _OBJECT_COLOUR for h in held]
     return [xyz(arm), xyz(g.jaws), xyz(base), {**xyz(obj), "marker": {"color": colours}}]
@@ -410,7 +431,8 @@ def _frame_title(label: str, bound: Any, tick: Any) -> str:
     step = bound.steps[tick.step].label if 0 <= tick.step < len(bound.steps) else "?"
     g = bound.actuation.gripper
     grip = f" · gripper {tick.q[g] * 1000:.0f} mm" if g is not None else ""
-    return f"{html.escape(label)}: t = {tick.time:.2f} s · step {tick.step + 1}: {html.escape(step)}{grip}"
+    head = f"{html.escape(label)}: t = {tick.time:.2f} s"
+    return f"{head} · step {tick.step + 1}: {html.escape(step)}{grip}"
 
 
 def _closeup_ranges(bound: Any, tick: Any, zmax: float) -> dict:
@@ -462,7 +484,9 @@ def replay_figure(runs: Sequence[Run], max_frames: int = rp.MAX_FRAMES) -> dict:
     zmax = _closeup_zmax(bound, log)
     shown = rp.frame_ticks(len(log.ticks), max_frames)
     names = _frame_names([log.ticks[int(i)].time for i in shown])
-    _replay_layout(fig, world, zmax, names, _playback_period(log, rp.frame_stride(len(log.ticks), max_frames)))
+    _replay_layout(
+        fig, world, zmax, names, _playback_period(log, rp.frame_stride(len(log.ticks), max_frames))
+    )
     spec = _single(json.loads(fig.to_json()))
     frames = []
     for i, name in zip(shown, names, strict=True):
@@ -635,7 +659,7 @@ def time_figure(runs: Sequence[Run]) -> Any:
     """Potentials, hand errors, joints, base speed, wall time and the timeline, over time."""
     from plotly.subplots import make_subplots
 
-    _, bound, log, _ = runs[0]
+    log = runs[0][2]
     rows = _time_rows(runs)
     heights = [r[2] for r in rows]
     fig = make_subplots(
@@ -707,17 +731,33 @@ def _time_rows(runs: Sequence[Run]) -> list[tuple[str, Any, float]]:
         rows.append(("potential φ of each controller", lambda f, r: _lines(f, r, t, pots), 230))
     errors = series.hand_errors(bound, log)
     if errors:
-        rows.append(("hand error [m] against its tolerance (dashed)", lambda f, r: _errors(f, r, t, errors), 230))
+        rows.append(
+            (
+                "hand error [m] against its tolerance (dashed)",
+                lambda f, r: _errors(f, r, t, errors),
+                230,
+            )
+        )
     joints = series.joint_fractions(bound, log)
     if joints:
-        rows.append(("arm joints within their limits (0: lower, 1: upper)", lambda f, r: _joints(f, r, t, joints), 230))
+        rows.append(
+            (
+                "arm joints within their limits (0: lower, 1: upper)",
+                lambda f, r: _joints(f, r, t, joints),
+                230,
+            )
+        )
     if any(series.base_speed(b, lg) is not None for _, b, lg, _ in runs):
         rows.append(("base speed [m/s]", lambda f, r: _speeds(f, r, runs), 180))
     wall = series.wall_times(log)
     if wall is not None:
-        rows.append(("tick wall time [ms]", lambda f, r: _lines(f, r, t, {"wall time": wall * 1000.0}), 160))
+        rows.append(
+            ("tick wall time [ms]", lambda f, r: _lines(f, r, t, {"wall time": wall * 1000.0}), 160)
+        )
     kinds = sorted({e.kind for e in log.events})
-    rows.append(("steps and events", lambda f, r: _timeline(f, r, runs[0]), 60 + 26 * (len(kinds) + 1)))
+    rows.append(
+        ("steps and events", lambda f, r: _timeline(f, r, runs[0]), 60 + 26 * (len(kinds) + 1))
+    )
     return rows
 
 
@@ -739,7 +779,9 @@ def _errors(fig: Any, row: int, t: np.ndarray, errors: list[series.HandError]) -
         colour = palette[n % len(palette)]
         name = f"{e.label} → {e.target}"
         fig.add_trace(
-            go.Scattergl(x=t, y=e.error, mode="lines", name=name, line={"color": colour}, legend=_legend(row)),
+            go.Scattergl(
+                x=t, y=e.error, mode="lines", name=name, line={"color": colour}, legend=_legend(row)
+            ),
             row=row,
             col=1,
         )
@@ -795,7 +837,10 @@ def _speeds(fig: Any, row: int, runs: Sequence[Run]) -> None:
                 y=v,
                 mode="lines",
                 name=label,
-                line={"color": _RUN_COLOURS[n % len(_RUN_COLOURS)], "dash": "solid" if n == 0 else "dot"},
+                line={
+                    "color": _RUN_COLOURS[n % len(_RUN_COLOURS)],
+                    "dash": "solid" if n == 0 else "dot",
+                },
                 legend=_legend(row),
             ),
             row=row,
@@ -830,11 +875,17 @@ def _timeline(fig: Any, row: int, run: Run) -> None:
             y=["step"] * len(spans),
             base=[s.start for s in spans],
             x=[max(s.end - s.start, 1e-3) for s in spans],
-            marker={"color": [palette[s.step % len(palette)] for s in spans], "line": {"width": 0.5}},
+            marker={
+                "color": [palette[s.step % len(palette)] for s in spans],
+                "line": {"width": 0.5},
+            },
             text=[f"{s.step + 1}" for s in spans],
             textposition="inside",
             insidetextanchor="middle",
-            hovertext=[html.escape(f"step {s.step + 1}: {s.label}, {s.start:.2f}–{s.end:.2f} s") for s in spans],
+            hovertext=[
+                html.escape(f"step {s.step + 1}: {s.label}, {s.start:.2f}–{s.end:.2f} s")
+                for s in spans
+            ],
             hoverinfo="text",
             name="active step",
             legend=_legend(row),
@@ -852,7 +903,11 @@ def _timeline(fig: Any, row: int, run: Run) -> None:
                 x=[e.time for e in events],
                 y=[kind] * len(events),
                 mode="markers",
-                marker={"symbol": _KIND_SYMBOLS.get(kind, "diamond"), "size": 9, "line": {"width": 1}},
+                marker={
+                    "symbol": _KIND_SYMBOLS.get(kind, "diamond"),
+                    "size": 9,
+                    "line": {"width": 1},
+                },
                 hovertext=[_event_text(e, bound) for e in events],
                 hoverinfo="text",
                 name=f"{kind} ({len(events)})",
@@ -921,27 +976,6 @@ details { margin: 6px 0; } summary { cursor: pointer; font-weight: 600; }
 .events { max-height: 420px; overflow-y: auto; display: block; }
 """
 
-_GLUE = """
-window.addEventListener("load", function () {
-  var replay = document.getElementById("%(replay)s");
-  var plots = document.getElementById("%(plots)s");
-  if (!replay || !plots || !replay.on) { return; }
-  var names = (replay._transitionData && replay._transitionData._frames || []).map(function (f) { return f.name; });
-  function cursor(name) {
-    var t = parseFloat(name);
-    if (isFinite(t)) { Plotly.relayout(plots, {"shapes[0].x0": t, "shapes[0].x1": t}); }
-  }
-  replay.on("plotly_animatingframe", function (e) { cursor(e.name); });
-  replay.on("plotly_sliderchange", function (e) { cursor(e.step.value); });
-  plots.on("plotly_click", function (e) {
-    if (!e.points.length || !names.length) { return; }
-    var t = e.points[0].x, best = names[0];
-    names.forEach(function (n) { if (Math.abs(parseFloat(n) - t) < Math.abs(parseFloat(best) - t)) { best = n; } });
-    Plotly.animate(replay, [best], {mode: "immediate", frame: {duration: 0, redraw: true}, transition: {duration: 0}});
-  });
-});
-"""
-
 
 def build_page(runs: Sequence[Run], max_frames: int = rp.MAX_FRAMES) -> str:
     """The whole report as one HTML string (see the module docstring)."""
@@ -975,19 +1009,24 @@ def build_page(runs: Sequence[Run], max_frames: int = rp.MAX_FRAMES) -> str:
     every = rp.frame_stride(n, max_frames)
     period = _playback_period(log, every)
     title = f"{bound.robot} in {bound.world}: {label}"
-    outcome = f"{s.get('outcome', log.outcome)} after {log.ticks[-1].time:.2f} s" if n else log.outcome
+    outcome = (
+        f"{s.get('outcome', log.outcome)} after {log.ticks[-1].time:.2f} s" if n else log.outcome
+    )
     events = "".join(
         f"<details{' open' if k == 0 else ''}><summary>events of {html.escape(r[0])} "
-        f"({len(r[2].events)})</summary>{events_table(r, 'events' if k == 0 else f'events-{k}')}</details>"
+        f"({len(r[2].events)})</summary>"
+        f"{events_table(r, 'events' if k == 0 else f'events-{k}')}</details>"
         for k, r in enumerate(runs)
     )
+    reason = f" — {html.escape(str(log.reason))}" if log.reason else ""
     body = f"""
 <h1>{html.escape(title)}</h1>
-<p class="note">outcome: <b>{html.escape(str(outcome))}</b>{(" — " + html.escape(str(log.reason))) if log.reason else ""}</p>
+<p class="note">outcome: <b>{html.escape(str(outcome))}</b>{reason}</p>
 <h2>replay</h2>
 <p class="note" id="decimation">The replay shows {_every(every)} ({shown} frames of {n} ticks,
 one frame per {period:.3g} s simulated, and always the last tick); the plots below show every tick.
-Drag the slider, or click a plot to jump there; ▶ plays at the speed shown (1× = real time, if the browser keeps up).</p>
+Drag the slider, or click a plot to jump there; ▶ plays at the speed shown
+(1× = real time, if the browser keeps up).</p>
 {replay_div}
 <h2>over time</h2>
 <p class="note">The red line is the replay's time.</p>
@@ -997,11 +1036,12 @@ Drag the slider, or click a plot to jump there; ▶ plays at the speed shown (1�
 <h2>summary</h2>
 {summary_table(runs)}
 """
-    glue = _GLUE % {"replay": REPLAY_ID, "plots": TIMEPLOTS_ID}
+    glue = resources.files("cbdsl.report").joinpath("glue.js").read_text(encoding="utf-8")
     return (
         f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head>"
-        f"<body>{body}<script>{glue}</script></body></html>\n"
+        f'<body>{body}<script data-replay="{REPLAY_ID}" data-plots="{TIMEPLOTS_ID}">'
+        f"{glue}</script></body></html>\n"
     )
 
 

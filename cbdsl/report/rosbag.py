@@ -81,7 +81,9 @@ class _Messages:
             header=self.header(time, parent),
             child_frame_id=child,
             transform=T["geometry_msgs/msg/Transform"](
-                translation=T["geometry_msgs/msg/Vector3"](x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                translation=T["geometry_msgs/msg/Vector3"](
+                    x=float(p[0]), y=float(p[1]), z=float(p[2])
+                ),
                 rotation=T["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
             ),
         )
@@ -192,7 +194,9 @@ def write_rosbag(bound: Any, log: RunLog, directory: str | Path) -> Path:
                 for track in tracks:
                     if np.isfinite(track.positions[i]).all():
                         transforms.append(
-                            msgs.transform(t, ODOM_FRAME, f"object/{track.name}", track.positions[i], np.eye(3))
+                            msgs.transform(
+                                t, ODOM_FRAME, f"object/{track.name}", track.positions[i], np.eye(3)
+                            )
                         )
                 put("/tf", t, typestore.types["tf2_msgs/msg/TFMessage"](transforms=transforms))
                 put(
@@ -212,7 +216,11 @@ def write_rosbag(bound: Any, log: RunLog, directory: str | Path) -> Path:
                 record = {"time": e.time, "kind": e.kind, "step": e.step, "detail": e.detail}
                 record.update({k: _plain(v) for k, v in e.data.items()})
                 text = json.dumps(record, ensure_ascii=False)
-                put("/cbdsl/events", float(e.time), typestore.types["std_msgs/msg/String"](data=text))
+                put(
+                    "/cbdsl/events",
+                    float(e.time),
+                    typestore.types["std_msgs/msg/String"](data=text),
+                )
     except OSError as exc:
         raise CbdslIOError(f"cannot write a bag to {out}: {exc}") from None
     return out
