@@ -20,14 +20,9 @@ import pytest
 from cbdsl.binding.binder import bind
 from cbdsl.cli.cmd_run import run_summary, simulate
 from cbdsl.report import RunLog, TickRecord, replay, series
-from cbdsl.report.html import (
-    REPLAY_ID,
-    TIMEPLOTS_ID,
-    build_page,
-    replay_figure,
-    time_figure,
-    write_report,
-)
+from cbdsl.report.html import REPLAY_ID, TIMEPLOTS_ID, build_page, write_report
+from cbdsl.report.timeplots import time_figure
+from cbdsl.report.view3d import replay_figure
 from cbdsl.sim.protocol import ObjectPose
 from cbdsl.syntax import parse_policy
 
