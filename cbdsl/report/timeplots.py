@@ -54,23 +54,25 @@ def time_figure(runs: Sequence[Run]) -> Any:
         draw(fig, n)
     end = log.ticks[-1].time if log.ticks else 1.0
     start = log.ticks[0].time if log.ticks else 0.0
+    # the time cursor: the page's glue moves shapes[0], so it goes first
+    fig.layout.shapes = (
+        {
+            "type": "line",
+            "xref": "x",
+            "yref": "paper",
+            "x0": start,
+            "x1": start,
+            "y0": 0,
+            "y1": 1,
+            "line": {"color": "#d62728", "width": 2},
+        },
+        *fig.layout.shapes,
+    )
     fig.update_layout(
         height=int(sum(heights) + 120),
         margin={"l": 60, "r": 260, "t": 40, "b": 40},
         hovermode="closest",
         barmode="overlay",
-        shapes=[
-            {
-                "type": "line",
-                "xref": "x",
-                "yref": "paper",
-                "x0": start,
-                "x1": start,
-                "y0": 0,
-                "y1": 1,
-                "line": {"color": "#d62728", "width": 2},
-            }
-        ],
     )
     fig.update_xaxes(range=[start, end], showspikes=False)
     fig.update_xaxes(title_text="time [s]", row=len(rows), col=1)
@@ -108,7 +110,13 @@ def _time_rows(runs: Sequence[Run]) -> list[tuple[str, Any, float]]:
     rows: list[tuple[str, Any, float]] = []
     pots = series.potentials(log)
     if pots:
-        rows.append(("potential φ of each controller", lambda f, r: _lines(f, r, t, pots), 230))
+        rows.append(
+            (
+                "potential φ of each controller (axis to the 99th percentile; double-click: all)",
+                lambda f, r: _potentials(f, r, t, pots),
+                230,
+            )
+        )
     errors = series.hand_errors(bound, log)
     if errors:
         rows.append(
@@ -139,6 +147,18 @@ def _time_rows(runs: Sequence[Run]) -> list[tuple[str, Any, float]]:
         ("steps and events", lambda f, r: _timeline(f, r, runs[0]), 60 + 26 * (len(kinds) + 1))
     )
     return rows
+
+
+def _potentials(fig: Any, row: int, t: np.ndarray, values: Mapping[str, np.ndarray]) -> None:
+    """The potentials, the axis up to the largest 99th percentile (a few spikes go above)."""
+    _lines(fig, row, t, values)
+    finite = [v[np.isfinite(v)] for v in values.values()]
+    finite = [v for v in finite if len(v)]
+    if finite:
+        top = max(float(np.percentile(v, 99)) for v in finite)
+        low = min(0.0, min(float(v.min()) for v in finite))
+        if top > low:
+            fig.update_yaxes(range=[low, low + 1.1 * (top - low)], row=row, col=1)
 
 
 def _lines(fig: Any, row: int, t: np.ndarray, values: Mapping[str, np.ndarray]) -> None:
@@ -229,7 +249,14 @@ def _speeds(fig: Any, row: int, runs: Sequence[Run]) -> None:
     spec = runs[0][1].robot_model.base
     limit = getattr(spec, "max_linear_velocity", None) if spec is not None else None
     if limit:
-        fig.add_hline(y=limit, line={"color": "black", "dash": "dash", "width": 1}, row=row, col=1)
+        fig.add_hline(
+            y=limit,
+            line={"color": "black", "dash": "dash", "width": 1},
+            annotation_text=f"limit {limit:g} m/s",
+            annotation_position="top left",
+            row=row,
+            col=1,
+        )
 
 
 _KIND_SYMBOLS = {
