@@ -302,3 +302,29 @@ def test_recorded_wall_times_and_object_poses_reach_the_report(run) -> None:
     objects = next(d for d in spec["data"] if d.get("name", "").startswith("objects"))
     x = np.frombuffer(base64.b64decode(objects["x"]["bdata"]), dtype="<f4")
     assert x.tolist() == [9.0]
+
+
+def _active(page) -> int:
+    return page.evaluate(
+        f"() => document.getElementById('{REPLAY_ID}')._fullLayout.sliders[0].active"
+    )
+
+
+def test_play_advances_the_replay_and_pause_stops_it(page) -> None:
+    rail = page.locator(f"#{REPLAY_ID} .slider-rail-rect").bounding_box()
+    page.mouse.click(rail["x"] + 2, rail["y"] + rail["height"] / 2)
+    page.wait_for_timeout(1500)
+    start = _active(page)
+    buttons = page.locator(f"#{REPLAY_ID} .updatemenu-button")
+    labels = [buttons.nth(i).text_content() for i in range(buttons.count())]
+    assert labels == ["▶ 0.5×", "▶ 1×", "▶ 2×", "▶ 4×", "❚❚ pause"]
+    buttons.nth(1).click()
+    page.wait_for_function(
+        f"() => document.getElementById('{REPLAY_ID}')._fullLayout.sliders[0].active > {start}",
+        timeout=60_000,
+    )
+    buttons.nth(4).click()
+    page.wait_for_timeout(500)
+    paused = _active(page)
+    page.wait_for_timeout(1500)
+    assert _active(page) == paused > start

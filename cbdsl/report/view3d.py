@@ -176,7 +176,7 @@ def _target_traces(world: Any) -> list[Any]:
     traces = []
     for pts, colour, symbol, label in (
         (base_pts, _BASE_TARGET_COLOUR, "diamond", "base target"),
-        (hand_pts, _TARGET_COLOUR, "x", "hand target"),
+        (hand_pts, _TARGET_COLOUR, "diamond-open", "hand target"),
     ):
         if not pts:
             continue
@@ -187,7 +187,7 @@ def _target_traces(world: Any) -> list[Any]:
                 y=a[:, 1],
                 z=a[:, 2],
                 mode="markers+text",
-                marker={"color": colour, "size": 5, "symbol": symbol},
+                marker={"color": colour, "size": 6, "symbol": symbol},
                 text=[p[3] for p in pts],
                 textposition="top center",
                 textfont={"color": colour, "size": 11},
