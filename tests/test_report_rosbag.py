@@ -126,7 +126,19 @@ def test_events_are_the_event_log_as_json(run, bag, tmp_path) -> None:
     assert stamps == [round(e.time * 1e9) for e in log.events]
 
 
-def test_a_bag_needs_a_new_folder(run, tmp_path) -> None:
+def test_a_bag_replaces_an_earlier_bag_but_no_other_files(run, tmp_path) -> None:
+    from rosbags.rosbag2 import Reader
+
     bound, log = run
-    with pytest.raises(CbdslIOError, match="it exists"):
-        write_rosbag(bound, log, tmp_path)
+    folder = write_rosbag(bound, log, tmp_path / "bag")
+    short = type(log)(coordinates=log.coordinates, ticks=log.ticks[:3], events=log.events)
+    write_rosbag(bound, short, folder)
+    with Reader(folder) as reader:
+        assert {c.topic: c.msgcount for c in reader.connections}["/joint_states"] == 3
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "keep.txt").write_text("mine", encoding="utf-8")
+    with pytest.raises(CbdslIOError, match="not a bag"):
+        write_rosbag(bound, log, tmp_path / "notes")
+    assert (tmp_path / "notes" / "keep.txt").read_text(encoding="utf-8") == "mine"
+    with pytest.raises(CbdslIOError, match="is a file"):
+        write_rosbag(bound, log, tmp_path / "notes" / "keep.txt")

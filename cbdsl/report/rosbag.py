@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -146,14 +147,31 @@ def _link_frames(bound: Any) -> tuple[str, ...]:
     return tuple(dict.fromkeys(names))
 
 
+def _clear(out: Path) -> None:
+    """Make way for a bag at ``out``: an earlier bag there is replaced, anything else refused."""
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise CbdslIOError(f"cannot write a bag to {out}: it is a file")
+    if any(out.iterdir()) and not (out / "metadata.yaml").is_file():
+        raise CbdslIOError(f"cannot write a bag to {out}: it holds files that are not a bag")
+    try:
+        shutil.rmtree(out)
+    except OSError as exc:
+        raise CbdslIOError(f"cannot replace the bag in {out}: {exc}") from None
+
+
 def write_rosbag(bound: Any, log: RunLog, directory: str | Path) -> Path:
-    """Write ``log`` of the run of ``bound`` as a ROS 2 bag in ``directory`` (a new folder)."""
+    """Write ``log`` of the run of ``bound`` as a ROS 2 bag in the folder ``directory``.
+
+    The folder is made; an empty one, or one holding an earlier bag (a
+    ``metadata.yaml``), is replaced; one holding other files is refused.
+    """
     from rosbags.rosbag2 import Writer
     from rosbags.typesys import Stores, get_typestore
 
     out = Path(directory)
-    if out.exists():
-        raise CbdslIOError(f"cannot write a bag to {out}: it exists (a bag needs a new folder)")
+    _clear(out)
     typestore = get_typestore(Stores.ROS2_JAZZY)
     msgs = _Messages(typestore)
     robot = bound.robot_model
