@@ -239,7 +239,7 @@ def _path_traces(runs: Sequence[Run], tracks: list[rp.ObjectTrack]) -> list[Any]
                 go.Scatter3d(
                     x=xy[:, 0],
                     y=xy[:, 1],
-                    z=np.full(len(xy), 0.005),
+                    z=np.full(len(xy), 0.01 if n == 0 else 0.005),  # the main run on top
                     mode="lines",
                     line={"color": colour, "width": 4},
                     name=f"base path, {label}",
