@@ -328,3 +328,20 @@ def test_play_advances_the_replay_and_pause_stops_it(page) -> None:
     paused = _active(page)
     page.wait_for_timeout(1500)
     assert _active(page) == paused > start
+
+
+def test_clicking_an_event_moves_the_replay_there(page, run) -> None:
+    log = run[2]
+    (grasp,) = [e for e in log.events if e.kind == "grasp"]
+    kinds = sorted({e.kind for e in log.events})
+    # the timeline's event markers are the plot's SVG scatter traces, one per kind, sorted
+    traces = page.locator(f"#{TIMEPLOTS_ID} .scatterlayer .trace")
+    assert traces.count() == len(kinds)
+    traces.nth(kinds.index("grasp")).locator("path.point").first.click(force=True)
+    page.wait_for_function(
+        f"() => {{ const s = document.getElementById('{REPLAY_ID}')._fullLayout.sliders[0];"
+        f" return Math.abs(parseFloat(s.steps[s.active].value) - {grasp.time}) < 0.03; }}",
+        timeout=60_000,
+    )
+    title = page.evaluate(f"() => document.getElementById('{REPLAY_ID}').layout.title.text")
+    assert f"t = {grasp.time:.2f} s" in title
