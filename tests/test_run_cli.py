@@ -175,3 +175,49 @@ def test_realtime_paces_the_run_to_the_wall_clock(tmp_path, capsys) -> None:
     assert run(slow, "--max-time", "1.5", "--json") == 3
     (fast,) = json.loads(capsys.readouterr().out)
     assert fast["realtime"] is False and fast["ticks"]["max_lag_s"] is None
+
+
+def test_a_run_writes_its_report_and_bag_where_asked(tmp_path, capsys) -> None:
+    """report.html in --out always, and at --report; --rosbag writes a bag that reads back."""
+    from rosbags.highlevel import AnyReader
+
+    out, report, bag = tmp_path / "out", tmp_path / "r.html", tmp_path / "bag"
+    code = run(
+        str(ROOT / "policies" / "experiment1.cb"),
+        "--max-time",
+        "0.5",
+        "--out",
+        str(out),
+        "--report",
+        str(report),
+        "--rosbag",
+        str(bag),
+    )
+    assert code == 3  # a 0.5 s run times out
+    summary = json.loads((out / "summary.json").read_text())
+    for page in (out / "report.html", report):
+        text = page.read_text(encoding="utf-8")
+        assert "plotly" in text and summary["label"] in text
+    with AnyReader([bag]) as reader:
+        topics = {c.topic for c in reader.connections}
+        assert {"/joint_states", "/odom", "/tf"} <= topics
+        ticks = sum(
+            1 for _ in reader.messages([c for c in reader.connections if c.topic == "/odom"])
+        )
+    assert ticks == summary["ticks"]["count"]
+
+
+def test_an_unwritable_report_fails_before_the_run(tmp_path, capsys) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert (
+        run(
+            str(ROOT / "policies" / "experiment1.cb"),
+            "--max-time",
+            "0.5",
+            "--report",
+            str(blocker / "r.html"),
+        )
+        == 2
+    )
+    assert "--report" in capsys.readouterr().err

@@ -104,6 +104,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="also run with main = EXPR (repeatable)",
     )
     p.add_argument("--json", action="store_true", help="print the summaries as JSON")
+    p.add_argument(
+        "--report",
+        type=Path,
+        default=None,
+        metavar="HTML",
+        help="also write the interactive report here (--out always gets report.html)",
+    )
+    p.add_argument(
+        "--rosbag",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write the main run as a ROS 2 bag into DIR (a new or empty folder)",
+    )
     faults = p.add_argument_group("faults and perturbations (seeded, deterministic)")
     faults.add_argument(
         "--impulse",
@@ -261,6 +275,21 @@ def _simulate(args, settings, folder: Path | None, runs: list[Run]) -> None:
             break
 
 
+def _extras(args, folder: Path | None, runs: list[Run], report: Path | None) -> None:
+    """report.html in the output folder and at ``--report``, and the ``--rosbag`` bag."""
+    if folder is None and report is None and args.rosbag is None:
+        return
+    from cbdsl.report.html import write_report
+    from cbdsl.report.rosbag import write_rosbag
+
+    entries = [(r.label, r.bound, r.log, r.summary.to_json()) for r in runs if r.bound]
+    for path in (folder / "report.html" if folder is not None else None, report):
+        if path is not None and entries:
+            write_report(entries, path)
+    if args.rosbag is not None and runs and runs[0].bound is not None:
+        write_rosbag(runs[0].bound, runs[0].log, args.rosbag)
+
+
 def _report(args, runs: list[Run], plot: Path | None) -> None:
     from cbdsl.running import summary_lines
 
@@ -276,6 +305,20 @@ def _report(args, runs: list[Run], plot: Path | None) -> None:
     sys.stdout.flush()
 
 
+def _report_destination(path: Path) -> Path:
+    """``--report``'s file, checked writable before the run (a folder gets report.html)."""
+    from cbdsl.errors import UsageError
+    from cbdsl.running.destinations import plot_destination
+
+    if str(path) == "":
+        raise UsageError("--report needs a file name (got an empty one)")
+    if path.is_dir():
+        path = path / "report.html"
+    # the same checks as a figure's file, for an .html name
+    plot_destination(path.with_suffix(".png"), flag="--report")
+    return path
+
+
 def run(args: argparse.Namespace) -> int:
     from cbdsl.running import RunInterrupted, signals_interrupt
     from cbdsl.running.destinations import claim_out_dir, plot_destination
@@ -286,6 +329,7 @@ def run(args: argparse.Namespace) -> int:
         settings = settings_from(args)
         folder = claim_out_dir(args.out, force=args.force) if args.out is not None else None
         plot = plot_destination(args.plot) if args.plot is not None else None
+        report = _report_destination(args.report) if args.report is not None else None
         check_header_options(args.robot, args.world)
         runs: list[Run] = []
         between = None  # a signal between two runs (the finished ones keep their files)
@@ -300,6 +344,8 @@ def run(args: argparse.Namespace) -> int:
             if plot is not None and not cut:
                 title = f"{Path(args.policy).name} on {runs[0].summary.robot}"
                 runs[0].plot(plot, others=runs[1:], title=title)
+            if not cut:
+                _extras(args, folder, runs, report)
             _report(args, runs, None if cut else plot)
         late = pending() if between is None else between
     code = exit_code(runs)
