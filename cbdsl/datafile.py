@@ -8,13 +8,25 @@ line of the ``[resources.Manip]`` table, as ``robots/x.toml:14:1: error: …``.
 
 Use :func:`load_model`; :func:`key_index` and :func:`locate` are exposed for
 validators that want to point at a key themselves.
+
+A data file is untrusted input. Before anything is parsed, :func:`read_data_file`
+refuses what is not a regular file (a FIFO, a device, ``/proc`` files whose size
+is not what they hold) and files over :data:`MAX_FILE_BYTES`; :func:`load_model`
+then refuses nesting deeper than :data:`MAX_NESTING` and numbers of more than
+:data:`MAX_DIGITS` digits, each at its line, before ``tomllib`` or pydantic could
+recurse or convert without bound (``docs/limits.md``).
 """
 
 from __future__ import annotations
 
+import difflib
 import math
+import os
 import re
+import stat
 import tomllib
+import types
+import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -24,7 +36,28 @@ from pydantic import BaseModel, ValidationError
 from cbdsl.errors import CbdslIOError, DataFileError, Diagnostic
 from cbdsl.source import Span
 
-__all__ = ["KeyPath", "key_index", "load_model", "locate", "validation_diagnostics"]
+__all__ = [
+    "KeyPath",
+    "MAX_DIGITS",
+    "MAX_FILE_BYTES",
+    "MAX_NESTING",
+    "key_index",
+    "load_model",
+    "locate",
+    "model_from_text",
+    "parse_toml",
+    "read_data_file",
+    "read_data_text",
+    "scan_limits",
+    "validation_diagnostics",
+]
+
+#: The largest robot, world or URDF file read [bytes] (4 MiB).
+MAX_FILE_BYTES = 4 * 1024**2
+#: The deepest nesting of arrays, inline tables and dotted keys in a data file.
+MAX_NESTING = 32
+#: The most digits a number in a data file may have (in a row, outside strings).
+MAX_DIGITS = 100
 
 M = TypeVar("M", bound=BaseModel)
 KeyPath = tuple[str | int, ...]
@@ -80,19 +113,35 @@ def locate(
 
     Parts of ``loc`` that name no key of the file at that place are passed over:
     pydantic puts a discriminated union's tag into the path
-    (``('events', 0, 'saturation', 'factor')`` for ``events[0].factor``).
+    (``('events', 0, 'saturation', 'factor')`` for ``events[0].factor``). A table
+    that was never written as a header of its own (``[a.b]`` without ``[a]``) is
+    placed at the first key written inside it.
     """
-    prefixes = {key[:n] for key in index for n in range(1, len(key) + 1)}
+    prefixes: dict[KeyPath, tuple[int, int, int]] = {}
+    for key, where in index.items():
+        for n in range(1, len(key) + 1):
+            known = prefixes.get(key[:n])
+            if known is None or where[:2] < known[:2]:
+                prefixes[key[:n]] = where
     kept: list[str | int] = []
     for part in loc:
         if (*kept, part) in prefixes:
             kept.append(part)
-    loc = kept
-    for n in range(len(loc), 0, -1):
-        hit = index.get(tuple(loc[:n]))
+    for n in range(len(kept), 0, -1):
+        hit = index.get(tuple(kept[:n])) or prefixes.get(tuple(kept[:n]))
         if hit:
             line, col, width = hit
             return Span.point(line, col, file=file, width=width)
+    return None
+
+
+def _first_line(text: str, file: str | None) -> Span | None:
+    """The file's first line with something on it (what a top-level problem points at)."""
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        body = line.split("#", 1)[0].strip()
+        if body:
+            col = len(line) - len(line.lstrip()) + 1
+            return Span.point(lineno, col, file=file, width=len(body))
     return None
 
 
@@ -103,8 +152,69 @@ def _dotted(loc: Sequence[str | int]) -> str:
     return out or "(top level)"
 
 
-def validation_diagnostics(error: ValidationError, text: str, file: str | None) -> list[Diagnostic]:
-    """One diagnostic per pydantic error, placed at its key and naming the key."""
+def _fields_at(model: Any, loc: Sequence[str | int]) -> set[str]:
+    """The keys the models at ``loc`` (below ``model``) accept, for a did-you-mean."""
+    current: list[Any] = [model]
+    for part in loc:
+        nxt: list[Any] = []
+        for t in _members(current):
+            if isinstance(t, type) and issubclass(t, BaseModel):
+                field = t.model_fields.get(part) if isinstance(part, str) else None
+                if field is None and isinstance(part, str):
+                    field = next((f for f in t.model_fields.values() if f.alias == part), None)
+                if field is not None:
+                    nxt.append(field.annotation)
+                continue
+            origin, args = typing.get_origin(t), typing.get_args(t)
+            if origin is dict and len(args) == 2:
+                nxt.append(args[1])
+            elif origin in (tuple, list) and args:
+                nxt.extend(a for a in args if a is not Ellipsis)
+        current = nxt
+    names: set[str] = set()
+    for t in _members(current):
+        if isinstance(t, type) and issubclass(t, BaseModel):
+            for name, field in t.model_fields.items():
+                names.add(field.alias or name)
+    return names
+
+
+def _members(types_: list[Any]) -> list[Any]:
+    """Union members and Annotated bases unpacked, recursively."""
+    out: list[Any] = []
+    stack = list(types_)
+    while stack:
+        t = stack.pop()
+        origin = typing.get_origin(t)
+        if origin is typing.Annotated:
+            stack.append(typing.get_args(t)[0])
+        elif origin is typing.Union or isinstance(t, types.UnionType):
+            stack.extend(typing.get_args(t))
+        elif t is not type(None):
+            out.append(t)
+    return out
+
+
+def _did_you_mean(model: Any, loc: Sequence[str | int]) -> tuple[str | None, tuple[str, ...]]:
+    """A hint naming the closest accepted key, and the accepted keys, for an unknown key."""
+    if model is None or not loc or not isinstance(loc[-1], str):
+        return None, ()
+    valid = sorted(_fields_at(model, loc[:-1]))
+    close = difflib.get_close_matches(loc[-1], valid, n=1, cutoff=0.6)
+    hint = f"did you mean `{close[0]}`?" if close else None
+    return hint, tuple(valid)
+
+
+def validation_diagnostics(
+    error: ValidationError, text: str, file: str | None, model: Any = None
+) -> list[Diagnostic]:
+    """One diagnostic per pydantic error, placed at its key and naming the key.
+
+    An unknown key gets the accepted keys of its table as choices (``model`` is the
+    file's top-level model) and the closest one as a hint. A problem with no key
+    of its own in the file is placed at the table it is about, or at the file's
+    first line for a key missing at the top level.
+    """
     index = key_index(text)
     out = []
     for e in error.errors(include_url=False):
@@ -117,6 +227,7 @@ def validation_diagnostics(error: ValidationError, text: str, file: str | None) 
         if message.startswith("Value error, "):
             message = message[len("Value error, ") :]
         choices: tuple[str, ...] = ()
+        hint: str | None = None
         ctx = e.get("ctx") or {}
         expected = ctx.get("expected") or ctx.get("expected_tags")
         if isinstance(expected, str) and e["type"] in (
@@ -127,55 +238,177 @@ def validation_diagnostics(error: ValidationError, text: str, file: str | None) 
             choices = tuple(re.findall(r"'([^']*)'", expected))
         if e["type"] in ("union_tag_invalid", "union_tag_not_found") and ctx.get("discriminator"):
             loc.append(str(ctx["discriminator"]).strip("'"))  # at the tag's key, e.g. kind = …
+        if e["type"] == "extra_forbidden":
+            hint, choices = _did_you_mean(model, loc)
         where = _dotted(loc)
+        span = locate(index, loc, file) or _first_line(text, file)
         out.append(
             Diagnostic(
                 message=f"{where}: {message}",
-                span=locate(index, loc, file),
+                span=span,
                 file=file,
                 choices=choices,
+                hint=hint,
             )
         )
     return out
 
 
-def _reject_nonfinite(value: Any, path: KeyPath = ()) -> KeyPath | None:
-    if isinstance(value, float) and not math.isfinite(value):
-        return path
-    if isinstance(value, dict):
-        for k, v in value.items():
-            bad = _reject_nonfinite(v, (*path, k))
-            if bad is not None:
-                return bad
-    if isinstance(value, list):
-        for i, v in enumerate(value):
-            bad = _reject_nonfinite(v, (*path, i))
-            if bad is not None:
-                return bad
+def _reject_nonfinite(value: Any) -> KeyPath | None:
+    """The path of the first NaN or infinity in parsed TOML (iteratively: no recursion)."""
+    stack: list[tuple[KeyPath, Any]] = [((), value)]
+    while stack:
+        path, v = stack.pop()
+        if isinstance(v, float) and not math.isfinite(v):
+            return path
+        if isinstance(v, dict):
+            stack.extend(((*path, k), x) for k, x in reversed(list(v.items())))
+        elif isinstance(v, list):
+            stack.extend(((*path, i), x) for i, x in reversed(list(enumerate(v))))
     return None
 
 
-def load_model(
-    path: str | Path,
-    model: type[M],
-    error: type[DataFileError] = DataFileError,
-    context: Mapping[str, Any] | None = None,
-) -> M:
-    """Read a TOML file and validate it as ``model``.
+def _too_deep(value: Any, limit: int = MAX_NESTING) -> KeyPath | None:
+    """The path of the first value nested deeper than ``limit`` (iteratively)."""
+    stack: list[tuple[KeyPath, Any]] = [((), value)]
+    while stack:
+        path, v = stack.pop()
+        if len(path) > limit:
+            return path[: limit + 1]
+        if isinstance(v, dict):
+            stack.extend(((*path, k), x) for k, x in v.items())
+        elif isinstance(v, list):
+            stack.extend(((*path, i), x) for i, x in enumerate(v))
+    return None
 
-    Raises :class:`~cbdsl.errors.CbdslIOError` (exit code 2) when the file cannot
-    be read, and ``error`` with one positioned diagnostic per problem when the
-    TOML is malformed, holds NaN or infinity, or does not validate. The validation
-    context gets ``path`` (the file's :class:`~pathlib.Path`) besides ``context``.
+
+def read_data_file(path: str | Path, what: str = "data file") -> bytes:
+    """The bytes of a robot, world or URDF file, refusing what is not an ordinary file.
+
+    Raises :class:`~cbdsl.errors.CbdslIOError` (exit code 2) for a missing file, a
+    FIFO, device or folder (opened without blocking, refused before reading), a
+    file over :data:`MAX_FILE_BYTES`, and a file that holds more than its size
+    says (``/proc/self/environ`` has size 0): nothing of such a file is read.
     """
-    path = Path(path)
     file = str(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
     try:
-        text = path.read_text(encoding="utf-8")
+        fd = os.open(file, flags)
     except FileNotFoundError:
         raise CbdslIOError(f"no such file: {file}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CbdslIOError(f"cannot read {file}: {exc}") from None
+    except OSError as exc:
+        raise CbdslIOError(f"cannot read {file}: {exc.strerror or exc}") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise CbdslIOError(
+                f"not a regular file; a {what} must be an ordinary file", file=file
+            )
+        if info.st_size > MAX_FILE_BYTES:
+            raise CbdslIOError(
+                f"the file is {info.st_size / 2**20:.1f} MiB, over the "
+                f"{MAX_FILE_BYTES // 2**20} MiB limit for a {what}",
+                file=file,
+            )
+        chunks, size = [], 0
+        while size <= info.st_size:
+            chunk = os.read(fd, info.st_size + 1 - size)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+        if size > info.st_size:
+            raise CbdslIOError(
+                f"the file holds more than its size ({info.st_size} bytes) says: a special "
+                f"file, not a {what}",
+                file=file,
+            )
+        return b"".join(chunks)
+    except OSError as exc:
+        raise CbdslIOError(f"cannot read {file}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+
+
+def read_data_text(path: str | Path, what: str = "data file") -> str:
+    """:func:`read_data_file` decoded as UTF-8 (a decoding error is a :class:`CbdslIOError`)."""
+    try:
+        return read_data_file(path, what).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise CbdslIOError(
+            f"cannot read {path}: not UTF-8 text (byte {exc.start})", file=str(path)
+        ) from None
+
+
+def _position(text: str, offset: int) -> tuple[int, int]:
+    line = text.count("\n", 0, offset) + 1
+    return line, offset - (text.rfind("\n", 0, offset) + 1) + 1
+
+
+_DIGITS = re.compile(r"[0-9][0-9_]*")
+_STRING_OPEN = re.compile(r'"""|\'\'\'|"|\'')
+
+
+def scan_limits(text: str) -> tuple[str, int] | None:
+    """The first nesting deeper than :data:`MAX_NESTING` or number longer than :data:`MAX_DIGITS`.
+
+    Returns ``(problem, offset)`` or ``None``. Strings and comments are skipped, so
+    only the TOML's own brackets and digits count; this runs before ``tomllib``,
+    whose parser would recurse once per bracket.
+    """
+    depth = 0
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if c == "#":
+            end = text.find("\n", i)
+            i = n if end < 0 else end
+        elif c in "\"'":
+            quote = _STRING_OPEN.match(text, i)
+            assert quote is not None
+            q = quote.group()
+            j = quote.end()
+            while True:
+                k = text.find(q, j)
+                if k < 0:
+                    return None  # tomllib reports the unterminated string
+                if q[0] == '"' and _escaped(text, k):
+                    j = k + 1
+                    continue
+                break
+            i = k + len(q)
+        elif c in "[{":
+            depth += 1
+            if depth > MAX_NESTING:
+                return f"nested more than {MAX_NESTING} deep (the limit for data files)", i
+            i += 1
+        elif c in "]}":
+            depth = max(0, depth - 1)
+            i += 1
+        elif c.isdigit():
+            m = _DIGITS.match(text, i)
+            assert m is not None
+            if len(m.group().replace("_", "")) > MAX_DIGITS:
+                return f"a number with more than {MAX_DIGITS} digits (the limit for data files)", i
+            i = m.end()
+        else:
+            i += 1
+    return None
+
+
+def _escaped(text: str, k: int) -> bool:
+    backslashes = 0
+    while k - 1 - backslashes >= 0 and text[k - 1 - backslashes] == "\\":
+        backslashes += 1
+    return backslashes % 2 == 1
+
+
+def parse_toml(text: str, file: str | None, error: type[DataFileError] = DataFileError) -> dict:
+    """``tomllib.loads`` within the limits, every failure an ``error`` at its line."""
+    limit = scan_limits(text)
+    if limit is not None:
+        line, col = _position(text, limit[1])
+        raise error(limit[0], span=Span.point(line, col, file=file), file=file)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -185,14 +418,64 @@ def load_model(
         raise error(
             f"malformed TOML: {_TOML_POS.sub('', msg).strip()}", span=span, file=file
         ) from None
+    except (ValueError, RecursionError) as exc:  # beyond what scan_limits knows
+        raise error(
+            f"cannot read the TOML: {exc}", span=_first_line(text, file), file=file
+        ) from None
+    deep = _too_deep(data)
+    if deep is not None:
+        raise error(
+            f"{_dotted(deep)}: nested more than {MAX_NESTING} deep (the limit for data files)",
+            span=locate(key_index(text), deep, file) or _first_line(text, file),
+            file=file,
+        )
+    return data
+
+
+def load_model(
+    path: str | Path,
+    model: type[M],
+    error: type[DataFileError] = DataFileError,
+    context: Mapping[str, Any] | None = None,
+    what: str = "data file",
+) -> M:
+    """Read a TOML file and validate it as ``model``.
+
+    Raises :class:`~cbdsl.errors.CbdslIOError` (exit code 2) when the file cannot
+    be read or is no ordinary file (:func:`read_data_file`), and ``error`` with one
+    positioned diagnostic per problem when the TOML is malformed, too deep, holds
+    NaN, infinity or an over-long number, or does not validate. The validation
+    context gets ``path`` (the file's :class:`~pathlib.Path`) besides ``context``.
+    """
+    path = Path(path)
+    file = str(path)
+    text = read_data_text(path, what)
+    return model_from_text(text, file, model, error, {"path": path, **(context or {})})
+
+
+def model_from_text(
+    text: str,
+    file: str | None,
+    model: type[M],
+    error: type[DataFileError] = DataFileError,
+    context: Mapping[str, Any] | None = None,
+) -> M:
+    """The TOML ``text`` validated as ``model``; errors as :func:`load_model` gives them."""
+    data = parse_toml(text, file, error)
     bad = _reject_nonfinite(data)
     if bad is not None:
         raise error(
             f"{_dotted(bad)}: must be a finite number, not nan or inf",
-            span=locate(key_index(text), bad, file),
+            span=locate(key_index(text), bad, file) or _first_line(text, file),
             file=file,
         )
     try:
-        return model.model_validate(data, context={"path": path, **(context or {})})
+        return model.model_validate(data, context=dict(context or {}))
     except ValidationError as exc:
-        raise error.from_diagnostics(validation_diagnostics(exc, text, file)) from None
+        raise error.from_diagnostics(validation_diagnostics(exc, text, file, model)) from None
+    except RecursionError:
+        raise error(
+            f"nested more than {MAX_NESTING} deep (the limit for data files)",
+            span=_first_line(text, file),
+            file=file,
+        ) from None

@@ -233,7 +233,9 @@ def test_start_takes_a_posture_or_joints_not_both(tmp_path) -> None:
 
 def test_the_start_is_required(tmp_path) -> None:
     (d,) = problems(tmp_path, "[targets.a]\nbase = [2, 2]\n", start="")
-    assert d.message == "start: Field required" and d.span is None  # nowhere to point
+    # a key missing at the top level: the file's first line stands for the top level
+    assert d.message == "start: Field required"
+    assert d.span is not None and d.span.line == 1
 
 
 @pytest.mark.parametrize(

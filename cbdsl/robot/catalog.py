@@ -41,7 +41,7 @@ def robot_path(name: str) -> Path:
     """
     if _looks_like_path(name):
         path = Path(name)
-        if not path.is_file():
+        if not path.exists():
             raise CbdslIOError(f"no such robot file: {name}")
         return path
     path = data_dir("robots") / f"{name}.toml"

@@ -20,8 +20,10 @@ per joint). Checks that need the kinematic model (unknown joints and frames) are
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -34,7 +36,7 @@ from pydantic import (
     model_validator,
 )
 
-from cbdsl.datafile import KeyPath, key_index, load_model, locate
+from cbdsl.datafile import KeyPath, key_index, locate, model_from_text, read_data_text
 from cbdsl.errors import RobotFileError
 from cbdsl.fields.grid import MAX_DIMENSIONS
 from cbdsl.robot.erd import erd_dir
@@ -541,8 +543,18 @@ class DescriptionFile:
 
 
 def load_description(path: str | Path) -> DescriptionFile:
-    """Read and validate a robot file; errors are :class:`RobotFileError` placed at their keys."""
+    """Read and validate a robot file; errors are :class:`RobotFileError` placed at their keys.
+
+    A file already loaded with the same bytes is not validated again (the REPL asks
+    on every input): the cache is keyed on the resolved path and a hash of the bytes.
+    """
     path = Path(path)
-    description = load_model(path, RobotDescription, error=RobotFileError)
-    text = path.read_text(encoding="utf-8")
+    text = read_data_text(path, "robot file")
+    return _load_description(str(path), hashlib.blake2b(text.encode()).hexdigest(), text)
+
+
+@lru_cache(maxsize=32)
+def _load_description(file: str, digest: str, text: str) -> DescriptionFile:
+    path = Path(file)
+    description = model_from_text(text, file, RobotDescription, RobotFileError, {"path": path})
     return DescriptionFile(path=path, description=description, index=key_index(text))

@@ -8,9 +8,11 @@ A policy header names its world (``world experiment1``); the name resolves to
 
 from __future__ import annotations
 
+import hashlib
+from functools import lru_cache
 from pathlib import Path
 
-from cbdsl.datafile import load_model
+from cbdsl.datafile import model_from_text, read_data_text
 from cbdsl.errors import CbdslIOError, WorldFileError
 from cbdsl.paths import data_dir
 from cbdsl.source import Span
@@ -41,7 +43,7 @@ def resolve_world(ref: str | Path, span: Span | None = None) -> Path:
     path = Path(ref)
     looks_like_path = isinstance(ref, Path) or text.endswith(".toml") or "/" in text or "\\" in text
     if looks_like_path or path.is_file():
-        if not path.is_file():
+        if not path.exists():
             raise CbdslIOError(f"no such world file: {text}", span=span)
         return path
     if not NAME_PATTERN.fullmatch(text):
@@ -67,7 +69,16 @@ def load_world(ref: str | Path, span: Span | None = None) -> World:
     Every problem in the file is reported at once, each at its key's line, as a
     :class:`~cbdsl.errors.WorldFileError`. ``span`` (where the reference was
     written, e.g. a policy header) is attached to the error for an unknown name.
+    A file already loaded with the same bytes is not validated again (the REPL asks
+    on every input): the cache is keyed on the path and a hash of the bytes.
     """
     path = resolve_world(ref, span)
-    world = load_model(path, World, WorldFileError)
+    text = read_data_text(path, "world file")
+    return _load_world(str(path), hashlib.blake2b(text.encode()).hexdigest(), text)
+
+
+@lru_cache(maxsize=32)
+def _load_world(file: str, digest: str, text: str) -> World:
+    path = Path(file)
+    world = model_from_text(text, file, World, WorldFileError, {"path": path})
     return world.with_source(path)

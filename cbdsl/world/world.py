@@ -426,12 +426,13 @@ class World(BaseModel):
         """Where in the source file the key ``loc`` was written (``None`` without a file)."""
         if self._source is None:
             return None
-        from cbdsl.datafile import key_index, locate
+        from cbdsl.datafile import key_index, locate, read_data_text
+        from cbdsl.errors import CbdslError
 
         if self._index is None:
             try:
-                self._index = key_index(self._source.read_text(encoding="utf-8"))
-            except (OSError, UnicodeDecodeError):
+                self._index = key_index(read_data_text(self._source, "world file"))
+            except CbdslError:
                 return None
         return locate(self._index, loc, str(self._source))
 
