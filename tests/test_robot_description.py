@@ -16,6 +16,7 @@ from cbdsl.paths import data_dir
 from cbdsl.robot import RobotModel
 from cbdsl.robot.description import BaseSpec
 from cbdsl.robot.suggest import MAX_LISTED, choices_for
+from cbdsl.world.polygon import polygon_problem
 
 ARM_ONLY = """\
 name = "edubot_arm"
@@ -115,6 +116,10 @@ def test_footprint_polygons_come_out_counter_clockwise(points: list, flip: bool)
     )
     if abs(area) / 2 < 1e-12:
         with pytest.raises(ValueError, match="no area"):
+            BaseSpec(footprint=poly, **base)
+        return
+    if polygon_problem(poly):  # a footprint must be a simple polygon
+        with pytest.raises(ValueError, match="footprint"):
             BaseSpec(footprint=poly, **base)
         return
     spec = BaseSpec(footprint=poly, **base)

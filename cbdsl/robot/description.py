@@ -40,6 +40,20 @@ from cbdsl.datafile import KeyPath, key_index, locate, model_from_text, read_dat
 from cbdsl.errors import RobotFileError
 from cbdsl.fields.grid import MAX_DIMENSIONS
 from cbdsl.robot.erd import erd_dir
+from cbdsl.robot.limits import (
+    MAX_ARM_GRID_CELLS,
+    MAX_BASE_GRID_CELLS,
+    MAX_CELLS_PER_DIMENSION,
+    MAX_LENGTH,
+    AngularAcceleration,
+    AngularVelocity,
+    JointValue,
+    Length,
+    LinearAcceleration,
+    LinearVelocity,
+    Mass,
+    Offset,
+)
 from cbdsl.source import Span
 
 __all__ = [
@@ -58,6 +72,7 @@ __all__ = [
     "ResourceKind",
     "ResourceSpec",
     "RobotDescription",
+    "inside",
     "load_description",
     "resolve_model_path",
 ]
@@ -83,8 +98,9 @@ DEFAULT_SYMBOLS: dict[ResourceKind, tuple[str, str]] = {
 }
 
 _NAME = r"^[A-Za-z][A-Za-z0-9_]*$"
-Positive = Annotated[float, Field(gt=0)]
-Vec3 = tuple[float, float, float]
+Vec3 = tuple[Offset, Offset, Offset]
+#: The most vertices of a footprint polygon.
+MAX_FOOTPRINT_VERTICES = 1_000
 
 _FROZEN = ConfigDict(frozen=True, extra="forbid")
 
@@ -99,9 +115,11 @@ class GridCellsSpec(BaseModel):
 
     model_config = _FROZEN
 
-    cells: tuple[Annotated[int, Field(ge=2)], ...] = Field(min_length=1, max_length=MAX_DIMENSIONS)
-    lower: tuple[float, ...] | None = None
-    upper: tuple[float, ...] | None = None
+    cells: tuple[Annotated[int, Field(ge=2, le=MAX_CELLS_PER_DIMENSION)], ...] = Field(
+        min_length=1, max_length=MAX_DIMENSIONS
+    )
+    lower: tuple[JointValue, ...] | None = None
+    upper: tuple[JointValue, ...] | None = None
 
     @model_validator(mode="after")
     def _ranges(self) -> GridCellsSpec:
@@ -127,7 +145,7 @@ class LinkSpec(BaseModel):
 
     from_: str = Field(alias="from", min_length=1)
     to: str = Field(min_length=1)
-    radius: Positive  # [m]
+    radius: Length  # [m]
 
 
 class FrameSpec(BaseModel):
@@ -156,11 +174,32 @@ class MountSpec(BaseModel):
 
 
 def resolve_model_path(spec: ModelSpec, robot_file: Path) -> Path | None:
-    """The URDF file ``spec`` names: ``urdf`` relative to the robot file, ``erd`` in the data."""
+    """The URDF file ``spec`` names: ``urdf`` relative to the robot file, ``erd`` in the data.
+
+    Both stay inside their folder (:func:`inside`); ``None`` when example-robot-data
+    is not installed.
+    """
     if spec.urdf is not None:
-        return (robot_file.parent / spec.urdf).resolve()
+        return inside(robot_file.resolve().parent, spec.urdf)
     root = erd_dir()
-    return None if root is None or spec.erd is None else root / spec.erd
+    return None if root is None or spec.erd is None else inside(root, spec.erd)
+
+
+def inside(folder: Path, relative: str) -> Path:
+    """``folder / relative`` resolved, refusing a path that leaves ``folder``.
+
+    Raises ``ValueError`` (which validation reports at the key) for an absolute
+    path, and for one that ``..`` or a symbolic link takes out of the folder.
+    """
+    if Path(relative).is_absolute() or relative.startswith(("~", "\\")):
+        raise ValueError(
+            f"{relative!r} is an absolute path; give a path inside {folder} (relative to it)"
+        )
+    root = folder.resolve()
+    target = (root / relative).resolve()
+    if not target.is_relative_to(root):
+        raise ValueError(f"{relative!r} leads out of {root}; the file must lie inside it")
+    return target
 
 
 class ModelSpec(BaseModel):
@@ -171,7 +210,7 @@ class ModelSpec(BaseModel):
     urdf: str | None = Field(default=None, min_length=1)
     erd: str | None = Field(default=None, min_length=1)
     mount: MountSpec | None = None
-    locked: dict[str, float] = Field(default_factory=dict)
+    locked: dict[str, JointValue] = Field(default_factory=dict)
     frames: tuple[FrameSpec, ...] = ()
 
     @field_validator("urdf")
@@ -179,7 +218,7 @@ class ModelSpec(BaseModel):
     def _urdf_exists(cls, value: str | None, info: ValidationInfo) -> str | None:
         path = (info.context or {}).get("path")
         if value is not None and isinstance(path, Path):
-            target = (path.parent / value).resolve()
+            target = inside(path.resolve().parent, value)
             if not target.is_file():
                 raise ValueError(f"no such URDF file: {target}")
         return value
@@ -195,7 +234,7 @@ class ModelSpec(BaseModel):
                 "example-robot-data is not installed (no cmeel.prefix/share/example-robot-data"
                 "/robots under site-packages)"
             )
-        if not (root / value).is_file():
+        if not inside(root, value).is_file():
             raise ValueError(f"example-robot-data has no {value!r} (looked in {root})")
         return value
 
@@ -224,17 +263,20 @@ class BaseSpec(BaseModel):
     model_config = _FROZEN
 
     type: Literal["differential", "holonomic"]
-    footprint_radius: Positive | None = None
-    footprint: tuple[tuple[float, float], ...] | None = None
-    width: Positive | None = None
-    height: Positive
-    wheel_base: Positive | None = None
-    mass: Positive
-    max_linear_velocity: Positive
-    max_linear_acceleration: Positive
-    max_angular_velocity: Positive
-    max_angular_acceleration: Positive
-    lookahead: Positive = 0.15
+    footprint_radius: Length | None = None
+    footprint: (
+        Annotated[tuple[tuple[Offset, Offset], ...], Field(max_length=MAX_FOOTPRINT_VERTICES)]
+        | None
+    ) = None
+    width: Length | None = None
+    height: Length
+    wheel_base: Length | None = None
+    mass: Mass
+    max_linear_velocity: LinearVelocity
+    max_linear_acceleration: LinearAcceleration
+    max_angular_velocity: AngularVelocity
+    max_angular_acceleration: AngularAcceleration
+    lookahead: Length = 0.15
     """Distance [m] ahead of a differential base's axle of the point it steers
     (feedback linearisation); the controllers and the simulator use the same."""
 
@@ -249,6 +291,11 @@ class BaseSpec(BaseModel):
             raise ValueError(f"a footprint polygon needs at least 3 vertices, not {len(value)}")
         if abs(_signed_area(value)) < 1e-12:
             raise ValueError("the footprint polygon has no area")
+        from cbdsl.world.polygon import polygon_problem
+
+        problem = polygon_problem(value)
+        if problem:
+            raise ValueError(f"the footprint {problem.removeprefix('the ')}")
         return value
 
     @model_validator(mode="after")
@@ -318,15 +365,17 @@ class ResourceSpec(BaseModel):
     joints: tuple[Annotated[str, Field(min_length=1)], ...] | None = None
     ee: str | None = Field(default=None, min_length=1)
     base_frame: str | None = Field(default=None, min_length=1)
-    neutral: tuple[float, ...] | None = None
-    limits: tuple[tuple[float, float], ...] | None = None
-    velocity: tuple[Positive, ...] | None = None
+    neutral: tuple[JointValue, ...] | None = None
+    limits: tuple[tuple[JointValue, JointValue], ...] | None = None
+    velocity: tuple[AngularVelocity, ...] | None = None
     grid: GridCellsSpec | None = None
     links: tuple[LinkSpec, ...] = ()
-    opening: tuple[float, float] | None = None
-    speed: Positive | None = None
+    opening: (
+        tuple[Annotated[float, Field(le=MAX_LENGTH)], Annotated[float, Field(le=MAX_LENGTH)]] | None
+    ) = None
+    speed: LinearVelocity | None = None
     joint: str | None = Field(default=None, min_length=1)
-    joint_positions: tuple[float, float] | None = None
+    joint_positions: tuple[JointValue, JointValue] | None = None
 
     @field_validator("kind", mode="before")
     @classmethod
@@ -406,6 +455,18 @@ class ResourceSpec(BaseModel):
                 raise ValueError(
                     f"the base grid spans (x, y): it needs 2 cell counts, not {len(value.cells)}"
                 )
+        cells = math.prod(value.cells)
+        if info.data.get("kind") == BASE and cells > MAX_BASE_GRID_CELLS:
+            raise ValueError(
+                f"the base grid {' × '.join(map(str, value.cells))} has {cells:,} cells, over "
+                f"the budget of {MAX_BASE_GRID_CELLS:,} cells (2048 × 2048) for a base grid"
+            )
+        if info.data.get("kind") == ARM and cells > MAX_ARM_GRID_CELLS:
+            raise ValueError(
+                f"the arm grid {' × '.join(map(str, value.cells))} has {cells:.3g} cells, over "
+                f"the budget of {MAX_ARM_GRID_CELLS:,} cells for an arm grid (its lookup "
+                "tables must fit in 2 GiB)"
+            )
         joints = info.data.get("joints")
         if joints is not None and len(value.cells) != len(joints):
             raise ValueError(

@@ -10,17 +10,17 @@ grasp and release targets say where the end effector should meet them.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, model_validator
+
+from cbdsl.world.limits import Angle, Coordinate, Mass, Size
 
 __all__ = ["GraspObject", "ObjectShape"]
 
 #: The shapes an object can have.
 ObjectShape = Literal["box", "cylinder"]
-
-Positive = Annotated[float, Field(gt=0)]
 
 
 class GraspObject(BaseModel):
@@ -29,12 +29,12 @@ class GraspObject(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     shape: ObjectShape
-    size: tuple[Positive, Positive, Positive] | None = None
-    radius: Positive | None = None
-    height: Positive | None = None
-    mass: float = Field(gt=0)
-    at: tuple[float, float, float]
-    yaw_deg: float = 0.0
+    size: tuple[Size, Size, Size] | None = None
+    radius: Size | None = None
+    height: Size | None = None
+    mass: Mass
+    at: tuple[Coordinate, Coordinate, Coordinate]
+    yaw_deg: Angle = 0.0
 
     @model_validator(mode="after")
     def _shape_fields(self) -> GraspObject:

@@ -20,19 +20,20 @@ enters the arm's C-space exactly where the arm would reach into it.
 from __future__ import annotations
 
 from functools import cached_property
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, ValidationInfo, field_validator, model_validator
 
 from cbdsl.world import polygon
+from cbdsl.world.limits import MAX_TOTAL_VERTICES, Coordinate
 
 __all__ = ["Obstacle", "ObstacleKind", "affects_base", "obstacle_kind"]
 
 #: What an obstacle stops, for a given base height: the base, the arm or both.
 ObstacleKind = Literal["base", "arm", "both"]
 
-Point2 = tuple[float, float]
+Point2 = tuple[Coordinate, Coordinate]
 
 
 class Obstacle(BaseModel):
@@ -47,7 +48,7 @@ class Obstacle(BaseModel):
 
     box: tuple[Point2, Point2] | None = None
     polygon: tuple[Point2, ...] | None = None
-    z: tuple[float, float]
+    z: tuple[Coordinate, Coordinate]
 
     @field_validator("box")
     @classmethod
@@ -60,6 +61,28 @@ class Obstacle(BaseModel):
                     f"got [[{x0:g}, {y0:g}], [{x1:g}, {y1:g}]]"
                 )
         return box
+
+    @field_validator("polygon", mode="before")
+    @classmethod
+    def _budget(cls, vertices: Any, info: ValidationInfo) -> Any:
+        """At most :data:`~cbdsl.world.polygon.MAX_VERTICES` vertices, before any is read,
+        and :data:`~cbdsl.world.limits.MAX_TOTAL_VERTICES` over the file's obstacles."""
+        if isinstance(vertices, (list, tuple)):
+            if len(vertices) > polygon.MAX_VERTICES:
+                raise ValueError(
+                    f"a polygon has at most {polygon.MAX_VERTICES:,} vertices (the limit for "
+                    f"world files), this one has {len(vertices):,}"
+                )
+            context = info.context
+            if isinstance(context, dict):
+                total = context.get("polygon_vertices", 0) + len(vertices)
+                context["polygon_vertices"] = total
+                if total > MAX_TOTAL_VERTICES:
+                    raise ValueError(
+                        f"the world's polygons have more than {MAX_TOTAL_VERTICES:,} vertices "
+                        "in all (the limit for world files)"
+                    )
+        return vertices
 
     @field_validator("polygon")
     @classmethod

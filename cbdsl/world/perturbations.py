@@ -25,6 +25,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from cbdsl.world.limits import MAX_EVENTS, Coordinate, Impulse, Noise, Time
+
 __all__ = [
     "BaseImpulse",
     "JointDisplacement",
@@ -36,7 +38,6 @@ __all__ = [
 ]
 
 _FROZEN = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
-NonNegative = Annotated[float, Field(ge=0)]
 
 
 class SensorNoise(BaseModel):
@@ -44,20 +45,20 @@ class SensorNoise(BaseModel):
 
     model_config = _FROZEN
 
-    base_xy: NonNegative = 0.0
+    base_xy: Noise = 0.0
     """On the base's x and y [m]."""
-    base_theta: NonNegative = 0.0
+    base_theta: Noise = 0.0
     """On the base's heading [rad]."""
-    joints: NonNegative = 0.0
+    joints: Noise = 0.0
     """On every arm joint [rad] (the Edubot's servos gave no feedback: 0)."""
-    gripper: NonNegative = 0.0
+    gripper: Noise = 0.0
     """On the gripper opening [m]."""
 
 
 class _Timed(BaseModel):
     model_config = _FROZEN
 
-    time: NonNegative
+    time: Time
     """When the fault strikes [s]; it applies at the first physics step at or after it."""
 
 
@@ -65,9 +66,9 @@ class BaseImpulse(_Timed):
     """A shove on the base: a world-frame impulse through its centre and a twist."""
 
     kind: Literal["base_impulse"] = "base_impulse"
-    impulse: tuple[float, float]
+    impulse: tuple[Impulse, Impulse]
     """(Jx, Jy) [N·s], world frame."""
-    angular_impulse: float = 0.0
+    angular_impulse: Impulse = 0.0
     """[N·m·s], counter-clockwise positive."""
 
 
@@ -76,7 +77,7 @@ class JointDisplacement(_Timed):
 
     kind: Literal["joint_displacement"] = "joint_displacement"
     joint: str
-    delta: float
+    delta: Impulse
     """[rad]"""
 
 
@@ -85,7 +86,7 @@ class ObjectMove(_Timed):
 
     kind: Literal["object_move"] = "object_move"
     object: str
-    position: tuple[float, float] | tuple[float, float, float]
+    position: tuple[Coordinate, Coordinate] | tuple[Coordinate, Coordinate, Coordinate]
     """New centre (x, y) [m] (resting on what is beneath) or (x, y, z) [m]."""
 
 
@@ -113,7 +114,7 @@ class PerturbationSpec(BaseModel):
     model_config = _FROZEN
 
     noise: SensorNoise = SensorNoise()
-    events: tuple[Perturbation, ...] = ()
+    events: Annotated[tuple[Perturbation, ...], Field(max_length=MAX_EVENTS)] = ()
 
     def describe(self) -> list[str]:
         """One line for the noise (if any) and one per event, in time order."""

@@ -31,6 +31,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator
 
 from cbdsl.errors import BindingError
+from cbdsl.world.limits import MAX_NAMED, Angle, Coordinate, Size
+from cbdsl.world.limits import Tolerance as ToleranceValue
 
 __all__ = [
     "BaseTarget",
@@ -46,9 +48,9 @@ __all__ = [
     "target_kind",
 ]
 
-Point2 = tuple[float, float]
-Point3 = tuple[float, float, float]
-Tolerance = Annotated[float | None, Field(gt=0)]
+Point2 = tuple[Coordinate, Coordinate]
+Point3 = tuple[Coordinate, Coordinate, Coordinate]
+Tolerance = ToleranceValue | None
 
 #: The kind of a target, named by the key that holds its geometry.
 TargetKind = Literal["base", "point", "line", "box", "sphere", "posture"]
@@ -70,7 +72,7 @@ class BaseTarget(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     base: Point2
-    heading_deg: float | None = None
+    heading_deg: Angle | None = None
     tolerance: Tolerance = None
 
     @property
@@ -198,7 +200,7 @@ class SphereTarget(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     sphere: Point3
-    radius: float = Field(gt=0)
+    radius: Size
     tolerance: Tolerance = None
 
     @property
@@ -217,7 +219,7 @@ class SphereTarget(BaseModel):
         return f"sphere {_fmt3(self.sphere)} radius {self.radius:g} m"
 
 
-JointsDeg = tuple[float, ...]
+JointsDeg = Annotated[tuple[Angle, ...], Field(max_length=64)]
 
 
 class PostureTarget(BaseModel):
@@ -229,7 +231,10 @@ class PostureTarget(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    joints_deg: Annotated[JointsDeg, Field(min_length=1)] | dict[str, JointsDeg]
+    joints_deg: (
+        Annotated[JointsDeg, Field(min_length=1)]
+        | Annotated[dict[str, JointsDeg], Field(max_length=MAX_NAMED)]
+    )
 
     @field_validator("joints_deg")
     @classmethod

@@ -48,6 +48,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 from cbdsl.errors import BindingError
 from cbdsl.source import Span
 from cbdsl.world import polygon
+from cbdsl.world.limits import MAX_NAMED, Angle, Coordinate
 from cbdsl.world.objects import GraspObject
 from cbdsl.world.obstacles import Obstacle, affects_base
 from cbdsl.world.perturbations import ObjectMove, PerturbationSpec
@@ -72,7 +73,7 @@ __all__ = [
 #: Names of targets, objects and obstacles: identifiers, so a policy can use them.
 NAME_PATTERN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
-Range = tuple[float, float]
+Range = tuple[Coordinate, Coordinate]
 Loc = tuple[str | int, ...]
 
 
@@ -126,11 +127,11 @@ class StartState(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    base: tuple[float, float]
-    heading_deg: float = 0.0
+    base: tuple[Coordinate, Coordinate]
+    heading_deg: Angle = 0.0
     posture: str | None = None
-    joints_deg: Annotated[tuple[float, ...], Field(min_length=1)] | None = None
-    gripper: float = Field(default=0.0, ge=0.0)
+    joints_deg: Annotated[tuple[Angle, ...], Field(min_length=1, max_length=64)] | None = None
+    gripper: float = Field(default=0.0, ge=0.0, le=1.0)
 
     @model_validator(mode="after")
     def _one_arm_state(self) -> StartState:
@@ -175,9 +176,9 @@ class World(BaseModel):
     name: str = ""
     description: str = ""
     bounds: Bounds = Bounds()
-    obstacles: dict[str, Obstacle] = {}
-    targets: dict[str, Target] = {}
-    objects: dict[str, GraspObject] = {}
+    obstacles: Annotated[dict[str, Obstacle], Field(max_length=MAX_NAMED)] = {}
+    targets: Annotated[dict[str, Target], Field(max_length=MAX_NAMED)] = {}
+    objects: Annotated[dict[str, GraspObject], Field(max_length=MAX_NAMED)] = {}
     start: StartState
     perturbations: PerturbationSpec = PerturbationSpec()
 
