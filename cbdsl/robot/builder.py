@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from cbdsl.datafile import KeyPath
+from cbdsl.datafile import KeyPath, read_data_text
 from cbdsl.robot.chain import ArmChain
 from cbdsl.robot.coordinates import CoordinateMap
 from cbdsl.robot.description import (
@@ -40,6 +40,7 @@ from cbdsl.robot.description import (
     load_description,
     resolve_model_path,
 )
+from cbdsl.robot.erd import erd_dir
 from cbdsl.robot.model import RobotModel
 from cbdsl.robot.resource import LinkSegment, Resource
 from cbdsl.robot.suggest import choices_for
@@ -51,6 +52,7 @@ from cbdsl.robot.urdf import (
     mount_arm,
     placement,
 )
+from cbdsl.robot.urdf_tree import check_meshes, check_tree, read_tree
 
 __all__ = ["PRISMATIC_JOINTS", "REVOLUTE_JOINTS", "build_robot"]
 
@@ -94,17 +96,38 @@ class _Builder:
             return "base"
         return self.base_entry[1].frame or "base"
 
+    def _folders(self) -> tuple[Path, Path]:
+        """The robot's data folder (meshes must lie inside) and where ``package://`` points."""
+        if self.desc.model.urdf is not None:
+            folder = self.file.path.resolve().parent
+            return folder, folder
+        root = erd_dir()
+        assert root is not None  # resolve_model_path found the file in it
+        return root.parent, root.parent.parent
+
+    def _read_urdf(self, urdf: Path) -> str:
+        """The URDF's text, its tree and mesh paths checked (errors at its lines)."""
+        text = read_data_text(urdf, "URDF file")
+        tree = read_tree(text, str(urdf))
+        check_tree(tree)
+        check_meshes(tree, urdf, *self._folders())
+        return text
+
     def _load(self) -> tuple[pin.Model, dict[str, str]]:
-        urdf = resolve_model_path(self.desc.model, self.file.path)
+        try:
+            urdf = resolve_model_path(self.desc.model, self.file.path)
+        except ValueError as exc:
+            raise self.file.error(self._source_key(), str(exc)) from None
         if urdf is None:
             raise self.file.error(self._source_key(), "example-robot-data is not installed")
+        text = self._read_urdf(urdf)
         mount = self.desc.model.mount
         try:
             if mount is not None:
-                arm = load_urdf(urdf, planar_root=False)
+                arm = load_urdf(urdf, planar_root=False, text=text)
                 where = placement(mount.xyz, mount.rpy)
                 return mount_arm(arm, self.base_frame, mount.frame, where)
-            return load_urdf(urdf, planar_root=self.desc.base is not None), {}
+            return load_urdf(urdf, planar_root=self.desc.base is not None, text=text), {}
         except UrdfError as exc:
             raise self.file.error(self._source_key(), str(exc)) from None
 

@@ -103,16 +103,23 @@ def _reason(lines: list[str]) -> str:
     return "; ".join(out)
 
 
-def load_urdf(path: Path, *, planar_root: bool) -> pin.Model:
+def load_urdf(path: Path, *, planar_root: bool, text: str | None = None) -> pin.Model:
     """The Pinocchio model of a URDF file, with a planar root joint when ``planar_root``.
 
-    Raises :class:`UrdfError` when the file is missing or not a valid URDF.
+    With ``text`` (the file's contents, already checked by
+    :mod:`cbdsl.robot.urdf_tree`) Pinocchio parses that text and does not read the
+    file again. Raises :class:`UrdfError` when the file is missing or not a valid URDF.
     """
-    if not path.is_file():
+    if text is None and not path.is_file():
         raise UrdfError(f"no such URDF file: {path}")
     with _captured_stderr() as lines:
         try:
-            if planar_root:
+            if text is not None:
+                if planar_root:
+                    model = pin.buildModelFromXML(text, pin.JointModelPlanar())
+                else:
+                    model = pin.buildModelFromXML(text)
+            elif planar_root:
                 model = pin.buildModelFromUrdf(str(path), pin.JointModelPlanar())
             else:
                 model = pin.buildModelFromUrdf(str(path))
