@@ -84,7 +84,7 @@ def test_malformed_urdf_reports_urdfdoms_reason_without_leaking_stderr(
 ) -> None:
     path = write(tmp_path, GOOD)
     (tmp_path / "arm.urdf").write_text(
-        "<robot name='x'><link name='a'/><joint name='j' type='revolute'>"
+        "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='revolute'>"
         "<parent link='a'/><child link='b'/></joint></robot>"
     )
     with pytest.raises(RobotFileError) as err:
