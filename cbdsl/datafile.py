@@ -301,9 +301,7 @@ def read_data_file(path: str | Path, what: str = "data file") -> bytes:
     try:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
-            raise CbdslIOError(
-                f"not a regular file; a {what} must be an ordinary file", file=file
-            )
+            raise CbdslIOError(f"not a regular file; a {what} must be an ordinary file", file=file)
         if info.st_size > MAX_FILE_BYTES:
             raise CbdslIOError(
                 f"the file is {info.st_size / 2**20:.1f} MiB, over the "

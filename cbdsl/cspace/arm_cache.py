@@ -11,13 +11,17 @@ gets a new key and never meets a stale table.
 
 Writes are atomic: a table is written into a temporary folder and renamed into
 place, so a reader sees a whole table or none, and two processes building the
-same table at once both succeed. A folder that cannot be read back (truncated,
-wrong shapes) is ignored and rebuilt. A cache folder that cannot be written is
+same table at once both succeed. Each array's BLAKE2b digest is stored with its
+dtype and shape in ``meta.json`` and checked on every load, so a table whose
+bytes changed on disk (a flipped mask, a truncated file) is never trusted: it is
+ignored and rebuilt. Arrays are read with ``allow_pickle=False``: a pickle in
+the cache is refused, never executed. A cache folder that cannot be written is
 not an error: the tables are then simply rebuilt next time.
 
 Arrays derived from a table (the obstacle cells fixed in the manipulator-base
 frame, for a floor and ceiling height) are kept beside it under names the
-caller derives from their inputs (:func:`load_derived`, :func:`save_derived`).
+caller derives from their inputs (:func:`load_derived`, :func:`save_derived`),
+each with its digest in a ``.json`` of the same name.
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ from cbdsl.robot.model import RobotModel
 
 __all__ = [
     "FORMAT",
+    "digest",
     "load_derived",
     "load_tables",
     "save_derived",
@@ -51,7 +56,7 @@ __all__ = [
 ]
 
 #: Version of the table layout; bump it when what a table holds changes.
-FORMAT = 1
+FORMAT = 2
 
 #: Array name → (dtype, shape) of a stored table.
 ArraySpec = Mapping[str, tuple[np.dtype, tuple[int, ...]]]
@@ -119,13 +124,35 @@ def table_folder(key: str, root: Path | None = None) -> Path | None:
         return None
 
 
+def digest(array: np.ndarray) -> str:
+    """The hex BLAKE2b digest of an array's bytes (C order), what a load checks."""
+    h = hashlib.blake2b(digest_size=32)
+    flat = np.ascontiguousarray(array).reshape(-1)
+    step = max(1, (1 << 24) // max(1, flat.itemsize))
+    for s in range(0, len(flat), step):
+        h.update(memoryview(np.ascontiguousarray(flat[s : s + step])).cast("B"))
+    return h.hexdigest()
+
+
+def _record(array: np.ndarray) -> dict[str, object]:
+    return {"dtype": array.dtype.str, "shape": list(array.shape), "blake2b": digest(array)}
+
+
+def _matches(array: np.ndarray, record: object, dtype: np.dtype, shape: tuple[int, ...]) -> bool:
+    """Whether a loaded array has the dtype, shape and digest it was stored with."""
+    if not isinstance(record, dict) or array.dtype != dtype or array.shape != shape:
+        return False
+    return record.get("shape") == list(shape) and record.get("blake2b") == digest(array)
+
+
 def load_tables(
     key: str, spec: ArraySpec, root: Path | None = None
 ) -> dict[str, np.ndarray] | None:
     """The stored arrays of table ``key`` (read-only, memory-mapped), or ``None``.
 
     ``None`` when nothing is stored, or what is stored does not match the key or
-    ``spec`` (each array's dtype and shape).
+    ``spec`` (each array's dtype and shape), or an array's bytes do not match the
+    digest stored with it.
     """
     folder = table_folder(key, root)
     if folder is None or not (folder / "meta.json").is_file():
@@ -134,14 +161,17 @@ def load_tables(
         meta = json.loads((folder / "meta.json").read_text(encoding="utf-8"))
         if meta.get("format") != FORMAT or meta.get("key") != key:
             return None
+        records = meta.get("arrays")
+        if not isinstance(records, dict):
+            return None
         out = {}
         for name, (dtype, shape) in spec.items():
             array = np.load(folder / f"{name}.npy", mmap_mode="r", allow_pickle=False)
-            if array.dtype != dtype or array.shape != shape:
+            if not _matches(array, records.get(name), dtype, shape):
                 return None
             out[name] = array
         return out
-    except (OSError, ValueError, TypeError, json.JSONDecodeError):
+    except (OSError, ValueError, TypeError, AttributeError, json.JSONDecodeError):
         return None
 
 
@@ -155,50 +185,68 @@ def save_tables(
     folder = table_folder(key, root)
     if folder is None:
         return False
-    tmp = folder.parent / f".{key}.{os.getpid()}.{secrets.token_hex(4)}"
+    tag = f"{os.getpid()}.{secrets.token_hex(4)}"
+    tmp = folder.parent / f".{key}.{tag}"
+    trash = folder.parent / f".{key}.{tag}.old"
     try:
         tmp.mkdir(parents=True)
+        records = {}
         for name, array in arrays.items():
-            np.save(tmp / f"{name}.npy", np.ascontiguousarray(array), allow_pickle=False)
-        record = {"format": FORMAT, "key": key, **meta}
+            data = np.ascontiguousarray(array)
+            np.save(tmp / f"{name}.npy", data, allow_pickle=False)
+            records[name] = _record(data)
+        record = {"format": FORMAT, "key": key, **meta, "arrays": records}
         (tmp / "meta.json").write_text(json.dumps(record, indent=1), encoding="utf-8")
-        if folder.exists():  # a stale or broken copy (load_tables refused it)
-            shutil.rmtree(folder, ignore_errors=True)
+        if folder.exists():  # a stale or broken copy (load_tables refused it): set aside
+            with contextlib.suppress(OSError):
+                os.rename(folder, trash)
         os.rename(tmp, folder)
         return True
-    except OSError:
+    except OSError:  # another process renamed its copy into place first
         return False
     finally:
-        if tmp.exists():
-            with contextlib.suppress(OSError):
-                shutil.rmtree(tmp)
+        for leftover in (tmp, trash):
+            if leftover.exists():
+                shutil.rmtree(leftover, ignore_errors=True)
 
 
 def load_derived(
     key: str, name: str, dtype: np.dtype, shape: tuple[int, ...], root: Path | None = None
 ) -> np.ndarray | None:
-    """The array ``name`` stored beside table ``key``, or ``None`` (absent or mismatched)."""
+    """The array ``name`` stored beside table ``key``, or ``None`` (absent, mismatched or
+    not matching its digest)."""
     folder = table_folder(key, root)
     if folder is None:
         return None
     try:
+        record = json.loads((folder / f"{name}.json").read_text(encoding="utf-8"))
         array = np.load(folder / f"{name}.npy", allow_pickle=False)
-    except (OSError, ValueError):
+    except (OSError, ValueError, json.JSONDecodeError):
         return None
-    return array if array.dtype == dtype and array.shape == shape else None
+    return array if _matches(array, record, np.dtype(dtype), shape) else None
 
 
 def save_derived(key: str, name: str, array: np.ndarray, root: Path | None = None) -> bool:
-    """Store ``array`` as ``name`` beside table ``key`` (which must be stored already)."""
+    """Store ``array`` as ``name`` beside table ``key`` (which must be stored already).
+
+    The array and then its digest are renamed into place; a reader that meets one
+    writer's array with another's digest finds them different and rebuilds.
+    """
     folder = table_folder(key, root)
     if folder is None or not (folder / "meta.json").is_file():
         return False
-    tmp = folder / f".{name}.{os.getpid()}.{secrets.token_hex(4)}.npy"
+    tag = f"{os.getpid()}.{secrets.token_hex(4)}"
+    tmp = folder / f".{name}.{tag}.npy"
+    tmp_json = folder / f".{name}.{tag}.json"
     try:
-        np.save(tmp, np.ascontiguousarray(array), allow_pickle=False)
+        data = np.ascontiguousarray(array)
+        np.save(tmp, data, allow_pickle=False)
+        tmp_json.write_text(json.dumps(_record(data)), encoding="utf-8")
         os.replace(tmp, folder / f"{name}.npy")
+        os.replace(tmp_json, folder / f"{name}.json")
         return True
     except OSError:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
+        for leftover in (tmp, tmp_json):
+            with contextlib.suppress(OSError):
+                leftover.unlink()
         return False
