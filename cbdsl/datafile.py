@@ -330,12 +330,18 @@ def read_data_file(path: str | Path, what: str = "data file") -> bytes:
 
 def read_data_text(path: str | Path, what: str = "data file") -> str:
     """:func:`read_data_file` decoded as UTF-8 (a decoding error is a :class:`CbdslIOError`)."""
+    data = read_data_file(path, what)
     try:
-        return read_data_file(path, what).decode("utf-8")
+        text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise CbdslIOError(
-            f"cannot read {path}: not UTF-8 text (byte {exc.start})", file=str(path)
+            f"not UTF-8 text (byte {exc.start}): a {what} is a text file", file=str(path)
         ) from None
+    if "\x00" in text:
+        raise CbdslIOError(
+            f"a NUL byte at byte {data.index(0)}: a {what} is a text file", file=str(path)
+        )
+    return text
 
 
 def _position(text: str, offset: int) -> tuple[int, int]:

@@ -55,6 +55,7 @@ __all__ = [
     "binding_diagnostics",
     "check_with_binding",
     "definition_diagnostics",
+    "definitions_diagnostics",
     "load_context",
     "load_header",
     "resource_coordinates",
@@ -627,14 +628,25 @@ def definition_diagnostics(policy: Policy, definition: Definition) -> list[Diagn
     call (it is only known there). Nothing is reported when the header is wrong
     (:func:`load_header` says why).
     """
+    return definitions_diagnostics(policy, (definition,))
+
+
+def definitions_diagnostics(
+    policy: Policy, definitions: tuple[Definition, ...] | None = None
+) -> list[Diagnostic]:
+    """:func:`definition_diagnostics` of several definitions (default: all), the header
+    loaded once."""
     header, diags = load_header(policy)
     options, option_diags = _options(policy)
     if header.robot is None or header.world is None or diags or option_diags:
         return []
-    ctx = BindingContext(
-        policy, header.robot_name, header.robot, header.world, definition.body, options
-    )
-    return _definition_diagnostics(ctx, definition)
+    out: list[Diagnostic] = []
+    for definition in policy.definitions if definitions is None else definitions:
+        ctx = BindingContext(
+            policy, header.robot_name, header.robot, header.world, definition.body, options
+        )
+        out.extend(_definition_diagnostics(ctx, definition))
+    return out
 
 
 def _definition_diagnostics(ctx: BindingContext, definition: Definition) -> list[Diagnostic]:

@@ -12,12 +12,21 @@ were first entered), main.
 
 from __future__ import annotations
 
+import json
+import re
 from dataclasses import dataclass
 
-__all__ = ["Buffer", "Entry", "GROUPS"]
+__all__ = ["Buffer", "Entry", "GROUPS", "reference"]
 
 #: Entry groups in file order; an entry's group is the part of its key before ``:``.
 GROUPS: tuple[str, ...] = ("robot", "world", "option", "def", "main")
+
+
+def reference(value: str) -> str:
+    """A robot or world reference as a policy writes it: a bare name, or a quoted path."""
+    if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", value):
+        return value
+    return json.dumps(value, ensure_ascii=False)
 
 
 @dataclass(frozen=True)
@@ -40,8 +49,17 @@ class Buffer:
 
     @classmethod
     def start(cls, robot: str, world: str) -> Buffer:
-        """A session on ``robot`` in ``world``, with nothing else yet."""
-        return cls((Entry("robot", f"robot {robot}"), Entry("world", f"world {world}")))
+        """A session on ``robot`` in ``world``, with nothing else yet.
+
+        A name is written as it is; a path (``robots/mine.toml``) as the notation's
+        quoted string, so any file name reads back as the same reference.
+        """
+        return cls(
+            (
+                Entry("robot", f"robot {reference(robot)}"),
+                Entry("world", f"world {reference(world)}"),
+            )
+        )
 
     def text(self) -> str:
         """The session as a policy file."""

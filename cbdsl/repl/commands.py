@@ -219,16 +219,15 @@ def _ascii(session: ReplSession, args: list[str]) -> Reply:
 
 
 def _load(session: ReplSession, args: list[str]) -> Reply:
+    from cbdsl.datafile import read_data_text
     from cbdsl.source import offsets
     from cbdsl.syntax import parse_policy
 
     if len(args) != 1:
         raise UsageError(":load takes one policy file")
     path = Path(args[0])
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CbdslIOError(f"cannot read {path}: {exc.strerror or exc}") from None
+    # never blocks (a FIFO is refused unopened for reading) and refuses binary files
+    text = read_data_text(path, "policy file")
     policy = parse_policy(text, file=str(path))
     buffer = Buffer()
     for stmt in policy.statements:

@@ -7,8 +7,9 @@ a trailing operator) continues on a ``...`` line. Ctrl-C drops the input being
 typed or stops a ``:run``; Ctrl-D or ``:quit`` leaves.
 
 Piped input (``cbdsl repl < session.txt``) is read the same way without the
-terminal features; replies go to standard output and rejected inputs to
-standard error, and the exit status is 1 if any input was rejected, so a
+terminal features (:func:`run_lines` has the line rules: those of a policy file,
+and a ``:`` command always on a line of its own); replies go to standard output
+and rejected inputs to standard error, and the exit status is 1 if any input was rejected, so a
 session script works as a test.
 """
 
@@ -19,7 +20,7 @@ import sys
 from collections.abc import Callable, Iterable
 from typing import Any, TextIO
 
-from cbdsl.repl.session import ReplSession, Reply, needs_more
+from cbdsl.repl.session import ReplSession, Reply, begins_with_operator, needs_more
 
 __all__ = ["banner", "interactive", "run_console", "run_lines"]
 
@@ -48,26 +49,58 @@ def _safe_handle(session: ReplSession, text: str) -> Reply:
 
 
 def run_lines(session: ReplSession, lines: Iterable[str], out: TextIO, err: TextIO) -> int:
-    """Feed ``lines`` to the session as a script; 1 if any input was rejected, else 0."""
+    """Feed ``lines`` to the session as a script; 1 if any input was rejected, else 0.
+
+    Statements end where they would in a policy file (:func:`needs_more`): a
+    finished statement waits for the next line with anything on it, which goes on
+    the same statement when it begins with an operator or ``@``. A line that
+    begins with ``:`` is a command and always stands alone: it ends an unfinished
+    statement before it (which is then reported), so one unclosed ``(`` cannot
+    swallow the rest of a script, ``:quit`` included.
+    """
     status = 0
-    pending: list[str] = []
-    for raw in lines:
-        pending.append(raw.rstrip("\n"))
-        text = "\n".join(pending)
-        if needs_more(text):
-            continue
-        pending = []
+    pending: list[str] = []  # the lines of an unfinished statement
+    ready: str | None = None  # a finished statement that the next line may continue
+
+    def feed(text: str) -> bool:
+        nonlocal status
         reply = _safe_handle(session, text)
         if reply.text:
             print(reply.text, file=out if reply.ok else err, flush=True)
         status |= not reply.ok
-        if reply.quit:
-            return status
-    if pending and "\n".join(pending).strip():
-        reply = _safe_handle(session, "\n".join(pending))
-        if reply.text:
-            print(reply.text, file=out if reply.ok else err, flush=True)
-        status |= not reply.ok
+        return reply.quit
+
+    for raw in lines:
+        line = raw.rstrip("\r\n")
+        stripped = line.strip()
+        if ready is not None:
+            if not stripped or stripped.startswith("#"):
+                continue  # as in a file: blank and comment lines between
+            if begins_with_operator(line):
+                pending, ready = [ready], None
+            else:
+                text, ready = ready, None
+                if feed(text):
+                    return status
+        if stripped.startswith(":") and not pending:
+            if feed(stripped):
+                return status
+            continue
+        if stripped.startswith(":"):
+            unfinished, pending = "\n".join(pending), []
+            if feed(unfinished) or feed(stripped):
+                return status
+            continue
+        pending.append(line)
+        text = "\n".join(pending)
+        if needs_more(text):
+            continue
+        pending = []
+        if text.strip():
+            ready = text
+    for text in (ready, "\n".join(pending)):
+        if text is not None and text.strip() and feed(text):
+            break
     return int(status)
 
 
@@ -107,15 +140,20 @@ def interactive(
         output=terminal_output,
     )
     write(banner(session))
+    last = ""  # the last statement entered: a line beginning with an operator goes on it
     while True:
         try:
             text = prompt.prompt("cb> ")
-            while needs_more(text):
+            while needs_more(text) and not text.lstrip().startswith(":"):
                 text += "\n" + prompt.prompt("... ")
         except KeyboardInterrupt:
             continue
         except EOFError:
             return 0
+        if last and begins_with_operator(text):
+            text = f"{last}\n{text}"
+        if text.strip() and not text.lstrip().startswith((":", "#")):
+            last = text
         reply = _safe_handle(session, text)
         if reply.text:
             write(reply.text)

@@ -27,7 +27,14 @@ from dataclasses import dataclass
 from cbdsl.errors import CbdslError, CbdslSyntaxError, Diagnostic, Severity
 from cbdsl.repl.buffer import Buffer, Entry
 
-__all__ = ["REPL_FILE", "ReplSession", "Reply", "needs_more", "statement_key"]
+__all__ = [
+    "REPL_FILE",
+    "ReplSession",
+    "Reply",
+    "begins_with_operator",
+    "needs_more",
+    "statement_key",
+]
 
 #: The name diagnostics give the session's policy.
 REPL_FILE = "<repl>"
@@ -37,10 +44,6 @@ _STATEMENT = re.compile(
     r"|option\s+(?P<option>[A-Za-z_][A-Za-z0-9_]*)"
     r"|(?P<name>[A-Za-z_][A-Za-z0-9_]*)\s*(?:\([^()]*\))?\s*=(?!=))"
 )
-#: Multi-character operators, removed before brackets are counted.
-_OPERATORS = re.compile(r"<->|<\||->")
-#: What a line may end with when the statement goes on on the next line.
-_TRAILING = ("◁", ";", "→", "⇌", "<|", "->", "<->", "=", ",", "^", "@")
 
 
 def statement_key(text: str) -> str | None:
@@ -56,12 +59,29 @@ def statement_key(text: str) -> str | None:
 
 
 def needs_more(text: str) -> bool:
-    """Whether ``text`` is unfinished: open brackets (``( [ < {``), or a last line ending in
-    an operator, ``=``, ``,``, ``^`` or a step's ``@``."""
-    body = "\n".join(line.split("#", 1)[0] for line in text.splitlines())
-    bare = _OPERATORS.sub(" ", body)
-    depth = sum(bare.count(o) - bare.count(c) for o, c in ("()", "[]", "<>", "{}"))
-    return depth > 0 or body.rstrip().endswith(_TRAILING)
+    """Whether ``text`` is an unfinished statement, by the line rules of a policy file.
+
+    The policy scanner decides, exactly as for a file: a line end inside brackets
+    (``( [ < {``) or after an operator, ``=``, ``,``, ``^``, ``/`` or a step's ``@``
+    does not end the statement (:mod:`cbdsl.syntax.lexer`).
+    """
+    from cbdsl.syntax.lexer import scan
+    from cbdsl.syntax.parser import _scanner
+
+    tokens = scan(text, _scanner())
+    return bool(tokens.kinds) and tokens.kinds[-1] == "_NL" and tokens.values[-1] == ""
+
+
+def begins_with_operator(line: str) -> bool:
+    """Whether ``line`` begins with an operator or ``@``: in a file it goes on the statement
+    before it."""
+    from cbdsl.syntax.lexer import OPERATORS, scan
+    from cbdsl.syntax.parser import _scanner
+
+    if not line.strip():
+        return False
+    kinds = scan(line, _scanner()).kinds
+    return bool(kinds) and (kinds[0] in OPERATORS or kinds[0] == "AT")
 
 
 @dataclass(frozen=True)
@@ -90,6 +110,9 @@ class ReplSession:
         self.buffer = Buffer.start(robot, world)
         self.history: list[Buffer] = []
         self.ascii = ascii
+        # definition checks by (robot, world, options, text and place); the header
+        # is kept with each so that the ids in the keys stay those of live objects
+        self._checked: dict[tuple, tuple] = {}
 
     # ------------------------------------------------------------------ input
 
@@ -148,7 +171,6 @@ class ReplSession:
         """
         from cbdsl.binding.checks import (
             check_with_binding,
-            definition_diagnostics,
             load_context,
         )
         from cbdsl.syntax import check_policy
@@ -172,10 +194,35 @@ class ReplSession:
             if not found:
                 found = load_context(policy)[1]
         if not any(d.severity is Severity.ERROR for d in found):
-            for definition in policy.definitions:
-                found += definition_diagnostics(policy, definition)
+            found += self._definitions_checked(policy, buffer)
         unique = {(d.message, d.span): d for d in found if not _about_unused(d)}
         return sorted(unique.values(), key=_position)
+
+    def _definitions_checked(self, policy, buffer: Buffer) -> list[Diagnostic]:
+        """Every definition's binding diagnostics, each computed once per session.
+
+        A definition's checks depend on its text, its place (the lines its
+        diagnostics point at), the options and the robot and world files, so they
+        are kept under those: a session of hundreds of definitions checks only
+        the one just entered (the files are cached by their bytes, so an edited
+        file is a new key).
+        """
+        from cbdsl.binding.checks import definitions_diagnostics, load_header
+
+        header, _ = load_header(policy)
+        options = tuple(e.text for e in buffer.entries if e.group == "option")
+        out: list[Diagnostic] = []
+        for definition in policy.definitions:
+            key = f"def:{definition.name.text}"
+            entry = buffer.get(key)
+            place = (entry.text if entry else None, buffer.lines_of(key).start)
+            cache_key = (id(header.robot), id(header.world), options, place)
+            hit = self._checked.get(cache_key)
+            if hit is None:
+                hit = (header, definitions_diagnostics(policy, (definition,)))
+                self._checked[cache_key] = hit
+            out.extend(hit[1])
+        return out
 
     def problems(self) -> str:
         """The session's current diagnostics, rendered ('' when there are none)."""
