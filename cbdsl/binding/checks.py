@@ -479,6 +479,7 @@ def _check_h_goal(atom, label, kind, outputs, ctx: BindingContext, diags):
         )
         return 1, outputs
     if isinstance(target, PostureTarget):
+        _check_posture(goal.text, target, _spec_of(atom, ctx), ctx, diags, goal.span)
         return len(outputs), outputs
     coords = outputs | {"x", "y", "theta"}
     if isinstance(target, LineTarget):
@@ -486,6 +487,75 @@ def _check_h_goal(atom, label, kind, outputs, ctx: BindingContext, diags):
     if isinstance(target, PointTarget):
         return 3, coords
     return 0, coords  # a region holds nothing until the hand leaves it
+
+
+def _spec_of(atom: Controller, ctx: BindingContext) -> ResourceSpec | None:
+    """The spec of the (one) resource an H atom binds, or ``None``."""
+    table = _resource_table(ctx.robot)
+    hit = table.get(atom.resources[0].text) if atom.resources else None
+    return hit[1] if hit else None
+
+
+def _posture_key(target, robot: str) -> tuple[str, ...]:
+    return ("joints_deg", robot) if robot in target.robots else ("joints_deg",)
+
+
+def _check_posture(
+    name: str,
+    target,
+    spec: ResourceSpec | None,
+    ctx: BindingContext,
+    diags: list[Diagnostic],
+    use: Span | None,
+    where: tuple[str | int, ...] | None = None,
+) -> None:
+    """A posture has one value per joint of the arm resource it is for (at its world key)."""
+    if spec is None or not spec.joints:
+        return
+    try:
+        values = target.joints(ctx.robot_name, name=name)
+    except CbdslError as exc:
+        diags.extend(_at(exc, use) if use else exc.diagnostics)
+        return
+    if len(values) == len(spec.joints):
+        return
+    loc = where or ("targets", name, *_posture_key(target, ctx.robot_name))
+    span = ctx.world.span_of(*loc)
+    at_use = f" (used at line {use.line})" if use is not None and span is not None else ""
+    diags.append(
+        _diag(
+            f"{'.'.join(map(str, loc))}: posture {name!r} has {len(values)} joint values, but "
+            f"robot {ctx.robot_name}'s arm has {len(spec.joints)} joints "
+            f"({', '.join(spec.joints)}){at_use}",
+            span or use,
+            expected=(f"{len(spec.joints)} joint angles [deg]",),
+        )
+    )
+
+
+def _start_diagnostics(ctx: BindingContext) -> list[Diagnostic]:
+    """The world's start posture (by name or joint values) fits the robot's arm."""
+    from cbdsl.world.targets import PostureTarget
+
+    out: list[Diagnostic] = []
+    manip = ctx.robot.description.resource_named("arm")
+    if manip is None or not manip[1].joints:
+        return out
+    spec = manip[1]
+    start = ctx.world.start
+    if start.joints_deg is not None and len(start.joints_deg) != len(spec.joints):
+        out.append(
+            _diag(
+                f"start.joints_deg: {len(start.joints_deg)} joint values, but robot "
+                f"{ctx.robot_name}'s arm has {len(spec.joints)} joints ({', '.join(spec.joints)})",
+                ctx.world.span_of("start", "joints_deg"),
+                expected=(f"{len(spec.joints)} joint angles [deg]",),
+            )
+        )
+    posture = ctx.world.targets.get(start.posture or "")
+    if isinstance(posture, PostureTarget):
+        _check_posture(start.posture or "", posture, spec, ctx, out, None)
+    return out
 
 
 def _target_or_none(ctx: BindingContext, name: str):
@@ -610,6 +680,7 @@ def binding_diagnostics(policy: Policy) -> list[Diagnostic]:
     for step in top_level_steps(ctx.main):
         _structure_warnings(step, atoms, diags)
     _grid_warnings(ctx, list(atoms.values()), diags)
+    diags.extend(_start_diagnostics(ctx))
     # every definition's own atoms, so that one main does not use yet is checked too
     seen = {(d.message, d.span) for d in diags}
     for definition in policy.definitions:

@@ -260,7 +260,8 @@ class BaseMap:
             model = self.world.base_target(target, span)
             name = repr(target)
         elif isinstance(target, BaseTarget):
-            model, name = target, "(unnamed)"
+            found = self._name_of(target)
+            model, name = target, repr(found) if found else "(unnamed)"
         else:
             model, name = None, "(point)"
         if model is not None:
@@ -273,7 +274,16 @@ class BaseMap:
             raise ParameterError(f"tolerance must be a finite distance ≥ 0 [m], not {tol}")
         return name, point, tol
 
+    def _name_of(self, target: BaseTarget) -> str | None:
+        """The world's name for a target model (the same object, else an equal one)."""
+        for name, t in self.world.targets.items():
+            if t is target:
+                return name
+        return next((n for n, t in self.world.targets.items() if t == target), None)
+
     def _span(self, target: object) -> Span | None:
+        if isinstance(target, BaseTarget):
+            target = self._name_of(target)
         if isinstance(target, str):
             return self.world.span_of("targets", target, "base")
         return None
