@@ -142,7 +142,7 @@ def _first_line(text: str, file: str | None) -> Span | None:
         if body:
             col = len(line) - len(line.lstrip()) + 1
             return Span.point(lineno, col, file=file, width=len(body))
-    return None
+    return Span.point(1, 1, file=file) if text.strip() else None  # comments only
 
 
 def _dotted(loc: Sequence[str | int]) -> str:
