@@ -419,8 +419,16 @@ def parse_toml(text: str, file: str | None, error: type[DataFileError] = DataFil
         msg = str(exc)
         pos = _TOML_POS.search(msg)
         span = Span.point(int(pos.group(1)), int(pos.group(2)), file=file) if pos else None
+        if span is None:  # "(at end of document)"
+            lines = text.splitlines() or [""]
+            span = Span.point(len(lines), len(lines[-1]) + 1, file=file)
+        message = _TOML_POS.sub("", msg).replace("(at end of document)", "").strip()
         raise error(
-            f"malformed TOML: {_TOML_POS.sub('', msg).strip()}", span=span, file=file
+            f"malformed TOML: {message} (at the end of the file)"
+            if pos is None
+            else f"malformed TOML: {message}",
+            span=span,
+            file=file,
         ) from None
     except (ValueError, RecursionError) as exc:  # beyond what scan_limits knows
         raise error(

@@ -135,11 +135,13 @@ class ReplSession:
         candidate = self.buffer.with_entry(Entry(key, text))
         diagnostics = self.diagnostics(candidate)
         own = candidate.lines_of(key)
-        blocking = [
-            d
-            for d in diagnostics
-            if d.severity is Severity.ERROR and (d.span is None or d.span.line in own)
-        ]
+        errors = [d for d in diagnostics if d.severity is Severity.ERROR]
+        blocking = [d for d in errors if d.span is None or (_in_repl(d) and d.span.line in own)]
+        elsewhere = [d for d in errors if d.span is not None and not _in_repl(d)]
+        if elsewhere and not blocking:
+            # an error in the robot or world file that this change brought about
+            before = {(d.message, d.span) for d in self.diagnostics()}
+            blocking = [d for d in elsewhere if (d.message, d.span) not in before]
         shown = _render(diagnostics, candidate.text())
         if blocking:
             return Reply(shown, ok=False)
@@ -250,6 +252,12 @@ class ReplSession:
             params = f"({', '.join(p.text for p in d.params)})" if d.params else ""
             return f"{name}{params} = {format_expression(d.body, ascii=self.ascii)}"
         return self.buffer.get(key).text if self.buffer.get(key) else ""
+
+
+def _in_repl(d: Diagnostic) -> bool:
+    """Whether a diagnostic points into the session's own text (not a robot or world file)."""
+    file = d.span.file if d.span is not None else None
+    return file in (None, REPL_FILE)
 
 
 def _position(d: Diagnostic) -> tuple[int, int]:
