@@ -5,6 +5,7 @@
     python3 tasks.py test     # the full test suite (what CI runs)
     python3 tasks.py lint     # ruff check + ruff format --check
     python3 tasks.py bench    # cbdsl bench (pass --quick, --json …)
+    python3 tasks.py fuzz     # the fuzzers (pass --budget N, --seed S, --kinds …)
 
 Each task creates ``.venv`` in the checkout when it is missing, and installs the
 project with its test extras into it whenever ``pyproject.toml`` changed since
@@ -89,7 +90,18 @@ def task_demo(args: list[str]) -> int:
     )
 
 
-TASKS = {"demo": task_demo, "test": task_test, "lint": task_lint, "bench": task_bench}
+def task_fuzz(args: list[str]) -> int:
+    """The fuzzers (``fuzz/``): ``--budget N`` cases, resumable from ``out/fuzz/state.json``."""
+    return run(str(PY), "-m", "fuzz", *args)
+
+
+TASKS = {
+    "demo": task_demo,
+    "test": task_test,
+    "lint": task_lint,
+    "bench": task_bench,
+    "fuzz": task_fuzz,
+}
 
 
 def main(argv: list[str]) -> int:

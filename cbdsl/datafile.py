@@ -52,8 +52,8 @@ __all__ = [
     "validation_diagnostics",
 ]
 
-#: The largest robot, world or URDF file read [bytes] (4 MiB).
-MAX_FILE_BYTES = 4 * 1024**2
+#: The largest robot, world or URDF file read [bytes] (2 MiB).
+MAX_FILE_BYTES = 2 * 1024**2
 #: The deepest nesting of arrays, inline tables and dotted keys in a data file.
 MAX_NESTING = 32
 #: The most digits a number in a data file may have (in a row, outside strings).
@@ -291,6 +291,8 @@ def read_data_file(path: str | Path, what: str = "data file") -> bytes:
     says (``/proc/self/environ`` has size 0): nothing of such a file is read.
     """
     file = str(path)
+    if "\x00" in file:
+        raise CbdslIOError(f"cannot read {file!r}: a file name holds no NUL character")
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
     try:
         fd = os.open(file, flags)
@@ -349,8 +351,8 @@ def _position(text: str, offset: int) -> tuple[int, int]:
     return line, offset - (text.rfind("\n", 0, offset) + 1) + 1
 
 
-_DIGITS = re.compile(r"[0-9][0-9_]*")
-_STRING_OPEN = re.compile(r'"""|\'\'\'|"|\'')
+#: What :func:`scan_limits` looks at: comments, string openers, brackets and digit runs.
+_LIMIT_TOKENS = re.compile("#[^\n]*|\"\"\"|'''|\"|'|[\\[{]|[\\]}]|[0-9][0-9_]*")
 
 
 def scan_limits(text: str) -> tuple[str, int] | None:
@@ -363,40 +365,33 @@ def scan_limits(text: str) -> tuple[str, int] | None:
     depth = 0
     i, n = 0, len(text)
     while i < n:
-        c = text[i]
+        m = _LIMIT_TOKENS.search(text, i)
+        if m is None:
+            return None
+        token, at = m.group(), m.start()
+        i = m.end()
+        c = token[0]
         if c == "#":
-            end = text.find("\n", i)
-            i = n if end < 0 else end
-        elif c in "\"'":
-            quote = _STRING_OPEN.match(text, i)
-            assert quote is not None
-            q = quote.group()
-            j = quote.end()
+            continue
+        if c in "\"'":
+            k = i
             while True:
-                k = text.find(q, j)
+                k = text.find(token, k)
                 if k < 0:
                     return None  # tomllib reports the unterminated string
-                if q[0] == '"' and _escaped(text, k):
-                    j = k + 1
+                if c == '"' and _escaped(text, k):
+                    k += 1
                     continue
                 break
-            i = k + len(q)
+            i = k + len(token)
         elif c in "[{":
             depth += 1
             if depth > MAX_NESTING:
-                return f"nested more than {MAX_NESTING} deep (the limit for data files)", i
-            i += 1
+                return f"nested more than {MAX_NESTING} deep (the limit for data files)", at
         elif c in "]}":
             depth = max(0, depth - 1)
-            i += 1
-        elif c.isdigit():
-            m = _DIGITS.match(text, i)
-            assert m is not None
-            if len(m.group().replace("_", "")) > MAX_DIGITS:
-                return f"a number with more than {MAX_DIGITS} digits (the limit for data files)", i
-            i = m.end()
-        else:
-            i += 1
+        elif len(token) - token.count("_") > MAX_DIGITS:
+            return f"a number with more than {MAX_DIGITS} digits (the limit for data files)", at
     return None
 
 

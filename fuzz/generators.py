@@ -187,7 +187,7 @@ def _scale_world(rng: random.Random) -> tuple[bytes, str]:
         doc["start"]["gripper"] = Raw("1" * digits)
         note = f"{digits} digits"
     elif attack == 5:
-        doc["description"] = "#" * rng.choice((4 * 1024**2 - 4096, 4 * 1024**2 + 10))
+        doc["description"] = "#" * rng.choice((2 * 1024**2 - 4096, 2 * 1024**2 + 10))
         note = "big file"
     elif attack == 6:
         doc["targets"]["line"]["tolerance"] = rng.choice((1e300, 1e9, 10.0, 10.5, Raw("inf")))

@@ -88,7 +88,7 @@ def test_a_file_over_the_size_limit_is_refused_unread(tmp_path: Path) -> None:
     path = tmp_path / "w.toml"
     with path.open("wb") as f:
         f.truncate(MAX_FILE_BYTES + 1)
-    with pytest.raises(CbdslIOError, match="over the 4 MiB limit"):
+    with pytest.raises(CbdslIOError, match="over the 2 MiB limit"):
         load_world(path)
 
 

@@ -39,6 +39,8 @@ def robot_path(name: str) -> Path:
     Raises :class:`~cbdsl.errors.UsageError` (with the shipped names as choices) for an
     unknown name and :class:`~cbdsl.errors.CbdslIOError` for a missing file.
     """
+    if "\x00" in name:
+        raise CbdslIOError(f"no such robot file: {name!r}")
     if _looks_like_path(name):
         path = Path(name)
         if not path.exists():

@@ -56,7 +56,7 @@ MAX_NAMED = 1_000
 #: The most timed faults in one world.
 MAX_EVENTS = 1_000
 #: The most polygon vertices over all of a world's obstacles.
-MAX_TOTAL_VERTICES = 100_000
+MAX_TOTAL_VERTICES = 50_000
 
 Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
 Size = Annotated[float, Field(gt=0, le=MAX_SIZE)]

@@ -40,6 +40,8 @@ def resolve_world(ref: str | Path, span: Span | None = None) -> Path:
     unknown name.
     """
     text = str(ref)
+    if "\x00" in text:
+        raise CbdslIOError(f"no such world file: {text!r}", span=span)
     path = Path(ref)
     looks_like_path = isinstance(ref, Path) or text.endswith(".toml") or "/" in text or "\\" in text
     if looks_like_path or path.is_file():

@@ -1,0 +1,67 @@
+"""A few hundred fuzz cases of each kind (``fuzz/``), run against the real CLI in a worker.
+
+The campaign's figures (10,000+ inputs) are in docs/security.md; these cases are the
+regression guard: fixed seeds, so the same inputs on every run. A case fails on a
+traceback, exit 70, a signal, a hang (60 s) or an error about a file's content
+that points at no line. Failures that belong to parts of cbdsl other than the
+data files and the REPL are listed in ``ELSEWHERE`` with their owner, so that
+this test still fails on anything new.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from fuzz.generators import case  # noqa: E402
+from fuzz.runner import Worker, run_cases  # noqa: E402
+
+#: Cases per kind in the suite (kinds that build Pinocchio models cost more).
+COUNTS = {
+    "world": 200,
+    "robot": 150,
+    "urdf": 100,
+    "scale": 150,
+    "repl": 100,
+    "policy": 150,
+    "cli": 100,
+}
+SEED = 20261222
+
+#: Known failures outside this suite's subject, by kind and class: (pattern, owner).
+ELSEWHERE: dict[tuple[str, str], tuple[str, str]] = {
+    ("policy", "unlocated"): (
+        r"the policy names no (robot|world|main)",
+        "syntax checker: whole-policy diagnostics carry no line",
+    ),
+    ("cli", "internal"): (
+        r"embedded null byte|MemoryError",
+        "cmd_syntax/source.py: a NUL in a policy path, a policy path to /dev/zero",
+    ),
+}
+
+
+@pytest.fixture(scope="module")
+def worker(tmp_path_factory: pytest.TempPathFactory):
+    w = Worker(cache_dir=tmp_path_factory.mktemp("cache"))
+    yield w
+    w.close()
+
+
+@pytest.mark.parametrize("kind", list(COUNTS))
+def test_fuzz_cases_behave(kind: str, worker: Worker, tmp_path: Path) -> None:
+    cases = [case(SEED, kind, i) for i in range(COUNTS[kind])]
+    bad = []
+    for result in run_cases(cases, worker, tmp_path):
+        if result.failure is None:
+            continue
+        known = ELSEWHERE.get((kind, result.failure))
+        if known and re.search(known[0], result.outcome.stderr):
+            continue
+        bad.append((result.failure, result.case.argv, result.case.note, result.outcome.stderr))
+    assert not bad, bad[:3]
