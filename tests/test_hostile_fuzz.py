@@ -18,8 +18,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from fuzz.generators import case  # noqa: E402
-from fuzz.runner import Worker, run_cases  # noqa: E402
+from fuzz.generators import case
+from fuzz.runner import Worker, run_cases
 
 #: Cases per kind in the suite (kinds that build Pinocchio models cost more).
 COUNTS = {
