@@ -24,6 +24,23 @@ from cbdsl.errors import (
 )
 from cbdsl.source import Span
 
+
+def _numba_cache_in_our_cache() -> None:
+    """Numba's ``cache=True`` kernels are cached under :func:`cbdsl.paths.cache_dir`,
+    not beside the package's sources (a run writes only inside ``--out`` and the cache)."""
+    import os
+
+    if "NUMBA_CACHE_DIR" in os.environ:
+        return
+    root = os.environ.get("CBDSL_CACHE_DIR")
+    if not root:
+        xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        root = os.path.join(xdg, "cbdsl")
+    os.environ["NUMBA_CACHE_DIR"] = os.path.join(root, "numba")
+
+
+_numba_cache_in_our_cache()
+
 __version__ = "0.1.0"
 
 __all__ = [

@@ -515,7 +515,8 @@ def _check_posture(
     try:
         values = target.joints(ctx.robot_name, name=name)
     except CbdslError as exc:
-        diags.extend(_at(exc, use) if use else exc.diagnostics)
+        where_key = use or ctx.world.span_of(*(where or ("targets", name, "joints_deg")))
+        diags.extend(_at(exc, where_key) if where_key else exc.diagnostics)
         return
     if len(values) == len(spec.joints):
         return
@@ -554,7 +555,8 @@ def _start_diagnostics(ctx: BindingContext) -> list[Diagnostic]:
         )
     posture = ctx.world.targets.get(start.posture or "")
     if isinstance(posture, PostureTarget):
-        _check_posture(start.posture or "", posture, spec, ctx, out, None)
+        use = ctx.world.span_of("start", "posture")
+        _check_posture(start.posture or "", posture, spec, ctx, out, use)
     return out
 
 
