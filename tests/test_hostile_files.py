@@ -304,3 +304,18 @@ def test_the_sweep_agrees_with_comparing_every_pair(points: list) -> None:
         assert not _brute_force_crosses(v)
     elif "intersects itself" in problem:
         assert _brute_force_crosses(v)
+
+
+def test_a_symbolic_link_out_of_the_folder_is_refused(tmp_path: Path) -> None:
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    (outside / "arm.urdf").write_bytes((data_dir("robots") / "pioneer2_edubot.urdf").read_bytes())
+    robot_dir = tmp_path / "robot"
+    robot_dir.mkdir()
+    (robot_dir / "arm.urdf").symlink_to(outside / "arm.urdf")
+    text = ROBOT.replace('urdf = "pioneer2_edubot.urdf"', 'urdf = "arm.urdf"')
+    path = robot_dir / "r.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(RobotFileError) as info:
+        load_description(path)
+    assert "leads out of" in located(info.value, text, 'urdf = "arm.urdf"')

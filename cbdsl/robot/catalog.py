@@ -43,14 +43,22 @@ def robot_path(name: str) -> Path:
         raise CbdslIOError(f"no such robot file: {name!r}")
     if _looks_like_path(name):
         path = Path(name)
-        if not path.exists():
+        if not _quietly(path.exists):
             raise CbdslIOError(f"no such robot file: {name}")
         return path
     path = data_dir("robots") / f"{name}.toml"
-    if not path.is_file():
+    if not _quietly(path.is_file):
         names = robot_names()
         raise UsageError(f"unknown robot {name!r}", choices=choices_for(name, names))
     return path
+
+
+def _quietly(test) -> bool:
+    """A path test, false for a name the system cannot even look up (too long)."""
+    try:
+        return bool(test())
+    except (OSError, ValueError):
+        return False
 
 
 @lru_cache(maxsize=16)

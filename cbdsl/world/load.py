@@ -44,8 +44,8 @@ def resolve_world(ref: str | Path, span: Span | None = None) -> Path:
         raise CbdslIOError(f"no such world file: {text!r}", span=span)
     path = Path(ref)
     looks_like_path = isinstance(ref, Path) or text.endswith(".toml") or "/" in text or "\\" in text
-    if looks_like_path or path.is_file():
-        if not path.exists():
+    if looks_like_path or _is_file(path):
+        if not _exists(path):
             raise CbdslIOError(f"no such world file: {text}", span=span)
         return path
     if not NAME_PATTERN.fullmatch(text):
@@ -55,7 +55,7 @@ def resolve_world(ref: str | Path, span: Span | None = None) -> Path:
             choices=shipped_worlds(),
         )
     candidate = worlds_dir() / f"{text}.toml"
-    if not candidate.is_file():
+    if not _is_file(candidate):
         raise WorldFileError(
             f"no world named {text!r}",
             span=span,
@@ -63,6 +63,21 @@ def resolve_world(ref: str | Path, span: Span | None = None) -> Path:
             hint="give a path to a .toml file for a world of your own",
         )
     return candidate
+
+
+def _exists(path: Path) -> bool:
+    """``path.exists()``, false for a name the system cannot even look up (too long)."""
+    try:
+        return path.exists()
+    except (OSError, ValueError):
+        return False
+
+
+def _is_file(path: Path) -> bool:
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
 
 
 def load_world(ref: str | Path, span: Span | None = None) -> World:
