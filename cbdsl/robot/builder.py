@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from cbdsl.datafile import KeyPath, read_data_text
+from cbdsl.errors import CbdslIOError
 from cbdsl.robot.chain import ArmChain
 from cbdsl.robot.coordinates import CoordinateMap
 from cbdsl.robot.description import (
@@ -107,7 +108,10 @@ class _Builder:
 
     def _read_urdf(self, urdf: Path) -> str:
         """The URDF's text, its tree and mesh paths checked (errors at its lines)."""
-        text = read_data_text(urdf, "URDF file")
+        try:
+            text = read_data_text(urdf, "URDF file")
+        except CbdslIOError as exc:  # a FIFO, a huge or binary file: at the key naming it
+            raise self.file.error(self._source_key(), exc.diagnostics[0].message) from None
         tree = read_tree(text, str(urdf))
         check_tree(tree)
         check_meshes(tree, urdf, *self._folders())

@@ -219,6 +219,8 @@ class ModelSpec(BaseModel):
         path = (info.context or {}).get("path")
         if value is not None and isinstance(path, Path):
             target = inside(path.resolve().parent, value)
+            if target.exists() and not target.is_file():
+                raise ValueError(f"{target} is not a regular file; a URDF must be an ordinary file")
             if not target.is_file():
                 raise ValueError(f"no such URDF file: {target}")
         return value
@@ -607,15 +609,17 @@ def load_description(path: str | Path) -> DescriptionFile:
     """Read and validate a robot file; errors are :class:`RobotFileError` placed at their keys.
 
     A file already loaded with the same bytes is not validated again (the REPL asks
-    on every input): the cache is keyed on the resolved path and a hash of the bytes.
+    on every input): the cache is keyed on the path (as given and resolved) and a hash
+    of the bytes.
     """
     path = Path(path)
     text = read_data_text(path, "robot file")
-    return _load_description(str(path), hashlib.blake2b(text.encode()).hexdigest(), text)
+    digest = hashlib.blake2b(text.encode()).hexdigest()
+    return _load_description(str(path), str(path.resolve()), digest, text)
 
 
 @lru_cache(maxsize=32)
-def _load_description(file: str, digest: str, text: str) -> DescriptionFile:
+def _load_description(file: str, where: str, digest: str, text: str) -> DescriptionFile:
     path = Path(file)
     description = model_from_text(text, file, RobotDescription, RobotFileError, {"path": path})
     return DescriptionFile(path=path, description=description, index=key_index(text))

@@ -87,15 +87,17 @@ def load_world(ref: str | Path, span: Span | None = None) -> World:
     :class:`~cbdsl.errors.WorldFileError`. ``span`` (where the reference was
     written, e.g. a policy header) is attached to the error for an unknown name.
     A file already loaded with the same bytes is not validated again (the REPL asks
-    on every input): the cache is keyed on the path and a hash of the bytes.
+    on every input): the cache is keyed on the path (as given and resolved) and a hash
+    of the bytes.
     """
     path = resolve_world(ref, span)
     text = read_data_text(path, "world file")
-    return _load_world(str(path), hashlib.blake2b(text.encode()).hexdigest(), text)
+    digest = hashlib.blake2b(text.encode()).hexdigest()
+    return _load_world(str(path), str(path.resolve()), digest, text)
 
 
 @lru_cache(maxsize=32)
-def _load_world(file: str, digest: str, text: str) -> World:
+def _load_world(file: str, where: str, digest: str, text: str) -> World:
     path = Path(file)
     world = model_from_text(text, file, World, WorldFileError, {"path": path})
     return world.with_source(path)
