@@ -65,3 +65,27 @@ def test_fuzz_cases_behave(kind: str, worker: Worker, tmp_path: Path) -> None:
             continue
         bad.append((result.failure, result.case.argv, result.case.note, result.outcome.stderr))
     assert not bad, bad[:3]
+
+
+def test_the_oracle_tells_each_failure() -> None:
+    from fuzz.oracle import Outcome, judge
+
+    located = "w.toml:3:1: error: start.base: Field required\n"
+    assert judge(Outcome(rc=1, stderr=located), about_content=True) is None
+    assert judge(Outcome(rc=1, stderr="w.toml: error: start: bad\n"), about_content=True) == (
+        "unlocated"
+    )
+    assert judge(Outcome(rc=1, stderr="error: no\n"), about_content=True, empty_file=True) is None
+    assert judge(Outcome(rc=1, stderr="error: no\n"), about_content=False) is None
+    assert judge(Outcome(rc=70, stderr="cbdsl: internal error: X"), about_content=False) == (
+        "internal"
+    )
+    assert judge(Outcome(rc=-11), about_content=False) == "signal"
+    assert judge(Outcome(rc=None), about_content=False) == "hang"
+    assert judge(Outcome(rc=1, traceback="Traceback ..."), about_content=False) == "traceback"
+
+
+def test_cases_are_the_same_for_the_same_seed() -> None:
+    for kind in COUNTS:
+        assert case(SEED, kind, 7) == case(SEED, kind, 7)
+        assert any(case(SEED, kind, i) != case(SEED + 1, kind, i) for i in range(10))
