@@ -43,6 +43,7 @@ ELSEWHERE: dict[tuple[str, str], tuple[str, str]] = {
         r"embedded null byte|MemoryError",
         "cmd_syntax/source.py: a NUL in a policy path, a policy path to /dev/zero",
     ),
+    ("cli", "hang"): (r"^(check|fmt|parse)\b.*\bfifo\b", "source.py: a FIFO as a policy blocks"),
 }
 
 
@@ -61,7 +62,8 @@ def test_fuzz_cases_behave(kind: str, worker: Worker, tmp_path: Path) -> None:
         if result.failure is None:
             continue
         known = ELSEWHERE.get((kind, result.failure))
-        if known and re.search(known[0], result.outcome.stderr):
+        seen = f"{' '.join(result.case.argv)}\n{result.outcome.stderr}"
+        if known and re.search(known[0], seen, re.M):
             continue
         bad.append((result.failure, result.case.argv, result.case.note, result.outcome.stderr))
     assert not bad, bad[:3]
