@@ -319,3 +319,21 @@ def test_a_symbolic_link_out_of_the_folder_is_refused(tmp_path: Path) -> None:
     with pytest.raises(RobotFileError) as info:
         load_description(path)
     assert "leads out of" in located(info.value, text, 'urdf = "arm.urdf"')
+
+
+def test_arm_cells_wider_than_half_a_turn_are_refused_at_the_grid(tmp_path: Path) -> None:
+    from cbdsl.robot import RobotModel
+
+    text = ROBOT.replace("[32, 16, 16, 16, 8] }", "[32, 16, 16, 16, 2], upper = [3, 3, 3, 3, 7] }")
+    text = text.replace(
+        "grid = { cells = [32, 16, 16, 16, 2]",
+        "grid = { lower = [0, 0, 0, 0, 0], cells = [32, 16, 16, 16, 2]",
+    )
+    path = tmp_path / "r.toml"
+    path.write_text(text, encoding="utf-8")
+    (tmp_path / "pioneer2_edubot.urdf").write_bytes(
+        (data_dir("robots") / "pioneer2_edubot.urdf").read_bytes()
+    )
+    with pytest.raises(RobotFileError) as info:
+        RobotModel.from_file(path)
+    assert "over 180°" in located(info.value, text, "cells = [32, 16, 16, 16, 2]")

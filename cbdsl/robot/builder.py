@@ -406,6 +406,24 @@ class _Builder:
             renamed_frames=renamed,
         )
 
+    def _check_cell_width(
+        self,
+        rname: str,
+        cells: Sequence[int],
+        lower: Sequence[float],
+        upper: Sequence[float],
+        idx: Sequence[int],
+        layout: _Layout,
+    ) -> None:
+        """An arm grid's cells of a revolute joint are at most 180° wide (at the grid key)."""
+        for n, lo, hi, i in zip(cells, lower, upper, idx, strict=True):
+            if layout.units[i] == "rad" and (hi - lo) / n > math.pi:
+                raise self.file.error(
+                    ("resources", rname, "grid"),
+                    f"the cells of joint {layout.names[i]!r} are "
+                    f"{math.degrees((hi - lo) / n):.0f}° wide, over 180°; give it more cells",
+                )
+
     def _arm_base_frame(self, model: pin.Model) -> str:
         key = ("resources", self.manip_name, "base_frame")
         if self.manip.base_frame is not None:
@@ -568,6 +586,10 @@ class _Builder:
             hi = tuple(b for _, b in spec.limits)
         vel = tuple(spec.velocity) if spec.velocity is not None else tuple(velocity[i] for i in idx)
         grid = spec.grid
+        if grid is not None:
+            self._check_cell_width(
+                rname, grid.cells, grid.lower or lo, grid.upper or hi, idx, layout
+            )
         frames = (base_frame, *chain.point_names, ee) if is_main else (base_frame, ee)
         return Resource(
             **common,
