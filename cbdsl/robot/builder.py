@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from cbdsl.datafile import KeyPath
+from cbdsl.datafile import KeyPath, read_data_text
+from cbdsl.errors import CbdslIOError
 from cbdsl.robot.chain import ArmChain
 from cbdsl.robot.coordinates import CoordinateMap
 from cbdsl.robot.description import (
@@ -40,6 +41,7 @@ from cbdsl.robot.description import (
     load_description,
     resolve_model_path,
 )
+from cbdsl.robot.erd import erd_dir
 from cbdsl.robot.model import RobotModel
 from cbdsl.robot.resource import LinkSegment, Resource
 from cbdsl.robot.suggest import choices_for
@@ -51,6 +53,7 @@ from cbdsl.robot.urdf import (
     mount_arm,
     placement,
 )
+from cbdsl.robot.urdf_tree import check_meshes, check_tree, read_tree
 
 __all__ = ["PRISMATIC_JOINTS", "REVOLUTE_JOINTS", "build_robot"]
 
@@ -94,17 +97,41 @@ class _Builder:
             return "base"
         return self.base_entry[1].frame or "base"
 
+    def _folders(self) -> tuple[Path, Path]:
+        """The robot's data folder (meshes must lie inside) and where ``package://`` points."""
+        if self.desc.model.urdf is not None:
+            folder = self.file.path.resolve().parent
+            return folder, folder
+        root = erd_dir()
+        assert root is not None  # resolve_model_path found the file in it
+        return root.parent, root.parent.parent
+
+    def _read_urdf(self, urdf: Path) -> str:
+        """The URDF's text, its tree and mesh paths checked (errors at its lines)."""
+        try:
+            text = read_data_text(urdf, "URDF file")
+        except CbdslIOError as exc:  # a FIFO, a huge or binary file: at the key naming it
+            raise self.file.error(self._source_key(), exc.diagnostics[0].message) from None
+        tree = read_tree(text, str(urdf))
+        check_tree(tree)
+        check_meshes(tree, urdf, *self._folders())
+        return text
+
     def _load(self) -> tuple[pin.Model, dict[str, str]]:
-        urdf = resolve_model_path(self.desc.model, self.file.path)
+        try:
+            urdf = resolve_model_path(self.desc.model, self.file.path)
+        except ValueError as exc:
+            raise self.file.error(self._source_key(), str(exc)) from None
         if urdf is None:
             raise self.file.error(self._source_key(), "example-robot-data is not installed")
+        text = self._read_urdf(urdf)
         mount = self.desc.model.mount
         try:
             if mount is not None:
-                arm = load_urdf(urdf, planar_root=False)
+                arm = load_urdf(urdf, planar_root=False, text=text)
                 where = placement(mount.xyz, mount.rpy)
                 return mount_arm(arm, self.base_frame, mount.frame, where)
-            return load_urdf(urdf, planar_root=self.desc.base is not None), {}
+            return load_urdf(urdf, planar_root=self.desc.base is not None, text=text), {}
         except UrdfError as exc:
             raise self.file.error(self._source_key(), str(exc)) from None
 
@@ -379,6 +406,24 @@ class _Builder:
             renamed_frames=renamed,
         )
 
+    def _check_cell_width(
+        self,
+        rname: str,
+        cells: Sequence[int],
+        lower: Sequence[float],
+        upper: Sequence[float],
+        idx: Sequence[int],
+        layout: _Layout,
+    ) -> None:
+        """An arm grid's cells of a revolute joint are at most 180° wide (at the grid key)."""
+        for n, lo, hi, i in zip(cells, lower, upper, idx, strict=True):
+            if layout.units[i] == "rad" and (hi - lo) / n > math.pi:
+                raise self.file.error(
+                    ("resources", rname, "grid"),
+                    f"the cells of joint {layout.names[i]!r} are "
+                    f"{math.degrees((hi - lo) / n):.0f}° wide, over 180°; give it more cells",
+                )
+
     def _arm_base_frame(self, model: pin.Model) -> str:
         key = ("resources", self.manip_name, "base_frame")
         if self.manip.base_frame is not None:
@@ -541,6 +586,10 @@ class _Builder:
             hi = tuple(b for _, b in spec.limits)
         vel = tuple(spec.velocity) if spec.velocity is not None else tuple(velocity[i] for i in idx)
         grid = spec.grid
+        if grid is not None:
+            self._check_cell_width(
+                rname, grid.cells, grid.lower or lo, grid.upper or hi, idx, layout
+            )
         frames = (base_frame, *chain.point_names, ee) if is_main else (base_frame, ee)
         return Resource(
             **common,

@@ -20,8 +20,10 @@ per joint). Checks that need the kinematic model (unknown joints and frames) are
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -34,10 +36,24 @@ from pydantic import (
     model_validator,
 )
 
-from cbdsl.datafile import KeyPath, key_index, load_model, locate
+from cbdsl.datafile import KeyPath, key_index, locate, model_from_text, read_data_text
 from cbdsl.errors import RobotFileError
 from cbdsl.fields.grid import MAX_DIMENSIONS
 from cbdsl.robot.erd import erd_dir
+from cbdsl.robot.limits import (
+    MAX_ARM_GRID_CELLS,
+    MAX_BASE_GRID_CELLS,
+    MAX_CELLS_PER_DIMENSION,
+    MAX_LENGTH,
+    AngularAcceleration,
+    AngularVelocity,
+    JointValue,
+    Length,
+    LinearAcceleration,
+    LinearVelocity,
+    Mass,
+    Offset,
+)
 from cbdsl.source import Span
 
 __all__ = [
@@ -56,6 +72,7 @@ __all__ = [
     "ResourceKind",
     "ResourceSpec",
     "RobotDescription",
+    "inside",
     "load_description",
     "resolve_model_path",
 ]
@@ -81,8 +98,9 @@ DEFAULT_SYMBOLS: dict[ResourceKind, tuple[str, str]] = {
 }
 
 _NAME = r"^[A-Za-z][A-Za-z0-9_]*$"
-Positive = Annotated[float, Field(gt=0)]
-Vec3 = tuple[float, float, float]
+Vec3 = tuple[Offset, Offset, Offset]
+#: The most vertices of a footprint polygon.
+MAX_FOOTPRINT_VERTICES = 1_000
 
 _FROZEN = ConfigDict(frozen=True, extra="forbid")
 
@@ -97,9 +115,11 @@ class GridCellsSpec(BaseModel):
 
     model_config = _FROZEN
 
-    cells: tuple[Annotated[int, Field(ge=2)], ...] = Field(min_length=1, max_length=MAX_DIMENSIONS)
-    lower: tuple[float, ...] | None = None
-    upper: tuple[float, ...] | None = None
+    cells: tuple[Annotated[int, Field(ge=2, le=MAX_CELLS_PER_DIMENSION)], ...] = Field(
+        min_length=1, max_length=MAX_DIMENSIONS
+    )
+    lower: tuple[JointValue, ...] | None = None
+    upper: tuple[JointValue, ...] | None = None
 
     @model_validator(mode="after")
     def _ranges(self) -> GridCellsSpec:
@@ -125,7 +145,7 @@ class LinkSpec(BaseModel):
 
     from_: str = Field(alias="from", min_length=1)
     to: str = Field(min_length=1)
-    radius: Positive  # [m]
+    radius: Length  # [m]
 
 
 class FrameSpec(BaseModel):
@@ -154,11 +174,32 @@ class MountSpec(BaseModel):
 
 
 def resolve_model_path(spec: ModelSpec, robot_file: Path) -> Path | None:
-    """The URDF file ``spec`` names: ``urdf`` relative to the robot file, ``erd`` in the data."""
+    """The URDF file ``spec`` names: ``urdf`` relative to the robot file, ``erd`` in the data.
+
+    Both stay inside their folder (:func:`inside`); ``None`` when example-robot-data
+    is not installed.
+    """
     if spec.urdf is not None:
-        return (robot_file.parent / spec.urdf).resolve()
+        return inside(robot_file.resolve().parent, spec.urdf)
     root = erd_dir()
-    return None if root is None or spec.erd is None else root / spec.erd
+    return None if root is None or spec.erd is None else inside(root, spec.erd)
+
+
+def inside(folder: Path, relative: str) -> Path:
+    """``folder / relative`` resolved, refusing a path that leaves ``folder``.
+
+    Raises ``ValueError`` (which validation reports at the key) for an absolute
+    path, and for one that ``..`` or a symbolic link takes out of the folder.
+    """
+    if Path(relative).is_absolute() or relative.startswith(("~", "\\")):
+        raise ValueError(
+            f"{relative!r} is an absolute path; give a path inside {folder} (relative to it)"
+        )
+    root = folder.resolve()
+    target = (root / relative).resolve()
+    if not target.is_relative_to(root):
+        raise ValueError(f"{relative!r} leads out of {root}; the file must lie inside it")
+    return target
 
 
 class ModelSpec(BaseModel):
@@ -169,7 +210,7 @@ class ModelSpec(BaseModel):
     urdf: str | None = Field(default=None, min_length=1)
     erd: str | None = Field(default=None, min_length=1)
     mount: MountSpec | None = None
-    locked: dict[str, float] = Field(default_factory=dict)
+    locked: dict[str, JointValue] = Field(default_factory=dict)
     frames: tuple[FrameSpec, ...] = ()
 
     @field_validator("urdf")
@@ -177,7 +218,9 @@ class ModelSpec(BaseModel):
     def _urdf_exists(cls, value: str | None, info: ValidationInfo) -> str | None:
         path = (info.context or {}).get("path")
         if value is not None and isinstance(path, Path):
-            target = (path.parent / value).resolve()
+            target = inside(path.resolve().parent, value)
+            if target.exists() and not target.is_file():
+                raise ValueError(f"{target} is not a regular file; a URDF must be an ordinary file")
             if not target.is_file():
                 raise ValueError(f"no such URDF file: {target}")
         return value
@@ -193,7 +236,7 @@ class ModelSpec(BaseModel):
                 "example-robot-data is not installed (no cmeel.prefix/share/example-robot-data"
                 "/robots under site-packages)"
             )
-        if not (root / value).is_file():
+        if not inside(root, value).is_file():
             raise ValueError(f"example-robot-data has no {value!r} (looked in {root})")
         return value
 
@@ -222,17 +265,20 @@ class BaseSpec(BaseModel):
     model_config = _FROZEN
 
     type: Literal["differential", "holonomic"]
-    footprint_radius: Positive | None = None
-    footprint: tuple[tuple[float, float], ...] | None = None
-    width: Positive | None = None
-    height: Positive
-    wheel_base: Positive | None = None
-    mass: Positive
-    max_linear_velocity: Positive
-    max_linear_acceleration: Positive
-    max_angular_velocity: Positive
-    max_angular_acceleration: Positive
-    lookahead: Positive = 0.15
+    footprint_radius: Length | None = None
+    footprint: (
+        Annotated[tuple[tuple[Offset, Offset], ...], Field(max_length=MAX_FOOTPRINT_VERTICES)]
+        | None
+    ) = None
+    width: Length | None = None
+    height: Length
+    wheel_base: Length | None = None
+    mass: Mass
+    max_linear_velocity: LinearVelocity
+    max_linear_acceleration: LinearAcceleration
+    max_angular_velocity: AngularVelocity
+    max_angular_acceleration: AngularAcceleration
+    lookahead: Length = 0.15
     """Distance [m] ahead of a differential base's axle of the point it steers
     (feedback linearisation); the controllers and the simulator use the same."""
 
@@ -247,6 +293,11 @@ class BaseSpec(BaseModel):
             raise ValueError(f"a footprint polygon needs at least 3 vertices, not {len(value)}")
         if abs(_signed_area(value)) < 1e-12:
             raise ValueError("the footprint polygon has no area")
+        from cbdsl.world.polygon import polygon_problem
+
+        problem = polygon_problem(value)
+        if problem:
+            raise ValueError(f"the footprint {problem.removeprefix('the ')}")
         return value
 
     @model_validator(mode="after")
@@ -316,15 +367,17 @@ class ResourceSpec(BaseModel):
     joints: tuple[Annotated[str, Field(min_length=1)], ...] | None = None
     ee: str | None = Field(default=None, min_length=1)
     base_frame: str | None = Field(default=None, min_length=1)
-    neutral: tuple[float, ...] | None = None
-    limits: tuple[tuple[float, float], ...] | None = None
-    velocity: tuple[Positive, ...] | None = None
+    neutral: tuple[JointValue, ...] | None = None
+    limits: tuple[tuple[JointValue, JointValue], ...] | None = None
+    velocity: tuple[AngularVelocity, ...] | None = None
     grid: GridCellsSpec | None = None
     links: tuple[LinkSpec, ...] = ()
-    opening: tuple[float, float] | None = None
-    speed: Positive | None = None
+    opening: (
+        tuple[Annotated[float, Field(le=MAX_LENGTH)], Annotated[float, Field(le=MAX_LENGTH)]] | None
+    ) = None
+    speed: LinearVelocity | None = None
     joint: str | None = Field(default=None, min_length=1)
-    joint_positions: tuple[float, float] | None = None
+    joint_positions: tuple[JointValue, JointValue] | None = None
 
     @field_validator("kind", mode="before")
     @classmethod
@@ -404,6 +457,18 @@ class ResourceSpec(BaseModel):
                 raise ValueError(
                     f"the base grid spans (x, y): it needs 2 cell counts, not {len(value.cells)}"
                 )
+        cells = math.prod(value.cells)
+        if info.data.get("kind") == BASE and cells > MAX_BASE_GRID_CELLS:
+            raise ValueError(
+                f"the base grid {' × '.join(map(str, value.cells))} has {cells:,} cells, over "
+                f"the budget of {MAX_BASE_GRID_CELLS:,} cells (2048 × 2048) for a base grid"
+            )
+        if info.data.get("kind") == ARM and cells > MAX_ARM_GRID_CELLS:
+            raise ValueError(
+                f"the arm grid {' × '.join(map(str, value.cells))} has {cells:.3g} cells, over "
+                f"the budget of {MAX_ARM_GRID_CELLS:,} cells for an arm grid (its lookup "
+                "tables must fit in 2 GiB)"
+            )
         joints = info.data.get("joints")
         if joints is not None and len(value.cells) != len(joints):
             raise ValueError(
@@ -541,8 +606,20 @@ class DescriptionFile:
 
 
 def load_description(path: str | Path) -> DescriptionFile:
-    """Read and validate a robot file; errors are :class:`RobotFileError` placed at their keys."""
+    """Read and validate a robot file; errors are :class:`RobotFileError` placed at their keys.
+
+    A file already loaded with the same bytes is not validated again (the REPL asks
+    on every input): the cache is keyed on the path (as given and resolved) and a hash
+    of the bytes.
+    """
     path = Path(path)
-    description = load_model(path, RobotDescription, error=RobotFileError)
-    text = path.read_text(encoding="utf-8")
+    text = read_data_text(path, "robot file")
+    digest = hashlib.blake2b(text.encode()).hexdigest()
+    return _load_description(str(path), str(path.resolve()), digest, text)
+
+
+@lru_cache(maxsize=32)
+def _load_description(file: str, where: str, digest: str, text: str) -> DescriptionFile:
+    path = Path(file)
+    description = model_from_text(text, file, RobotDescription, RobotFileError, {"path": path})
     return DescriptionFile(path=path, description=description, index=key_index(text))

@@ -8,9 +8,11 @@ A policy header names its world (``world experiment1``); the name resolves to
 
 from __future__ import annotations
 
+import hashlib
+from functools import lru_cache
 from pathlib import Path
 
-from cbdsl.datafile import load_model
+from cbdsl.datafile import model_from_text, read_data_text
 from cbdsl.errors import CbdslIOError, WorldFileError
 from cbdsl.paths import data_dir
 from cbdsl.source import Span
@@ -38,10 +40,12 @@ def resolve_world(ref: str | Path, span: Span | None = None) -> Path:
     unknown name.
     """
     text = str(ref)
+    if "\x00" in text:
+        raise CbdslIOError(f"no such world file: {text!r}", span=span)
     path = Path(ref)
     looks_like_path = isinstance(ref, Path) or text.endswith(".toml") or "/" in text or "\\" in text
-    if looks_like_path or path.is_file():
-        if not path.is_file():
+    if looks_like_path or _is_file(path):
+        if not _exists(path):
             raise CbdslIOError(f"no such world file: {text}", span=span)
         return path
     if not NAME_PATTERN.fullmatch(text):
@@ -51,7 +55,7 @@ def resolve_world(ref: str | Path, span: Span | None = None) -> Path:
             choices=shipped_worlds(),
         )
     candidate = worlds_dir() / f"{text}.toml"
-    if not candidate.is_file():
+    if not _is_file(candidate):
         raise WorldFileError(
             f"no world named {text!r}",
             span=span,
@@ -61,13 +65,39 @@ def resolve_world(ref: str | Path, span: Span | None = None) -> Path:
     return candidate
 
 
+def _exists(path: Path) -> bool:
+    """``path.exists()``, false for a name the system cannot even look up (too long)."""
+    try:
+        return path.exists()
+    except (OSError, ValueError):
+        return False
+
+
+def _is_file(path: Path) -> bool:
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def load_world(ref: str | Path, span: Span | None = None) -> World:
     """Load and validate a world by name or path.
 
     Every problem in the file is reported at once, each at its key's line, as a
     :class:`~cbdsl.errors.WorldFileError`. ``span`` (where the reference was
     written, e.g. a policy header) is attached to the error for an unknown name.
+    A file already loaded with the same bytes is not validated again (the REPL asks
+    on every input): the cache is keyed on the path (as given and resolved) and a hash
+    of the bytes.
     """
     path = resolve_world(ref, span)
-    world = load_model(path, World, WorldFileError)
+    text = read_data_text(path, "world file")
+    digest = hashlib.blake2b(text.encode()).hexdigest()
+    return _load_world(str(path), str(path.resolve()), digest, text)
+
+
+@lru_cache(maxsize=32)
+def _load_world(file: str, where: str, digest: str, text: str) -> World:
+    path = Path(file)
+    world = model_from_text(text, file, World, WorldFileError, {"path": path})
     return world.with_source(path)
