@@ -21,9 +21,7 @@ from __future__ import annotations
 
 import difflib
 import math
-import os
 import re
-import stat
 import tomllib
 import types
 import typing
@@ -34,7 +32,7 @@ from typing import Any, TypeVar
 from pydantic import BaseModel, ValidationError
 
 from cbdsl.errors import CbdslIOError, DataFileError, Diagnostic
-from cbdsl.source import Span
+from cbdsl.source import Span, read_bytes
 
 __all__ = [
     "KeyPath",
@@ -283,51 +281,9 @@ def _too_deep(value: Any, limit: int = MAX_NESTING) -> KeyPath | None:
 
 
 def read_data_file(path: str | Path, what: str = "data file") -> bytes:
-    """The bytes of a robot, world or URDF file, refusing what is not an ordinary file.
-
-    Raises :class:`~cbdsl.errors.CbdslIOError` (exit code 2) for a missing file, a
-    FIFO, device or folder (opened without blocking, refused before reading), a
-    file over :data:`MAX_FILE_BYTES`, and a file that holds more than its size
-    says (``/proc/self/environ`` has size 0): nothing of such a file is read.
-    """
-    file = str(path)
-    if "\x00" in file:
-        raise CbdslIOError(f"cannot read {file!r}: a file name holds no NUL character")
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
-    try:
-        fd = os.open(file, flags)
-    except FileNotFoundError:
-        raise CbdslIOError(f"no such file: {file}") from None
-    except OSError as exc:
-        raise CbdslIOError(f"cannot read {file}: {exc.strerror or exc}") from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            raise CbdslIOError(f"not a regular file; a {what} must be an ordinary file", file=file)
-        if info.st_size > MAX_FILE_BYTES:
-            raise CbdslIOError(
-                f"the file is {info.st_size / 2**20:.1f} MiB, over the "
-                f"{MAX_FILE_BYTES // 2**20} MiB limit for a {what}",
-                file=file,
-            )
-        chunks, size = [], 0
-        while size <= info.st_size:
-            chunk = os.read(fd, info.st_size + 1 - size)
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
-        if size > info.st_size:
-            raise CbdslIOError(
-                f"the file holds more than its size ({info.st_size} bytes) says: a special "
-                f"file, not a {what}",
-                file=file,
-            )
-        return b"".join(chunks)
-    except OSError as exc:
-        raise CbdslIOError(f"cannot read {file}: {exc.strerror or exc}") from None
-    finally:
-        os.close(fd)
+    """The bytes of a robot, world or URDF file, at most :data:`MAX_FILE_BYTES`, from an
+    ordinary file only (:func:`cbdsl.source.read_bytes`; exit code 2 otherwise)."""
+    return read_bytes(path, what, MAX_FILE_BYTES)
 
 
 def read_data_text(path: str | Path, what: str = "data file") -> str:

@@ -25,6 +25,7 @@ __all__ = [
     "SourceLines",
     "Span",
     "offsets",
+    "read_bytes",
     "read_source",
     "source_lines",
 ]
@@ -177,22 +178,73 @@ def offsets(text: str, span: Span) -> tuple[int, int]:
     return lines.offset(span.line, span.column), lines.offset(span.end_line, span.end_column)
 
 
-def _refusal(name: str, info: Any) -> str | None:
-    """Why the file ``os.stat`` described as ``info`` is not read as a policy, if it is not."""
+def _refusal(name: str, info: Any, what: str, limit: int) -> str | None:
+    """Why the file ``os.stat`` described as ``info`` is not read as a ``what``, if it is not."""
     import stat
 
     if stat.S_ISDIR(info.st_mode):
-        return f"{name} is a folder, not a policy file"
+        return f"{name} is a folder, not a {what}"
     if not stat.S_ISREG(info.st_mode):
         return (
-            f"{name} is not a regular file (a device, pipe or socket): policies are read from files"
+            f"{name} is not a regular file (a device, pipe or socket): "
+            f"a {what} must be an ordinary file"
         )
-    if info.st_size > MAX_SOURCE_BYTES:
-        return (
-            f"{name} is too large: {info.st_size} bytes, "
-            f"and a policy file may hold at most {MAX_SOURCE_BYTES} bytes (16 MiB)"
-        )
+    if info.st_size > limit:
+        return _too_large(name, info.st_size, what, limit)
     return None
+
+
+def _too_large(name: str, size: int, what: str, limit: int) -> str:
+    mib = limit / 2**20
+    return (
+        f"{name} is too large: {size} bytes, over the {mib:g} MiB limit "
+        f"(a {what} may hold at most {limit} bytes ({mib:g} MiB))"
+    )
+
+
+def read_bytes(path: str | Path, what: str, limit: int) -> bytes:
+    """The bytes of an input file, or a :class:`~cbdsl.errors.CbdslIOError` saying why not.
+
+    Only a regular file of at most ``limit`` bytes is read: a device, a FIFO or a
+    folder is refused before anything is read from it (opened without blocking),
+    and so is a file that holds more than its size says (``/proc/self/environ``
+    has size 0). ``what`` names the kind of file in the messages. Policies
+    (:func:`read_source`) and robot, world and URDF files
+    (:func:`cbdsl.datafile.read_data_file`) are all read through here.
+    """
+    import os
+
+    from cbdsl.errors import CbdslIOError
+
+    name = str(path)
+    if "\x00" in name:
+        raise CbdslIOError(f"cannot read {name!r}: a file name holds no NUL character")
+    try:
+        refused = _refusal(name, os.stat(name), what, limit)  # before opening: a device can act
+        if refused:
+            raise CbdslIOError(refused)
+        flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+        fd = os.open(name, flags)  # should a FIFO replace the file now, it does not block
+    except FileNotFoundError:
+        raise CbdslIOError(f"no such file: {name}") from None
+    except OSError as exc:
+        raise CbdslIOError(f"cannot read {name}: {exc.strerror or exc}") from None
+    try:
+        info = os.fstat(fd)
+        refused = _refusal(name, info, what, limit)  # what was opened, if it changed since
+        if refused:
+            raise CbdslIOError(refused)
+        data = _read_at_most(fd, max(info.st_size, 0) + 1)
+    except OSError as exc:
+        raise CbdslIOError(f"cannot read {name}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if len(data) > info.st_size:
+        raise CbdslIOError(
+            f"{name} holds more than its size ({info.st_size} bytes) says: "
+            f"a special file, not a {what}"
+        )
+    return data
 
 
 def _read_at_most(fd: int, limit: int) -> bytes:
@@ -213,44 +265,19 @@ def _read_at_most(fd: int, limit: int) -> bytes:
 def read_source(path: str | Path) -> str:
     """A policy file's text, or a :class:`~cbdsl.errors.CbdslIOError` saying why not.
 
-    Read as text mode reads it (universal line ends), a leading byte-order mark dropped.
-
-    Only regular files are read, and only up to :data:`MAX_SOURCE_BYTES`: a
-    device, a FIFO or a folder is refused before anything is read from it.
+    Read as text mode reads it (universal line ends), a leading byte-order mark
+    dropped; at most :data:`MAX_SOURCE_BYTES`, from a regular file only
+    (:func:`read_bytes`).
     """
-    import os
-
     from cbdsl.errors import CbdslIOError
 
-    name = str(path)
-    try:
-        refused = _refusal(name, os.stat(name))  # before opening: opening a device can act
-        if refused:
-            raise CbdslIOError(refused)
-        # O_NONBLOCK: should a FIFO replace the file now, opening it does not wait for a writer
-        fd = os.open(name, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except FileNotFoundError:
-        raise CbdslIOError(f"no such file: {name}") from None
-    except OSError as exc:
-        raise CbdslIOError(f"cannot read {name}: {exc.strerror or exc}") from None
-    try:
-        refused = _refusal(name, os.fstat(fd))  # what was opened, if it changed since
-        if refused:
-            raise CbdslIOError(refused)
-        data = _read_at_most(fd, MAX_SOURCE_BYTES + 1)
-    except OSError as exc:
-        raise CbdslIOError(f"cannot read {name}: {exc.strerror or exc}") from None
-    finally:
-        os.close(fd)
-    if len(data) > MAX_SOURCE_BYTES:  # it grew while being read
-        raise CbdslIOError(
-            f"{name} is too large: a policy file may hold at most {MAX_SOURCE_BYTES} bytes (16 MiB)"
-        )
+    data = read_bytes(path, "policy file", MAX_SOURCE_BYTES)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise CbdslIOError(
-            f"cannot read {name}: not UTF-8 text ({exc.reason} at byte {exc.start})"
+            f"cannot read {path}: not UTF-8 text ({exc.reason} at byte {exc.start}): "
+            "a policy file is a text file"
         ) from None
     # line ends as text-mode reading gives them: "\r\n" and a lone "\r" become "\n"
     return text.replace("\r\n", "\n").replace("\r", "\n").removeprefix("\ufeff")

@@ -67,7 +67,7 @@ def test_a_fifo_is_refused_without_blocking(tmp_path: Path) -> None:
 
 
 def test_a_folder_is_refused(tmp_path: Path) -> None:
-    with pytest.raises(CbdslIOError, match="not a regular file"):
+    with pytest.raises(CbdslIOError, match="is a folder, not a"):
         load_world(tmp_path / ".." / tmp_path.name)
 
 

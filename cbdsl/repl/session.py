@@ -68,8 +68,8 @@ def needs_more(text: str) -> bool:
     from cbdsl.syntax.lexer import scan
     from cbdsl.syntax.parser import _scanner
 
-    tokens = scan(text, _scanner())
-    return bool(tokens.kinds) and tokens.kinds[-1] == "_NL" and tokens.values[-1] == ""
+    tokens = scan(text, _scanner()).tokens
+    return bool(tokens) and tokens[-1].type == "_NL" and tokens[-1].value == ""
 
 
 def begins_with_operator(line: str) -> bool:
@@ -80,8 +80,8 @@ def begins_with_operator(line: str) -> bool:
 
     if not line.strip():
         return False
-    kinds = scan(line, _scanner()).kinds
-    return bool(kinds) and (kinds[0] in OPERATORS or kinds[0] == "AT")
+    tokens = scan(line, _scanner()).tokens
+    return bool(tokens) and (tokens[0].type in OPERATORS or tokens[0].type == "AT")
 
 
 @dataclass(frozen=True)
