@@ -168,6 +168,9 @@ class _ShiftingMap:
     def stale(self, q: np.ndarray) -> bool:
         return int(q[0]) != self.shift
 
+    def terminal(self, q: np.ndarray) -> None:
+        return None  # no exact goal residual: every tick reads the field
+
 
 def test_a_remap_relaxes_until_complete_and_later_ticks_refine_it() -> None:
     from cbdsl.controllers.harmonic import HarmonicController

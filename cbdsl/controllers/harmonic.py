@@ -161,6 +161,13 @@ class HarmonicController(Controller):
         self._mapped = False
         #: re-map when the masks go stale; off keeps the current masks (benchmarks)
         self.remap = True
+        #: defer re-maps and refinement while the goal's exact residual governs the step
+        #: (the near regime reads no field); off re-maps whenever the masks go stale
+        self.lazy = True
+        #: keep the field when a re-map's masks equal the last ones (nothing new in reach)
+        self.skip_unchanged = True
+        #: the masks of the last re-map, to compare the next re-map's with
+        self._masks: tuple[np.ndarray, np.ndarray] | None = None
         self.refine_sweeps = REFINE_SWEEPS
         self.last_report = None
         #: the configuration of the last re-map (a refresh at the same one does nothing)
@@ -203,20 +210,53 @@ class HarmonicController(Controller):
         a complete field and no tick pays for a whole relaxation. A refresh at the
         configuration, right after a re-map there (activation, then the same
         tick's evaluation), does nothing.
+
+        With :attr:`lazy`, nothing is done while ``q`` lies within the goal's zone
+        (:meth:`field_unread`): the step there is the exact residual's, so the
+        re-map waits for the first tick that reads the field. With
+        :attr:`skip_unchanged`, a re-map whose masks equal the last ones keeps the
+        field (and its refinement) as it is.
         """
+        if self.lazy and self.field_unread(q):
+            self._mapped_at = None
+            return
         if self._mapped and (not self.remap or not self.cspace.stale(q)):
             same = self._mapped_at is not None and np.array_equal(q, self._mapped_at)
             self._mapped_at = None
             if same:
                 return
-            if self.field.refinable:
-                self.last_report = self.field.refine(self.refine_sweeps)
+            self._refine()
             return
         obstacles, goals = self.cspace.masks(q)
+        if self._mapped and self.skip_unchanged and self._same_masks(obstacles, goals):
+            self._mapped_at = None
+            self._refine()
+            return
+        self._masks = (obstacles, goals)
         self.field.set_masks(obstacles, goals)
         self.last_report = self.field.relax(warm=True, until="complete")
         self._mapped = True
         self._mapped_at = np.array(q, dtype=float)
+
+    def _refine(self) -> None:
+        if self.field.refinable:
+            self.last_report = self.field.refine(self.refine_sweeps)
+
+    def _same_masks(self, obstacles: np.ndarray, goals: np.ndarray) -> bool:
+        last = self._masks
+        if last is None:
+            return False
+        same = (last[0] is obstacles or np.array_equal(last[0], obstacles)) and (
+            last[1] is goals or np.array_equal(last[1], goals)
+        )
+        if same:
+            self._masks = (obstacles, goals)
+        return same
+
+    def field_unread(self, q: np.ndarray) -> bool:
+        """Whether a tick at ``q`` reads no field: within the goal's zone (the near regime)."""
+        term = self.cspace.terminal(q)
+        return term is not None and _norm(term.r) <= term.zone
 
     def activate(self, obs: Observation) -> None:
         self._turning = False
