@@ -77,6 +77,7 @@ def run(quick: bool) -> list[BenchRecord]:
     for c in bound.steps[0].controllers:  # map every field at the first state: no re-relaxation
         inner = getattr(c, "inner", c)
         if hasattr(inner, "refresh"):
+            inner.lazy = False  # map now, even where the exact residual governs
             inner.refresh(states[0])
             inner.field.relax(warm=True)  # converged, so that no tick refines it
             inner.remap = False
