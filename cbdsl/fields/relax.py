@@ -24,6 +24,7 @@ Every loop is bounded by the sweep budget of :class:`~cbdsl.fields.settings.Rela
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 import types
@@ -79,9 +80,36 @@ def corridor_decay(n: int) -> float:
     return n - math.sqrt(n * n - 1.0)
 
 
+@functools.lru_cache(maxsize=8)
+def _shared_bits(cells: tuple[int, ...]) -> np.ndarray:
+    """The neighbour bits of a grid of ``cells`` (read-only, one array per shape)."""
+    bits = neighbour_bits(np.asarray(cells, np.int64))
+    bits.flags.writeable = False
+    return bits
+
+
+@functools.lru_cache(maxsize=8)
+def _shared_layout(cells: tuple[int, ...]) -> redblack.RedBlackLayout | padded.PaddedLayout:
+    """The red-black layout of a grid of ``cells`` (one per shape, its arrays read-only).
+
+    Every H controller of an arm holds a field on the same grid (one per sequence
+    step); the layout depends on the shape alone, so they share it: building it
+    took a new field's first relaxation 20–30 ms, and each copy 8–16 MiB.
+    """
+    layout = (padded if padded.suits(cells) else redblack).build_layout(cells)
+    for value in vars(layout).values():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return layout
+
+
 @dataclass
 class Geometry:
-    """The neighbour structure of one grid, shared by every mask set on it."""
+    """The neighbour structure of one grid, shared by every mask set on it.
+
+    The neighbour bits and the red-black layout depend on the grid's shape only
+    and are shared by every geometry of that shape (read-only arrays).
+    """
 
     grid: GridSpec
     shape: np.ndarray = field(init=False)
@@ -92,7 +120,7 @@ class Geometry:
     def __post_init__(self) -> None:
         self.shape = np.asarray(self.grid.cells, np.int64)
         self.strides = np.asarray(self.grid.strides, np.int64)
-        self.bits = neighbour_bits(self.shape)
+        self.bits = _shared_bits(tuple(int(c) for c in self.grid.cells))
 
     @property
     def ndim(self) -> int:
@@ -107,7 +135,7 @@ class Geometry:
     def layout(self) -> redblack.RedBlackLayout | padded.PaddedLayout:
         """The red-black layout, built on first use."""
         if self._layout is None:
-            self._layout = self.kernels.build_layout(self.grid.shape)
+            self._layout = _shared_layout(tuple(int(c) for c in self.grid.shape))
         return self._layout
 
     @property
