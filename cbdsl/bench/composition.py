@@ -10,8 +10,10 @@ backend against that tick.
 ``composition.tick.experiment1_with_fields``: the same ticks in the run's
 order on a freshly bound policy, field work included — the re-maps as the base
 moves (relaxed until complete) and the refinement of the ticks after them (16
-sweeps a tick on the arm) — as median, p95 and maximum (informational: they
-say what a controller's tick costs on the ticks the median leaves out).
+sweeps a tick on the arm), on the ticks that read the arm's field: H defers
+both while the hand is within its goal's zone (``docs/fields.md``) — as median,
+p95 and maximum (informational: they say what a controller's tick costs on the
+ticks the median leaves out). ``cbdsl bench --only realtime`` clocks whole runs.
 """
 
 from __future__ import annotations

@@ -152,16 +152,24 @@ def timed_run(
     return Timing(bound=bound, log=log, startup_s=t1 - t0, wall_s=t2 - t1, ticks_s=ticks)
 
 
+def _goal_of(key: str) -> str:
+    """``"H^<Manip>φ(line): hand error …"`` → ``"line"``: the controller's goal, a name part."""
+    label = key.split(":", 1)[0]
+    inner = label[label.find("(") + 1 : label.rfind(")")] if "(" in label else label
+    return "".join(c if c.isalnum() or c == "_" else "_" for c in inner) or "arm"
+
+
 def _behaviour(name: str, timing: Timing) -> list[BenchRecord]:
     from cbdsl.cli.cmd_run import run_summary
 
     s = run_summary(timing.bound, timing.log, name)
     out = [BenchRecord.compare(f"{name}.simulated", timing.simulated_s, "s")]
     for key, value in s.items():
+        goal = _goal_of(key)
         if key.endswith("hand error max after reaching [m]"):
-            out.append(BenchRecord.compare(f"{name}.hand_error_max", value * 1e3, "mm"))
+            out.append(BenchRecord.compare(f"{name}.{goal}.hand_error_max", value * 1e3, "mm"))
         elif key.endswith("share of ticks within tolerance after reaching"):
-            out.append(BenchRecord.compare(f"{name}.within_tolerance", value, "of ticks"))
+            out.append(BenchRecord.compare(f"{name}.{goal}.within_tolerance", value, "of ticks"))
     events = s.get("events", {})
     out.append(BenchRecord.compare(f"{name}.retries", float(events.get("retry", 0)), "retries"))
     out.append(
