@@ -45,18 +45,18 @@ def _controller(cspace: _Map) -> HarmonicController:
     return HarmonicController("H", cspace, field, np.arange(5), np.ones(5), 5)
 
 
-def test_within_the_goals_zone_the_field_is_neither_mapped_nor_refined() -> None:
+def test_within_the_goals_zone_the_field_is_neither_re_mapped_nor_refined() -> None:
     cspace = _Map()
     ctrl = _controller(cspace)
     near = np.array([0.0, 0.5, 0.0, 0.0, 0.0])
     assert ctrl.field_unread(near)
-    ctrl.refresh(near)
-    assert cspace.calls == 0 and ctrl.last_report is None  # activation in the zone: no map
-    far = near.copy()
-    far[1] = 2.0
-    ctrl.refresh(far)  # the first tick that reads the field maps it
+    ctrl.refresh(near)  # the first map is never deferred (potential_at may read it)
     assert cspace.calls == 1 and ctrl.last_report.complete
     first = ctrl.last_report
+    assert ctrl.field.refinable
+    for _ in range(3):
+        ctrl.refresh(near)  # in the zone: no refinement either
+    assert ctrl.last_report is first and ctrl.field.refinable
     moved = near.copy()
     moved[0] = 1.0  # the base moves while the step is near: the masks go stale, no re-map
     for _ in range(3):
@@ -66,6 +66,10 @@ def test_within_the_goals_zone_the_field_is_neither_mapped_nor_refined() -> None
     ctrl.refresh(moved)
     assert cspace.calls == 2 and cspace.shift == 1
     assert check_completeness(ctrl.field).complete
+    ctrl.refresh(moved)  # the same tick's evaluation: nothing more
+    assert cspace.calls == 2
+    ctrl.refresh(moved + np.array([0.0, 0.1, 0.0, 0.0, 0.0]))  # the next far tick refines
+    assert ctrl.last_report.sweeps == ctrl.refine_sweeps
 
 
 def test_eager_re_mapping_maps_in_the_zone_too() -> None:
@@ -107,3 +111,23 @@ def test_without_the_skip_equal_masks_are_relaxed_again() -> None:
     ctrl.refresh(q)
     rep = ctrl.last_report
     assert cspace.calls == 2 and rep.warm and rep.sweeps <= 2  # a re-map until complete
+
+
+def test_the_arms_residual_is_computed_once_per_configuration() -> None:
+    from cbdsl.bench.realtime import harmonic_controllers
+    from cbdsl.binding.binder import bind_file
+    from cbdsl.controllers.harmonic_maps import ArmCSpace
+    from cbdsl.paths import data_dir
+
+    bound = bind_file(data_dir("policies") / "experiment1.cb")
+    (arm,) = [h for h in harmonic_controllers(bound) if isinstance(h.cspace, ArmCSpace)]
+    q = bound.robot_model.configuration(base=(2.0, 3.0, 0.1))
+    first = arm.cspace.terminal(q)
+    assert arm.cspace.terminal(q.copy()) is first  # the refresh's, then the evaluation's
+    moved = q.copy()
+    moved[arm.cspace.coords[0]] += 0.2
+    other = arm.cspace.terminal(moved)
+    assert other is not first and not np.allclose(other.r, first.r)
+    again = arm.cspace.terminal(q)  # computed afresh, and equal to the first
+    assert again is not first
+    assert np.array_equal(again.r, first.r) and np.array_equal(again.jacobian, first.jacobian)

@@ -211,13 +211,15 @@ class HarmonicController(Controller):
         configuration, right after a re-map there (activation, then the same
         tick's evaluation), does nothing.
 
-        With :attr:`lazy`, nothing is done while ``q`` lies within the goal's zone
-        (:meth:`field_unread`): the step there is the exact residual's, so the
-        re-map waits for the first tick that reads the field. With
-        :attr:`skip_unchanged`, a re-map whose masks equal the last ones keeps the
-        field (and its refinement) as it is.
+        With :attr:`lazy`, once the field has been mapped, nothing is done while ``q``
+        lies within the goal's zone (:meth:`field_unread`): the step there is the
+        exact residual's, so a re-map waits for the first tick that reads the field.
+        (The first map is never deferred: :meth:`potential_at` may ask for the far
+        potential of a configuration outside the zone.) With :attr:`skip_unchanged`,
+        a re-map whose masks equal the last ones keeps the field (and its
+        refinement) as it is.
         """
-        if self.lazy and self.field_unread(q):
+        if self.lazy and self._mapped and self.field_unread(q):
             self._mapped_at = None
             return
         if self._mapped and (not self.remap or not self.cspace.stale(q)):
