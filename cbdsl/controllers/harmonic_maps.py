@@ -221,6 +221,9 @@ class ArmCSpace:
             )
             self._closest = closest_point_fn(target)
         self._flat_cell = _FlatCell(self.grid)
+        #: the last configuration asked for and its residual (a tick asks twice: H's
+        #: refresh, then its evaluation)
+        self._last_terminal: tuple[np.ndarray, Terminal | None] | None = None
 
     def base_pose(self, q: np.ndarray) -> np.ndarray:
         return q[self.base] if self.base is not None else np.zeros(3)
@@ -250,8 +253,17 @@ class ArmCSpace:
         return float(self.lookup.cell_reach[self._flat_cell(q[self.coords])])
 
     def terminal(self, q: np.ndarray) -> Terminal | None:
+        """The goal's exact residual at ``q``; the same object again for an equal ``q``."""
         if self.target is None:
             return None
+        last = self._last_terminal
+        if last is not None and np.array_equal(last[0], q):
+            return last[1]
+        term = self._terminal(q)
+        self._last_terminal = (np.array(q, dtype=float), term)
+        return term
+
+    def _terminal(self, q: np.ndarray) -> Terminal:
         if isinstance(self.target, PostureTarget):
             return Terminal(
                 q[self.coords] - self.posture, self._selection, self.tolerance, self.zone
