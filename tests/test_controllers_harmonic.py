@@ -184,6 +184,7 @@ def test_a_remap_relaxes_until_complete_and_later_ticks_refine_it() -> None:
     q = np.zeros(5)
     ctrl.refresh(q)  # the first map
     ctrl.refine_sweeps = 8
+    ctrl.refine_tol = 0.0  # refine to the field's own tolerance
     while field.refinable:
         ctrl.refresh(q)
     q[0] = 1.0  # the base moved one cell

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from cbdsl.controllers.harmonic import HarmonicController, Terminal
 from cbdsl.fields import HarmonicField, check_completeness
@@ -131,3 +132,37 @@ def test_the_arms_residual_is_computed_once_per_configuration() -> None:
     again = arm.cspace.terminal(q)  # computed afresh, and equal to the first
     assert again is not first
     assert np.array_equal(again.r, first.r) and np.array_equal(again.jacobian, first.jacobian)
+
+
+def test_refining_stops_at_the_controllers_tolerance() -> None:
+    cspace = _Map()
+    q = np.array([0.0, 2.0, 0.0, 0.0, 0.0])
+    calls = {}
+    for tol in (1e-4, 0.0):
+        ctrl = _controller(cspace)
+        ctrl.refine_tol = tol
+        ctrl.refresh(q)
+        n = 0
+        for _ in range(100):
+            before = ctrl.last_report
+            ctrl.refresh(q + np.array([0.0, 0.01 * (n + 1), 0.0, 0.0, 0.0]))
+            if ctrl.last_report is before:
+                break  # nothing more to do
+            n += 1
+            assert ctrl.last_report.complete
+        calls[tol] = n
+        if tol:
+            assert ctrl.last_report.residual <= tol < 1e-3
+            assert not ctrl.last_report.converged and ctrl.field.refinable
+        else:
+            assert ctrl.last_report.converged
+    assert 0 < calls[1e-4] < calls[0.0]
+
+
+@pytest.mark.parametrize("bad", [-1e-3, 1.0, "1e-4", True, float("nan")])
+def test_refine_tol_is_a_relative_residual_below_one(bad: object) -> None:
+    from cbdsl.errors import ParameterError
+
+    ctrl = _controller(_Map())
+    with pytest.raises(ParameterError, match="refine_tol"):
+        ctrl.refine_tol = bad

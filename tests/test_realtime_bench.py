@@ -19,8 +19,8 @@ def _trajectory(timing) -> np.ndarray:
 def test_a_clocked_run_has_one_wall_time_per_tick_and_repeats_bit_for_bit() -> None:
     first = timed_run("experiment1.cb", 2.0)
     ticks = len(first.log.ticks)
-    assert ticks == 40 and len(first.ticks_s) == ticks
-    assert all(t > 0 for t in first.ticks_s)
+    assert ticks == 40 and len(first.ticks_s) == ticks == len(first.ticks_cpu_s)
+    assert all(t > 0 for t in first.ticks_s) and all(c >= 0 for c in first.ticks_cpu_s)
     assert abs(sum(first.ticks_s) - first.wall_s) < 0.05 * first.wall_s + 0.05
     assert first.factor == first.simulated_s / first.wall_s
     again = timed_run("experiment1.cb", 2.0)

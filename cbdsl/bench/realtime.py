@@ -13,15 +13,18 @@ first loads every compiled kernel from numba's cache.
   Tiago);
 * ``…tick_p50`` / ``tick_p99`` / ``tick_max`` [ms]: the ticks' wall times
   (p99 target 10 ms, max target 50 ms, the control period);
-* ``…cpu_factor``: simulated s per CPU s of the process (all threads), which a
-  busy machine inflates less than the wall clock;
+* ``…cpu_factor``: simulated s per CPU s of the process (all threads) over the
+  ticks, and ``…tick_cpu_p99`` / ``…tick_cpu_max`` [ms], the ticks' CPU times:
+  a busy machine inflates them less than the wall clock (waiting for a core is
+  not CPU time; numba's threads spinning at a barrier is);
 * ``…startup`` [s]; ``…simulated`` [s] and the behaviour figures the run
   must keep (``docs/experiments.md``): hand error after reaching [mm], share of
   ticks within tolerance, retries and arm contacts;
 * ``…factor_vs_eager``: the real-time factor over the first simulated
   seconds against the *same slice* run in the same process with eager
-  re-mapping (every stale mask re-mapped at once, nothing skipped:
-  :func:`eager`), the behaviour before deferred and skipped re-maps; the ratio
+  re-mapping (every stale mask re-mapped at once, nothing skipped, every field
+  refined to its own tolerance: :func:`eager`), the behaviour before deferred and
+  skipped re-maps and H's own refining tolerance; the ratio
   is the speed-up; the tick p99 and maximum carry the same slice's as their
   reference.
 
@@ -59,6 +62,8 @@ class Timing:
     startup_s: float
     wall_s: float
     ticks_s: list[float] = field(repr=False)
+    #: each tick's CPU time, all threads of the process [s]
+    ticks_cpu_s: list[float] = field(repr=False, default_factory=list)
 
     @property
     def simulated_s(self) -> float:
@@ -75,6 +80,8 @@ class _Clocked:
     def __init__(self, backend) -> None:
         self._backend = backend
         self.stamps: list[float] = []
+        #: the process's CPU time (all threads) at the same moments [s]
+        self.cpu_stamps: list[float] = []
 
     def __getattr__(self, name: str):
         return getattr(self._backend, name)
@@ -82,11 +89,13 @@ class _Clocked:
     def reset(self, seed: int | None = None):
         state = self._backend.reset(seed)
         self.stamps.append(time.perf_counter())
+        self.cpu_stamps.append(time.process_time())
         return state
 
     def advance(self, duration: float):
         state = self._backend.advance(duration)
         self.stamps.append(time.perf_counter())
+        self.cpu_stamps.append(time.process_time())
         return state
 
 
@@ -104,10 +113,12 @@ def harmonic_controllers(bound) -> list:
 
 
 def eager(bound) -> None:
-    """The reference setting: re-map whenever the masks go stale, recompute everything."""
+    """The reference setting: re-map whenever the masks go stale, recompute everything,
+    refine every field to its own tolerance."""
     for h in harmonic_controllers(bound):
         h.lazy = False
         h.skip_unchanged = False
+        h.refine_tol = 0.0
 
 
 def _bind(policy: str, robot: str | None):
@@ -149,7 +160,10 @@ def timed_run(
     t2 = time.perf_counter()
     stamps = backend.stamps
     ticks = [b - a for a, b in itertools.pairwise(stamps)]
-    return Timing(bound=bound, log=log, startup_s=t1 - t0, wall_s=t2 - t1, ticks_s=ticks)
+    cpu = [b - a for a, b in itertools.pairwise(backend.cpu_stamps)]
+    return Timing(
+        bound=bound, log=log, startup_s=t1 - t0, wall_s=t2 - t1, ticks_s=ticks, ticks_cpu_s=cpu
+    )
 
 
 def _goal_of(key: str) -> str:
@@ -190,10 +204,10 @@ def _slice_factor(timing: Timing, seconds: float) -> float:
 def _case(name: str, policy: str, max_time: float, ref_time: float, robot=None):
     timed_run(policy, max_time, robot=robot)  # warm-up: every compiled kernel loads from cache
     reference = timed_run(policy, ref_time, robot=robot, reference=True)
-    cpu = time.process_time()
     timing = timed_run(policy, max_time, robot=robot)
-    cpu = time.process_time() - cpu - timing.startup_s  # start-up, as wall time, roughly
+    cpu = sum(timing.ticks_cpu_s)
     ms = [t * 1e3 for t in timing.ticks_s]
+    cpu_ms = [t * 1e3 for t in timing.ticks_cpu_s]
     ref_ms = [t * 1e3 for t in reference.ticks_s]
     label = f"eager re-maps, first {reference.simulated_s:g} simulated s"
     return [
@@ -222,6 +236,8 @@ def _case(name: str, policy: str, max_time: float, ref_time: float, robot=None):
         BenchRecord.compare(
             f"{name}.tick_max", max(ms), "ms", reference=label, reference_value=max(ref_ms)
         ),
+        BenchRecord.compare(f"{name}.tick_cpu_p99", percentile(cpu_ms, 99), "ms"),
+        BenchRecord.compare(f"{name}.tick_cpu_max", max(cpu_ms), "ms"),
         *_behaviour(name, timing),
     ]
 

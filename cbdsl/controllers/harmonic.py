@@ -54,6 +54,10 @@ __all__ = ["CSpaceMap", "HarmonicController", "Terminal", "braked_turn_rate"]
 
 #: Sweeps a tick may spend refining a field that is complete but not yet converged.
 REFINE_SWEEPS = 16
+#: Refining stops once the field's largest relative residual is at most this: the
+#: potential φ = −ln V is then right to about 1e-4, far below the differences between
+#: neighbouring cells that descent acts on (the field's own ``tol`` is 1e-9).
+REFINE_TOL = 1e-4
 #: Gain of the near-goal resolved-rate step [1/s].
 NEAR_GAIN = 4.0
 #: Far-regime gradients shorter than this are saddles: take the best neighbour move.
@@ -169,6 +173,7 @@ class HarmonicController(Controller):
         #: the masks of the last re-map, to compare the next re-map's with
         self._masks: tuple[np.ndarray, np.ndarray] | None = None
         self.refine_sweeps = REFINE_SWEEPS
+        self.refine_tol = REFINE_TOL
         self.last_report = None
         #: the configuration of the last re-map (a refresh at the same one does nothing)
         self._mapped_at: np.ndarray | None = None
@@ -199,12 +204,26 @@ class HarmonicController(Controller):
             )
         self._refine_sweeps = sweeps
 
+    @property
+    def refine_tol(self) -> float:
+        """The relative residual at which refining stops (0: the field's own ``tol``)."""
+        return self._refine_tol
+
+    @refine_tol.setter
+    def refine_tol(self, tol: float) -> None:
+        if isinstance(tol, bool) or not isinstance(tol, int | float) or not 0.0 <= tol < 1.0:
+            raise ParameterError(
+                f"{self.label}: refine_tol is a relative residual in [0, 1), not {tol!r}"
+            )
+        self._refine_tol = float(tol)
+
     def refresh(self, q: np.ndarray) -> None:
         """Re-map the field when the masks no longer hold at ``q``, else refine it a little.
 
         A re-map relaxes warm only until the field is complete (``until="complete"``:
         one or two sweeps after a small base move); later ticks refine it towards the
-        tolerance, at most :attr:`refine_sweeps` sweeps each. While the refined values
+        tolerance, at most :attr:`refine_sweeps` sweeps each, until its relative
+        residual is at most :attr:`refine_tol`. While the refined values
         are not complete yet the field keeps its last complete ones
         (:meth:`~cbdsl.fields.field.HarmonicField.refine`), so the controller acts on
         a complete field and no tick pays for a whole relaxation. A refresh at the
@@ -241,6 +260,9 @@ class HarmonicController(Controller):
         self._mapped_at = np.array(q, dtype=float)
 
     def _refine(self) -> None:
+        last = self.last_report
+        if last is not None and last.residual <= self.refine_tol:
+            return
         if self.field.refinable:
             self.last_report = self.field.refine(self.refine_sweeps)
 
