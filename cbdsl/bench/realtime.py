@@ -1,9 +1,10 @@
 """Benchmark suite ``realtime``: the experiments end to end, field work included.
 
 Each case binds a shipped policy, runs it on the pymunk backend at 20 Hz (seed
-0) and clocks every control tick: the scheduler's whole loop iteration, from
-one ``advance`` returning to the next (composition, field work, activations,
-logging and the backend's 50 ms of physics). Start-up — binding, which loads
+0) and clocks every control period: from one ``advance`` returning to the next
+(composition, field work, activations, logging and the backend's 50 ms of
+physics; at a step transition the scheduler evaluates twice before it advances,
+and both fall into that period). Start-up — binding, which loads
 the lookup tables and maps the base — is timed apart and left out of the
 real-time factor, ``simulated s / wall s``. A warm-up run of the same case
 first loads every compiled kernel from numba's cache.

@@ -56,7 +56,7 @@ __all__ = ["CSpaceMap", "HarmonicController", "Terminal", "braked_turn_rate"]
 REFINE_SWEEPS = 16
 #: Refining stops once the field's largest relative residual is at most this: the
 #: potential φ = −ln V is then right to about 1e-4, far below the differences between
-#: neighbouring cells that descent acts on (the field's own ``tol`` is 1e-9).
+#: neighbouring cells that descent acts on (docs/fields.md; the field's ``tol`` is 1e-9).
 REFINE_TOL = 1e-4
 #: Gain of the near-goal resolved-rate step [1/s].
 NEAR_GAIN = 4.0
@@ -250,8 +250,8 @@ class HarmonicController(Controller):
             return
         obstacles, goals = self.cspace.masks(q)
         if self._mapped and self.skip_unchanged and self._same_masks(obstacles, goals):
-            self._mapped_at = None
             self._refine()
+            self._mapped_at = np.array(q, dtype=float)  # as after a re-map: once a tick
             return
         self._masks = (obstacles, goals)
         self.field.set_masks(obstacles, goals)
