@@ -54,6 +54,10 @@ __all__ = ["CSpaceMap", "HarmonicController", "Terminal", "braked_turn_rate"]
 
 #: Sweeps a tick may spend refining a field that is complete but not yet converged.
 REFINE_SWEEPS = 16
+#: Refining stops once the field's largest relative residual is at most this: the
+#: potential φ = −ln V is then right to about 1e-4, far below the differences between
+#: neighbouring cells that descent acts on (docs/fields.md; the field's ``tol`` is 1e-9).
+REFINE_TOL = 1e-4
 #: Gain of the near-goal resolved-rate step [1/s].
 NEAR_GAIN = 4.0
 #: Far-regime gradients shorter than this are saddles: take the best neighbour move.
@@ -161,7 +165,15 @@ class HarmonicController(Controller):
         self._mapped = False
         #: re-map when the masks go stale; off keeps the current masks (benchmarks)
         self.remap = True
+        #: defer re-maps and refinement while the goal's exact residual governs the step
+        #: (the near regime reads no field); off re-maps whenever the masks go stale
+        self.lazy = True
+        #: keep the field when a re-map's masks equal the last ones (nothing new in reach)
+        self.skip_unchanged = True
+        #: the masks of the last re-map, to compare the next re-map's with
+        self._masks: tuple[np.ndarray, np.ndarray] | None = None
         self.refine_sweeps = REFINE_SWEEPS
+        self.refine_tol = REFINE_TOL
         self.last_report = None
         #: the configuration of the last re-map (a refresh at the same one does nothing)
         self._mapped_at: np.ndarray | None = None
@@ -192,31 +204,83 @@ class HarmonicController(Controller):
             )
         self._refine_sweeps = sweeps
 
+    @property
+    def refine_tol(self) -> float:
+        """The relative residual at which refining stops (0: the field's own ``tol``)."""
+        return self._refine_tol
+
+    @refine_tol.setter
+    def refine_tol(self, tol: float) -> None:
+        if isinstance(tol, bool) or not isinstance(tol, int | float) or not 0.0 <= tol < 1.0:
+            raise ParameterError(
+                f"{self.label}: refine_tol is a relative residual in [0, 1), not {tol!r}"
+            )
+        self._refine_tol = float(tol)
+
     def refresh(self, q: np.ndarray) -> None:
         """Re-map the field when the masks no longer hold at ``q``, else refine it a little.
 
         A re-map relaxes warm only until the field is complete (``until="complete"``:
         one or two sweeps after a small base move); later ticks refine it towards the
-        tolerance, at most :attr:`refine_sweeps` sweeps each. While the refined values
+        tolerance, at most :attr:`refine_sweeps` sweeps each, until its relative
+        residual is at most :attr:`refine_tol`. While the refined values
         are not complete yet the field keeps its last complete ones
         (:meth:`~cbdsl.fields.field.HarmonicField.refine`), so the controller acts on
         a complete field and no tick pays for a whole relaxation. A refresh at the
         configuration, right after a re-map there (activation, then the same
         tick's evaluation), does nothing.
+
+        With :attr:`lazy`, once the field has been mapped, nothing is done while ``q``
+        lies within the goal's zone (:meth:`field_unread`): the step there is the
+        exact residual's, so a re-map waits for the first tick that reads the field.
+        (The first map is never deferred: :meth:`potential_at` may ask for the far
+        potential of a configuration outside the zone.) With :attr:`skip_unchanged`,
+        a re-map whose masks equal the last ones keeps the field (and its
+        refinement) as it is.
         """
+        if self.lazy and self._mapped and self.field_unread(q):
+            self._mapped_at = None
+            return
         if self._mapped and (not self.remap or not self.cspace.stale(q)):
             same = self._mapped_at is not None and np.array_equal(q, self._mapped_at)
             self._mapped_at = None
             if same:
                 return
-            if self.field.refinable:
-                self.last_report = self.field.refine(self.refine_sweeps)
+            self._refine()
             return
         obstacles, goals = self.cspace.masks(q)
+        if self._mapped and self.skip_unchanged and self._same_masks(obstacles, goals):
+            self._refine()
+            self._mapped_at = np.array(q, dtype=float)  # as after a re-map: once a tick
+            return
+        self._masks = (obstacles, goals)
         self.field.set_masks(obstacles, goals)
         self.last_report = self.field.relax(warm=True, until="complete")
         self._mapped = True
         self._mapped_at = np.array(q, dtype=float)
+
+    def _refine(self) -> None:
+        last = self.last_report
+        if last is not None and last.residual <= self.refine_tol:
+            return
+        if self.field.refinable:
+            self.last_report = self.field.refine(self.refine_sweeps)
+
+    def _same_masks(self, obstacles: np.ndarray, goals: np.ndarray) -> bool:
+        last = self._masks
+        if last is None:
+            return False
+        same = (last[0] is obstacles or np.array_equal(last[0], obstacles)) and (
+            last[1] is goals or np.array_equal(last[1], goals)
+        )
+        if same:
+            self._masks = (obstacles, goals)
+        return same
+
+    def field_unread(self, q: np.ndarray) -> bool:
+        """Whether a tick at ``q`` reads no field: within the goal's zone (the near regime)."""
+        term = self.cspace.terminal(q)
+        return term is not None and _norm(term.r) <= term.zone
 
     def activate(self, obs: Observation) -> None:
         self._turning = False
