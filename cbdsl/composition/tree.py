@@ -45,6 +45,7 @@ __all__ = [
     "PositionLimits",
     "SubjectTo",
     "evaluate_tree",
+    "flat",
     "leaves",
 ]
 
@@ -146,6 +147,11 @@ def _flat(node: Node) -> tuple[Node, list[Controller]]:
         _FLAT.clear()
     _FLAT[id(node)] = (node, flat, leaves(flat))
     return flat, _FLAT[id(node)][2]
+
+
+def flat(node: Node) -> Node:
+    """``node`` with nested ``;`` flattened, as :func:`evaluate_tree` evaluates it (cached)."""
+    return _flat(node)[0]
 
 
 def _flatten(node: Node) -> Node:

@@ -119,6 +119,9 @@ class HoldFrame(Controller):
     def potential_at(self, q: np.ndarray) -> float:
         return self.inner.potential_at(q)
 
+    def residual_at(self, q: np.ndarray) -> float | None:
+        return self.inner.residual_at(q)
+
     def activate(self, obs: Observation) -> None:
         self.inner.activate(obs)
 

@@ -96,6 +96,14 @@ class Controller(ABC):
     def potential_at(self, q: np.ndarray) -> float:
         """Φ at another configuration (exact; used by search-mode subject-to)."""
 
+    def residual_at(self, q: np.ndarray) -> float | None:
+        """The size of the task residual at ``q`` while holding ([m], [rad]); ``None``: none.
+
+        The run-time monitor of ``◁`` (:mod:`cbdsl.composition.monitor`) compares a
+        holding dominant's residual, not its potential, which is flat at its minimum.
+        """
+        return None
+
     def candidates(self, q: np.ndarray, evaluation: Evaluation) -> np.ndarray:
         """Candidate steps ranked best first (search mode); by default the step alone."""
         if evaluation.candidates is not None:

@@ -239,6 +239,16 @@ class HarmonicController(Controller):
             return near
         return self._far(q)[0]
 
+    def residual_at(self, q: np.ndarray) -> float | None:
+        """``‖r‖`` [m] (with a heading, ``√(‖r‖² + e_θ²)``, e_θ [rad]) of the exact goal residual."""
+        term = self.cspace.terminal(q)
+        if term is None:
+            return None
+        r = _norm(term.r)
+        if term.heading_error is None:
+            return r
+        return math.hypot(r, float(term.heading_error))
+
     # ------------------------------------------------------------- one tick
 
     def _near(self, q: np.ndarray, term: Terminal) -> Evaluation:

@@ -20,7 +20,14 @@ from typing import Any
 from cbdsl.errors import CbdslIOError
 from cbdsl.report.log import RunLog
 
-__all__ = ["summary", "write_events", "write_run", "write_summary", "write_trajectory"]
+__all__ = [
+    "subject_to_summary",
+    "summary",
+    "write_events",
+    "write_run",
+    "write_summary",
+    "write_trajectory",
+]
 
 
 def _open(path: Path):
@@ -85,8 +92,19 @@ def summary(log: RunLog, extra: Mapping[str, Any] | None = None) -> dict[str, An
         "duration_s": log.ticks[-1].time if log.ticks else 0.0,
         "ticks": len(log.ticks),
         "events": kinds,
+        "subject_to": subject_to_summary(log),
     }
     out.update({k: _jsonable(v) for k, v in (extra or {}).items()})
+    return out
+
+
+def subject_to_summary(log: RunLog) -> dict[str, Any]:
+    """The run-time monitor's findings: how many ◁ violations, and the worst one."""
+    found = log.events_of("subject_to_violation")
+    out: dict[str, Any] = {"violations": len(found), "worst": None}
+    if found:
+        worst = max(found, key=lambda e: e.data["excess"])
+        out["worst"] = {"time_s": worst.time, **worst.data}
     return out
 
 

@@ -22,6 +22,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from cbdsl.binding.bound import BoundPolicy
+from cbdsl.composition.monitor import MonitorTolerance, check_subject_to
 from cbdsl.composition.sequence import SequenceMachine, SequenceState, StepOutcome, Transition
 from cbdsl.composition.tree import CompositeResult, evaluate_tree
 from cbdsl.controllers.controller import Observation, Status
@@ -52,6 +53,10 @@ class SchedulerSettings(BaseModel):
     settle_time: float = Field(
         0.5, ge=0.0, description="a step converges once it has been at equilibrium this long [s]"
     )
+    monitor: bool = Field(
+        True, description="check every ◁ node each tick (cbdsl.composition.monitor)"
+    )
+    monitor_tolerance: MonitorTolerance = Field(default_factory=MonitorTolerance)
 
 
 @dataclass
@@ -190,6 +195,37 @@ class Scheduler:
         label = self.policy.steps[step].label if step is not None else None
         log.events.append(Event(obs.time, t.event, step=step, detail=t.reason or label))
 
+    def _monitor(
+        self, step: int, result: CompositeResult, obs: Observation, scale: float, log: RunLog
+    ) -> None:
+        """Log a ``subject_to_violation`` event for every ◁ violation of this tick."""
+        cfg = self.settings
+        for v in check_subject_to(
+            self.policy.steps[step].tree,
+            result.members,
+            obs.q,
+            result.command * scale,
+            scale,
+            cfg.period,
+            cfg.monitor_tolerance,
+        ):
+            log.events.append(
+                Event(
+                    obs.time,
+                    "subject_to_violation",
+                    step=step,
+                    detail=f"{v.subordinate} made {v.dominant} worse by {v.excess:.3g}",
+                    data={
+                        "node": v.node,
+                        "dominant": v.dominant,
+                        "subordinate": v.subordinate,
+                        "measure": v.measure,
+                        "excess": v.excess,
+                        "tolerance": v.tolerance,
+                    },
+                )
+            )
+
     # --------------------------------------------------------------- the run
 
     def run(self, seed: int | None = None) -> RunLog:
@@ -217,6 +253,8 @@ class Scheduler:
                 sideslip=pol.actuation.sideslip,
             )
             command, scale = self.command_for(result, state)
+            if cfg.monitor:
+                self._monitor(step, result, obs, scale, log)
             log.ticks.append(
                 TickRecord(
                     time=state.time,
