@@ -240,7 +240,7 @@ class HarmonicController(Controller):
         return self._far(q)[0]
 
     def residual_at(self, q: np.ndarray) -> float | None:
-        """``‖r‖`` [m] (with a heading, ``√(‖r‖² + e_θ²)``, e_θ [rad]) of the exact goal residual."""
+        """``‖r‖`` [m] of the exact goal residual; with a heading ``√(‖r‖² + e_θ²)``, e_θ [rad]."""
         term = self.cspace.terminal(q)
         if term is None:
             return None
