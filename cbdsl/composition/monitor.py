@@ -12,7 +12,8 @@ where ``u`` is the scaled command, ``s`` the scheduler's saturation scale and
 ``u_i`` the subordinates' allowed steps. ``f_d`` is the dominant's task residual
 (``residual_at``, [m] or [rad]) while it is in its holding regime, its potential
 otherwise. The subordinate has violated the dominant when ``excess`` exceeds the
-tolerance of that figure (:class:`MonitorTolerance`). docs/semantics.md defines
+tolerance of that figure (:class:`~cbdsl.composition.tree.SubjectToTolerance`,
+the bound every mode's restriction also keeps). docs/semantics.md defines
 what the monitor can and cannot see.
 """
 
@@ -21,28 +22,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
-from cbdsl.composition.tree import Concurrent, Leaf, MemberResult, Node, SubjectTo, flat
+from cbdsl.composition.tree import (
+    Concurrent,
+    Leaf,
+    MemberResult,
+    Node,
+    SubjectTo,
+    SubjectToTolerance,
+    excess,
+    flat,
+)
 
-__all__ = ["MonitorTolerance", "SubjectToNode", "Violation", "check_subject_to", "subject_to_nodes"]
-
-
-class MonitorTolerance(BaseModel):
-    """How much worse a subordinate may make a dominant's figure in one tick before it counts.
-
-    The figures are exact, so a first-order-correct step still changes them at
-    second order in the step length ``|u|·dt``; these bounds sit above that.
-    """
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    residual: float = Field(
-        2e-4, gt=0.0, description="a holding dominant's residual, per tick [m or rad]"
-    )
-    potential: float = Field(
-        1e-3, gt=0.0, description="a dominant's potential, per tick, relative to max(1, |Φ|)"
-    )
+__all__ = ["SubjectToNode", "Violation", "check_subject_to", "subject_to_nodes"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,6 +56,11 @@ class Violation:
     measure: str  # "residual" or "potential"
     excess: float  # [m]/[rad] for a residual, relative for a potential
     tolerance: float
+    #: the figure after the command, and after it without the subordinates' contribution
+    value: float
+    without: float
+    #: ``‖dt·s·Σ u_sub‖``, the length of the subordinates' contribution this tick [m, rad]
+    length: float
 
 
 def _label(node: Node) -> str:
@@ -117,15 +114,6 @@ def subject_to_nodes(tree: Node) -> tuple[SubjectToNode, ...]:
     return _NODES[id(tree)][1]
 
 
-def _figure(member: MemberResult, q: np.ndarray) -> tuple[str, float]:
-    c, ev = member.controller, member.evaluation
-    if ev.holding:
-        r = c.residual_at(q)
-        if r is not None:
-            return "residual", r
-    return "potential", float(c.potential_at(q))
-
-
 def check_subject_to(
     tree: Node,
     members: tuple[MemberResult, ...],
@@ -133,10 +121,10 @@ def check_subject_to(
     command: np.ndarray,
     scale: float,
     dt: float,
-    tolerance: MonitorTolerance | None = None,
+    tolerance: SubjectToTolerance | None = None,
 ) -> list[Violation]:
     """Every violation of ``◁`` in one tick (module docstring); ``command`` is the scaled one."""
-    tol = tolerance or MonitorTolerance()
+    tol = tolerance or SubjectToTolerance()
     q = np.asarray(q, dtype=float)
     u = np.asarray(command, dtype=float)
     found: list[Violation] = []
@@ -144,21 +132,27 @@ def check_subject_to(
         sub = sum((members[i].step for i in node.subordinates), np.zeros_like(u))
         if not np.any(sub):
             continue
+        length = float(np.linalg.norm(dt * scale * sub))
         q_with = q + dt * u
         q_without = q + dt * (u - scale * sub)
         names = " ; ".join(members[i].controller.label for i in node.subordinates)
         for i in node.dominants:
             d = members[i]
-            measure, with_ = _figure(d, q_with)
-            _, without = _figure(d, q_without)
-            excess = with_ - without
-            if measure == "potential":
-                excess /= max(1.0, abs(without))
-                bound = tol.potential
-            else:
-                bound = tol.residual
-            if excess > bound:
+            measure, worse, bound, with_, without = excess(
+                d.controller, d.evaluation, q_with, q_without, tol
+            )
+            if worse > bound:
                 found.append(
-                    Violation(node.label, d.controller.label, names, measure, excess, bound)
+                    Violation(
+                        node.label,
+                        d.controller.label,
+                        names,
+                        measure,
+                        worse,
+                        bound,
+                        with_,
+                        without,
+                        length,
+                    )
                 )
     return found

@@ -30,8 +30,9 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
-from cbdsl.composition.constraints import first_admissible, project_to_nullspace
+from cbdsl.composition.constraints import first_admissible
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 
 __all__ = [
@@ -44,6 +45,8 @@ __all__ = [
     "Node",
     "PositionLimits",
     "SubjectTo",
+    "SubjectToTolerance",
+    "dominant_figure",
     "evaluate_tree",
     "flat",
     "leaves",
@@ -67,6 +70,62 @@ class Mode(StrEnum):
     PROJECTION = "projection"
     SEARCH = "search"
     NULLSPACE = "nullspace"
+
+
+class SubjectToTolerance(BaseModel):
+    """How much worse a subordinate may make a dominant's exact figure in one tick.
+
+    A dominant's figure is its task residual while it holds its goal
+    (``residual_at``, [m] or [rad]) and its potential otherwise (relative to
+    ``max(1, |Φ|)``). Every mode accepts a subordinate's restricted step only if it
+    keeps every dominant's figure within these bounds, shortening the step (by
+    halves, :data:`BACKTRACKS` times) until it does, else no step; the run-time
+    monitor (:mod:`cbdsl.composition.monitor`) reports what exceeds them.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    residual: float = Field(
+        2e-4, gt=0.0, description="a holding dominant's residual, per tick [m or rad]"
+    )
+    potential: float = Field(
+        1e-3, gt=0.0, description="a dominant's potential, per tick, relative to max(1, |Φ|)"
+    )
+
+
+#: how many times a subordinate's step is halved before it is refused
+BACKTRACKS = 4
+
+
+def dominant_figure(
+    controller: Controller, evaluation: Evaluation, q: np.ndarray
+) -> tuple[str, float]:
+    """At ``q``: ``("residual", ‖r‖)`` for a holding dominant that has one, else ``("potential", Φ)``."""
+    if evaluation.holding:
+        r = controller.residual_at(q)
+        if r is not None:
+            return "residual", r
+    return "potential", float(controller.potential_at(q))
+
+
+def excess(
+    controller: Controller,
+    evaluation: Evaluation,
+    q_with: np.ndarray,
+    q_without: np.ndarray,
+    tolerance: SubjectToTolerance,
+) -> tuple[str, float, float, float, float]:
+    """How much worse the dominant is at ``q_with`` than at ``q_without``, in its figure.
+
+    Returns ``(measure, excess, bound, value_with, value_without)``; a potential's excess
+    is relative to ``max(1, |Φ(q_without)|)``.
+    """
+    measure, with_ = dominant_figure(controller, evaluation, q_with)
+    _, without = dominant_figure(controller, evaluation, q_without)
+    worse = with_ - without
+    if measure == "potential":
+        return measure, worse / max(1.0, abs(without)), tolerance.potential, with_, without
+    return measure, worse, tolerance.residual, with_, without
 
 
 @dataclass(frozen=True)
@@ -177,6 +236,7 @@ class _Tick:
     limit_rows: np.ndarray
     limit_bounds: np.ndarray
     equality_rows: np.ndarray
+    accept: SubjectToTolerance
 
 
 @dataclass(frozen=True)
@@ -259,13 +319,10 @@ def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], ti
     limits, limit_b, hard = tick.limit_rows, tick.limit_bounds, tick.equality_rows
     n = len(u)
     if doms and tick.mode is Mode.SEARCH:
+        here = [d.controller.potential_at(tick.q) for d in doms]
         changes = [
-            (
-                lambda s, d=d, base=d.evaluation.potential: (
-                    d.controller.potential_at(tick.q + s * tick.dt) - base
-                )
-            )
-            for d in doms
+            (lambda s, d=d, base=base: d.controller.potential_at(tick.q + s * tick.dt) - base)
+            for d, base in zip(doms, here, strict=True)
         ]
         changes += [
             lambda s, r=r, c=c: float(r @ s) - c for r, c in zip(limits, limit_b, strict=True)
@@ -275,9 +332,14 @@ def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], ti
         pick = first_admissible(ranked, changes, tolerance=tick.tolerance * tick.dt)
         return np.zeros_like(u) if pick is None else np.array(ranked[pick], dtype=float)
     if doms and tick.mode is Mode.NULLSPACE:
-        u = project_to_nullspace(
-            u, [d.evaluation.task_jacobian for d in doms if d.evaluation.task_jacobian is not None]
-        )
+        # strict null space of every dominant's task, jointly with the equalities and limits
+        # that bind every member: a second projection after the null-space one would undo it
+        tasks = [
+            np.atleast_2d(d.evaluation.task_jacobian)
+            for d in doms
+            if d.evaluation.task_jacobian is not None
+        ]
+        return _project(u, np.vstack([*tasks, hard.reshape(-1, n)]), limits, limit_b)
     if tick.mode is not Mode.PROJECTION or not doms:
         return _project(u, hard, limits, limit_b)
     # projection: holding dominants pin their task (null space); the others are half-spaces
@@ -297,12 +359,37 @@ def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], ti
     return _project(u, equalities, inequalities, bounds)
 
 
+def _within(
+    d: MemberResult, q_with: np.ndarray, q_without: np.ndarray, tol: SubjectToTolerance
+) -> bool:
+    _, worse, bound, _, _ = excess(d.controller, d.evaluation, q_with, q_without, tol)
+    return worse <= bound
+
+
+def _accepted(step: np.ndarray, doms: Sequence[MemberResult], tick: _Tick) -> np.ndarray:
+    """``step``, shortened by halves until no dominant's exact figure is worse (else zero).
+
+    The dominants' own steps are known (they are restricted first), so the test is
+    from where they take the robot: ``q + dt·Σ u_d`` with and without ``step``.
+    """
+    if not doms or not np.any(step):
+        return step
+    q_dom = tick.q + tick.dt * sum((d.step for d in doms), np.zeros_like(step))
+    for k in range(BACKTRACKS + 1):
+        trial = step * 0.5**k
+        q_with = q_dom + tick.dt * trial
+        if all(_within(d, q_with, q_dom, tick.accept) for d in doms):
+            return trial
+    return np.zeros_like(step)
+
+
 def _visit(node: Node, doms: tuple[int, ...], tick: _Tick) -> tuple[int, ...]:
     """Restrict every controller under ``node``; return the indices of its members."""
     if isinstance(node, Leaf):
         ctrl = node.controller
         ev = tick.evaluations[id(ctrl)]
-        step = _restrict(ctrl, ev, [tick.members[i] for i in doms], tick)
+        dominants = [tick.members[i] for i in doms]
+        step = _accepted(_restrict(ctrl, ev, dominants, tick), dominants, tick)
         improvement = float(-(ev.gradient @ step))
         converged = ev.status is Status.CONVERGED
         no_progress = not converged and improvement <= tick.tolerance
@@ -328,6 +415,7 @@ def evaluate_tree(
     tolerance: float = 1e-6,
     limits: PositionLimits | None = None,
     sideslip: NoSideslip | None = None,
+    accept: SubjectToTolerance | None = None,
 ) -> CompositeResult:
     """One tick of a concurrent composition for the observation ``obs``.
 
@@ -335,7 +423,9 @@ def evaluate_tree(
     ``q + step·dt``); ``tolerance`` is the potential change per second below
     which a member counts as settled. ``limits``, when given, keep every step
     from pushing a coordinate past its position limit; ``sideslip`` keeps a
-    differential base's steps free of sideways motion. The composite converges when every member
+    differential base's steps free of sideways motion; ``accept`` bounds how much worse a
+    subordinate's step may make a dominant's exact figure (:class:`SubjectToTolerance`).
+    The composite converges when every member
     is at its constrained equilibrium (docs/semantics.md); it fails when any
     member fails. A stalled member keeps it running; the scheduler's step
     monitor fails the step when the stall persists.
@@ -345,7 +435,18 @@ def evaluate_tree(
     q = np.asarray(obs.q, dtype=float)
     rows, bounds = limits.rows(q) if limits is not None else (np.zeros((0, len(q))), np.zeros(0))
     hard = sideslip.rows(q) if sideslip is not None else np.zeros((0, len(q)))
-    tick = _Tick(q, Mode(mode), dt, tolerance, evaluations, [], rows, bounds, hard)
+    tick = _Tick(
+        q,
+        Mode(mode),
+        dt,
+        tolerance,
+        evaluations,
+        [],
+        rows,
+        bounds,
+        hard,
+        accept or SubjectToTolerance(),
+    )
     _visit(node, (), tick)
     members = tuple(tick.members)
     columns = zip(*(np.asarray(m.step, dtype=float).tolist() for m in members), strict=True)

@@ -136,6 +136,9 @@ class CSpaceMap(Protocol):
     def turn(self, q: np.ndarray, rate: float) -> np.ndarray:
         """The step that turns the resource in place at ``rate`` [rad/s] (bases only)."""
 
+    def equivalent(self, q: np.ndarray) -> np.ndarray:
+        """σ on the last map that stands for ``q`` (``q[coords]`` unless the map moves)."""
+
 
 class HarmonicController(Controller):
     """Descend a relaxed harmonic field, then converge on the goal exactly (see module)."""
@@ -231,13 +234,22 @@ class HarmonicController(Controller):
         return float(phi) + 0.5, np.asarray(grad, dtype=float)
 
     def potential_at(self, q: np.ndarray) -> float:
+        """Φ at ``q``; far from the goal, the field at ``q``'s equivalent σ.
+
+        Between re-maps the field stands for the world seen from the base pose of
+        the last map; a base that has moved since is accounted for by the map's
+        :meth:`CSpaceMap.equivalent` configuration (the base coupling that
+        :meth:`CSpaceMap.coupling` differentiates), so a base motion that the arm
+        compensates does not look like a change of the arm's potential.
+        """
         term = self.cspace.terminal(q)
         if term is not None and _norm(term.r) <= term.zone:
             near = 0.5 * float(term.r @ term.r) / term.zone**2
             if term.heading_error is not None and self._turning:
                 near += 0.5 * (float(term.heading_error) / np.pi) ** 2  # as evaluate() has it
             return near
-        return self._far(q)[0]
+        phi, _ = self.field.potential_and_gradient(self.cspace.equivalent(q))
+        return float(phi) + 0.5
 
     def residual_at(self, q: np.ndarray) -> float | None:
         """``‖r‖`` [m] of the exact goal residual; with a heading ``√(‖r‖² + e_θ²)``, e_θ [rad]."""
@@ -409,5 +421,15 @@ class HarmonicController(Controller):
             gradient=gradient,
             step=self._far_step(q, grad_sigma, previous),
             status=Status.RUNNING,
-            task_jacobian=self._selection,
+            task_jacobian=self._far_task(gradient),
         )
+
+    def _far_task(self, gradient: np.ndarray) -> np.ndarray:
+        """σ itself, and the direction outside σ along which φ changes (the arm field's base
+        coupling): a strict null-space subordinate may move neither."""
+        outside = gradient.copy()
+        outside[self.cspace.coords] = 0.0
+        norm = _norm(outside)
+        if norm <= FLAT:
+            return self._selection
+        return np.vstack([self._selection, outside / norm])

@@ -159,6 +159,9 @@ class BaseCSpace:
         out[self.coords[1]] = speed * math.sin(theta)
         return out
 
+    def equivalent(self, q: np.ndarray) -> np.ndarray:
+        return q[self.coords]
+
     def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:
         out = np.zeros(self._n)
         out[self.coords] = grad_sigma
@@ -266,6 +269,23 @@ class ArmCSpace:
         out = np.zeros(self._n)
         out[self.coords] = velocity
         return out
+
+    def equivalent(self, q: np.ndarray) -> np.ndarray:
+        """The joints that, from the base pose of the last map, put the hand where ``q`` does.
+
+        ``θ + J_θ⁺ J_x (x − x_map)`` to first order (the base coupling of thesis 5.2.7,
+        which :meth:`coupling` differentiates). A posture's goal cells do not move
+        with the base, so it stays ``θ``.
+        """
+        sigma = q[self.coords]
+        if self.base is None or self._pose is None or isinstance(self.target, PostureTarget):
+            return sigma
+        dx = self.base_pose(q) - self._pose
+        dx[2] = math.remainder(float(dx[2]), math.tau)
+        if not np.any(dx):
+            return sigma
+        J = self.robot.jacobian(q, self.ee)[:3]
+        return sigma + damped_pinv(J[:, self.coords]) @ (J[:, self.base] @ dx)
 
     def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:
         out = np.zeros(self._n)

@@ -22,9 +22,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from cbdsl.binding.bound import BoundPolicy
-from cbdsl.composition.monitor import MonitorTolerance, check_subject_to
+from cbdsl.composition.monitor import check_subject_to
 from cbdsl.composition.sequence import SequenceMachine, SequenceState, StepOutcome, Transition
-from cbdsl.composition.tree import CompositeResult, evaluate_tree
+from cbdsl.composition.tree import CompositeResult, SubjectToTolerance, evaluate_tree
 from cbdsl.controllers.controller import Observation, Status
 from cbdsl.report.log import Event, MemberRecord, RunLog, TickRecord
 from cbdsl.sim.protocol import Backend, Command, State
@@ -56,7 +56,10 @@ class SchedulerSettings(BaseModel):
     monitor: bool = Field(
         True, description="check every ◁ node each tick (cbdsl.composition.monitor)"
     )
-    monitor_tolerance: MonitorTolerance = Field(default_factory=MonitorTolerance)
+    subject_to: SubjectToTolerance = Field(
+        default_factory=SubjectToTolerance,
+        description="what every ◁ restriction keeps and the monitor checks",
+    )
 
 
 @dataclass
@@ -207,7 +210,7 @@ class Scheduler:
             result.command * scale,
             scale,
             cfg.period,
-            cfg.monitor_tolerance,
+            cfg.subject_to,
         ):
             log.events.append(
                 Event(
@@ -222,6 +225,9 @@ class Scheduler:
                         "measure": v.measure,
                         "excess": v.excess,
                         "tolerance": v.tolerance,
+                        "value": v.value,
+                        "without": v.without,
+                        "length": v.length,
                     },
                 )
             )
@@ -251,6 +257,7 @@ class Scheduler:
                 tolerance=cfg.tolerance,
                 limits=pol.limits,
                 sideslip=pol.actuation.sideslip,
+                accept=cfg.subject_to,
             )
             command, scale = self.command_for(result, state)
             if cfg.monitor:
