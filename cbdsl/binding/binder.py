@@ -72,7 +72,7 @@ def _atoms(expr: ast.Expr) -> list[ast.Controller]:
 
 def _node(expr: ast.Expr, env: BindEnv, dominants: tuple[ast.Controller, ...]) -> Node:
     if isinstance(expr, ast.Controller):
-        local = BindEnv(env.robot, env.world, env.options, dominants, env.cache)
+        local = BindEnv(env.robot, env.world, env.options, dominants, env.cache, env.notes)
         return Leaf(factory_for(expr)(expr, local))
     if isinstance(expr, ast.SubjectTo):
         dom = _node(expr.dominant, env, dominants)
@@ -195,6 +195,7 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
         limits=_limits(robot),
         robot_model=robot,
         world_model=ctx.world,
+        notes=tuple(env.notes),
     )
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from cbdsl.composition.sequence import Link
 from cbdsl.composition.tree import Mode, Node, NoSideslip, PositionLimits, leaves
 from cbdsl.controllers.controller import Controller
+from cbdsl.errors import Diagnostic
 from cbdsl.source import Span
 
 __all__ = ["Actuation", "BoundPolicy", "BoundStep"]
@@ -117,3 +118,5 @@ class BoundPolicy:
     #: the RobotModel and World bound to (what a backend for this policy is built from)
     robot_model: Any = None
     world_model: Any = None
+    #: binding's notes and warnings, located (e.g. a base goal the composition cannot keep)
+    notes: tuple[Diagnostic, ...] = ()

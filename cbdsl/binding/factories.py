@@ -17,7 +17,7 @@ from typing import Any
 
 from cbdsl.binding.checks import PolicyOptions
 from cbdsl.controllers.controller import Controller
-from cbdsl.errors import BindingError
+from cbdsl.errors import BindingError, Diagnostic
 from cbdsl.syntax import ast
 from cbdsl.syntax.formatter import format_expression
 from cbdsl.syntax.registry import register_controller_type
@@ -43,6 +43,8 @@ class BindEnv:
     options: PolicyOptions
     dominants: tuple[ast.Controller, ...] = ()
     cache: dict[object, Any] = field(default_factory=dict)
+    #: what binding found worth saying that is not an error (notes, warnings), in order
+    notes: list[Diagnostic] = field(default_factory=list)
 
 
 Factory = Callable[[ast.Controller, BindEnv], Controller]

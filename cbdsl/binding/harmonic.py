@@ -17,7 +17,7 @@ from cbdsl.controllers.constrained import HoldFrame
 from cbdsl.controllers.controller import Controller
 from cbdsl.controllers.harmonic import HarmonicController
 from cbdsl.controllers.harmonic_maps import ArmCSpace, BaseCSpace, line_projector
-from cbdsl.errors import BindingError
+from cbdsl.errors import BindingError, Diagnostic, Severity
 from cbdsl.fields.field import HarmonicField
 from cbdsl.syntax import ast
 from cbdsl.world.targets import BaseTarget, LineTarget, PointTarget, PostureTarget
@@ -117,12 +117,81 @@ def _carrying(env: BindEnv, bmap):
     return env.cache[key]
 
 
+def _held_cartesian(env: BindEnv):
+    """``(name, target)`` of the nearest dominant arm H with a Cartesian goal, or ``None``."""
+    for dom in env.dominants:
+        if dom.type.text != "H" or not dom.args:
+            continue
+        if env.robot.resource(dom.resources[0].text).kind != "arm":
+            continue
+        target = env.world.target(dom.args[0].text)
+        if not isinstance(target, PostureTarget):
+            return dom.args[0].text, target
+    return None
+
+
+def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
+    """The base map for a base subject to an arm's Cartesian goal, and its goal cells.
+
+    The base cells from which no arm configuration puts the hand on the dominant's
+    target (:func:`~cbdsl.cspace.base.hold_cells`) become obstacles of this
+    controller's map, so the base descends a field that is complete for the composed
+    task: it plans round an obstacle on the side where the hand can keep its goal.
+    When the base's own goal lies outside that region, the goal becomes the cells of
+    the region nearest to it, reachable from the start: the constrained equilibrium,
+    said in a note. When the start itself is outside the region (the hand cannot hold
+    its goal from there yet), the plain map stays. Returns ``(map, goals or None)``.
+    """
+    from dataclasses import replace
+
+    from cbdsl.cspace.base import connected_cells, hold_cells
+    from cbdsl.cspace.reach import target_samples
+
+    found = _held_cartesian(env)
+    robot = env.robot
+    if found is None or robot.base is None or robot.find_resource("Manip") is None:
+        return bmap, None
+    held_name, held = found
+    lookup = _lookup(env)
+    tol = held.tolerance or 0.0
+    profile = _workspace(env, lookup, tol, tol)
+    hold = hold_cells(bmap.grid, profile, target_samples(held), 0.0)
+    free = ~np.asarray(bmap.obstacles) & hold
+    start = bmap.cell_of(np.asarray(env.world.start.base, dtype=float))
+    region = connected_cells(free, start)
+    if not region.any():
+        return bmap, None
+    obstacles = ~region & ~np.asarray(bmap.obstacles) | np.asarray(bmap.obstacles)
+    obstacles.flags.writeable = False
+    composed = replace(bmap, obstacles=obstacles)
+    goals = bmap.goal_mask(target, tolerance)
+    if (goals & region).any():
+        return composed, goals & region
+    index = np.stack(np.meshgrid(*(np.arange(n) for n in bmap.grid.cells), indexing="ij"), -1)
+    centres = bmap.grid.centre(index.reshape(-1, 2)).reshape(*bmap.grid.cells, 2)
+    dist = np.where(region, np.linalg.norm(centres - np.asarray(target.position), axis=-1), np.inf)
+    near = dist <= dist.min() + 0.5 * float(np.linalg.norm(bmap.grid.spacing))
+    best = centres[np.unravel_index(int(np.argmin(dist)), dist.shape)]
+    env.notes.append(
+        Diagnostic(
+            severity=Severity.NOTE,
+            message=(
+                f"{label_of(atom)}: {atom.args[0].text!r} lies where the hand cannot hold "
+                f"{held_name!r}; the base goes as near as holding allows, "
+                f"({best[0]:.2f}, {best[1]:.2f}), {float(dist.min()):.2f} m from it"
+            ),
+            span=atom.args[0].span,
+        )
+    )
+    return composed, near
+
+
 def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
     robot = env.robot
     if not isinstance(target, BaseTarget):
         raise BindingError("H^<Base> needs a base position as its goal", span=atom.span)
-    bmap = _carrying(env, _base_map(env))
-    cspace = BaseCSpace(robot, bmap, target, _tolerance(atom))
+    bmap, goals = _holding(atom, env, _carrying(env, _base_map(env)), target, _tolerance(atom))
+    cspace = BaseCSpace(robot, bmap, target, _tolerance(atom), goals=goals)
     field = HarmonicField(cspace.grid)
     field.set_masks(*cspace.masks(robot.neutral))
     report = field.relax(warm=False)

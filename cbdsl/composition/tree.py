@@ -100,8 +100,12 @@ BACKTRACKS = 4
 def dominant_figure(
     controller: Controller, evaluation: Evaluation, q: np.ndarray
 ) -> tuple[str, float]:
-    """At ``q``: ``("residual", ‖r‖)`` for a holding dominant that has one, else ``("potential", Φ)``."""
-    if evaluation.holding:
+    """At ``q``: ``("residual", ‖r‖)`` where the evaluation says so, else ``("potential", Φ)``.
+
+    The residual is the figure while the controller holds its goal or is near it
+    (:attr:`Evaluation.residual_figure`), and only if it has one.
+    """
+    if evaluation.holding or evaluation.residual_figure:
         r = controller.residual_at(q)
         if r is not None:
             return "residual", r

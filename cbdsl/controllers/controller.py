@@ -70,6 +70,10 @@ class Evaluation:
     task_jacobian: np.ndarray | None = None
     holding: bool = False
     candidates: np.ndarray | None = field(default=None, repr=False)
+    #: judge this controller by its exact residual (``residual_at``), not its potential,
+    #: when it is a dominant: it holds its goal, or is close enough to it that its
+    #: potential (a coarse field) cannot see what a subordinate does to it
+    residual_figure: bool = False
 
 
 class Controller(ABC):

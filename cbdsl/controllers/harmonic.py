@@ -58,6 +58,10 @@ REFINE_SWEEPS = 16
 NEAR_GAIN = 4.0
 #: Far-regime gradients shorter than this are saddles: take the best neighbour move.
 FLAT = 1e-9
+#: within this many goal zones of its goal, a dominant H is judged by its exact residual
+#: (cbdsl.composition.tree.dominant_figure): its field is too coarse to see what a
+#: subordinate does to the hand there
+RESIDUAL_BAND = 3.0
 #: The potential reported while stepping out of an obstacle cell (φ is +inf there).
 ESCAPE_POTENTIAL = 1e3
 #: A far step whose direction has a cosine below this with the last tick's has reversed.
@@ -422,6 +426,7 @@ class HarmonicController(Controller):
             step=self._far_step(q, grad_sigma, previous),
             status=Status.RUNNING,
             task_jacobian=self._far_task(gradient),
+            residual_figure=term is not None and _norm(term.r) <= RESIDUAL_BAND * term.zone,
         )
 
     def _far_task(self, gradient: np.ndarray) -> np.ndarray:

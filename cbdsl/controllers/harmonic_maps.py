@@ -97,7 +97,14 @@ def line_projector(target: LineTarget):
 class BaseCSpace:
     """The base's planar grid; see the module docstring."""
 
-    def __init__(self, robot: RobotModel, base_map: BaseMap, target: BaseTarget, tolerance=None):
+    def __init__(
+        self,
+        robot: RobotModel,
+        base_map: BaseMap,
+        target: BaseTarget,
+        tolerance=None,
+        goals: np.ndarray | None = None,
+    ):
         self.grid = base_map.grid
         self.coords = robot.dofs("Base")[:2]
         self.theta = int(robot.dofs("Base")[2])
@@ -112,7 +119,8 @@ class BaseCSpace:
         self.tolerance = float(tolerance or target.tolerance or BASE_TOLERANCE)
         self.zone = max(self.tolerance, 0.5 * float(np.linalg.norm(self.grid.spacing)))
         self._obstacles = np.asarray(base_map.obstacles)
-        self._goals = base_map.goal_mask(target, self.tolerance)
+        #: the goal cells: the target's, or those a composition gives (cbdsl.binding.harmonic)
+        self._goals = base_map.goal_mask(target, self.tolerance) if goals is None else goals
         n = robot.nq
         J = np.zeros((2, n))
         J[0, self.coords[0]] = J[1, self.coords[1]] = 1.0

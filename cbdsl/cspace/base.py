@@ -46,12 +46,14 @@ from cbdsl.world.targets import BaseTarget
 from cbdsl.world.world import World
 
 __all__ = [
-    "BaseMap",
     "DEFAULT_BASE_CELLS",
+    "BaseMap",
     "base_grid",
     "base_obstacles",
     "carried_arm_obstacles",
+    "connected_cells",
     "footprint_radius",
+    "hold_cells",
     "map_base",
 ]
 
@@ -188,6 +190,45 @@ def carried_arm_obstacles(
         if ob.z_min < hi and ob.z_max > lo:
             _mark_obstacle(mask, grid, ob, reach, conservative=False)
     return mask
+
+
+def hold_cells(grid: GridSpec, profile, samples: np.ndarray, base_height: float) -> np.ndarray:
+    """Base cells from whose centre the hand can be on a Cartesian target (bool mask).
+
+    ``profile`` is the arm's rotation-invariant (ρ, z) workspace
+    (:class:`~cbdsl.cspace.reach.WorkspaceProfile`), ``samples`` (n, 3) [m] points
+    over the target and ``base_height`` [m] the height of the profile's origin. A
+    cell holds when its centre puts at least one sample inside the profile: from
+    there some arm configuration puts the hand on the target, whatever the heading.
+    """
+    index = np.stack(np.meshgrid(*(np.arange(n) for n in grid.cells), indexing="ij"), axis=-1)
+    centres = grid.centre(index.reshape(-1, 2))
+    pts = np.asarray(samples, dtype=float).reshape(-1, 3)
+    out = np.zeros(len(centres), dtype=bool)
+    z = pts[:, 2] - base_height
+    for start in range(0, len(pts), 64):  # bounded memory: cells × 64 distances at a time
+        chunk = pts[start : start + 64]
+        d = np.linalg.norm(centres[:, None, :] - chunk[None, :, :2], axis=-1)
+        zz = np.broadcast_to(z[start : start + 64][None, :], d.shape)
+        out |= profile.contains(d, zz).any(axis=1)
+    return out.reshape(grid.cells)
+
+
+def connected_cells(free: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    """The cells of ``free`` (bool mask) 4-connected to ``start`` (empty if it is not free)."""
+    seen = np.zeros_like(free, dtype=bool)
+    if not free[start]:
+        return seen
+    seen[start] = True
+    stack = [start]
+    nx, ny = free.shape
+    while stack:
+        i, j = stack.pop()
+        for a, b in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
+            if 0 <= a < nx and 0 <= b < ny and free[a, b] and not seen[a, b]:
+                seen[a, b] = True
+                stack.append((a, b))
+    return seen
 
 
 @dataclass(frozen=True)
