@@ -155,7 +155,8 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
     lookup = _lookup(env)
     tol = held.tolerance or 0.0
     profile = _workspace(env, lookup, tol, tol)
-    hold = hold_cells(bmap.grid, profile, target_samples(held), 0.0)
+    samples = target_samples(held)
+    hold = hold_cells(bmap.grid, profile, samples, 0.0)
     free = ~np.asarray(bmap.obstacles) & hold
     start = bmap.cell_of(np.asarray(env.world.start.base, dtype=float))
     region = connected_cells(free, start)
@@ -167,9 +168,13 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
     goals = bmap.goal_mask(target, tolerance)
     if (goals & region).any():
         return composed, goals & region
+    # the goal: of the region, the cells nearest the target from which the hand holds
+    # without any of the region's slack (the cell centres' own hand positions, exactly)
+    strict = hold_cells(bmap.grid, _workspace(env, lookup, 0.0, 0.0, exact=True), samples, 0.0)
+    choice = region & strict if (region & strict).any() else region
     index = np.stack(np.meshgrid(*(np.arange(n) for n in bmap.grid.cells), indexing="ij"), -1)
     centres = bmap.grid.centre(index.reshape(-1, 2)).reshape(*bmap.grid.cells, 2)
-    dist = np.where(region, np.linalg.norm(centres - np.asarray(target.position), axis=-1), np.inf)
+    dist = np.where(choice, np.linalg.norm(centres - np.asarray(target.position), axis=-1), np.inf)
     near = dist <= dist.min() + 0.5 * float(np.linalg.norm(bmap.grid.spacing))
     best = centres[np.unravel_index(int(np.argmin(dist)), dist.shape)]
     env.notes.append(
@@ -223,17 +228,20 @@ def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
     return ctrl
 
 
-def _workspace(env: BindEnv, lookup, grow_rho: float, grow_z: float):
-    """The arm's (ρ, z) workspace profile, grown by the slacks [m] (cached per binding)."""
+def _workspace(env: BindEnv, lookup, grow_rho: float, grow_z: float, exact: bool = False):
+    """The arm's (ρ, z) workspace profile, grown by the slacks [m] (cached per binding).
+
+    ``exact``: the arm cells' own hand positions only, not grown by how far the hand
+    moves within each cell.
+    """
     from cbdsl.cspace.reach import WorkspaceProfile
 
-    key = ("workspace", round(grow_rho, 4), round(grow_z, 4))
+    key = ("workspace", round(grow_rho, 4), round(grow_z, 4), exact)
     if key not in env.cache:
         mount = lookup.mount if lookup.mount is not None else np.eye(4)
         ee = np.asarray(lookup.ee_positions, dtype=float) @ mount[:3, :3].T + mount[:3, 3]
-        env.cache[key] = WorkspaceProfile.from_positions(
-            ee, np.asarray(lookup.cell_reach, dtype=float), grow_rho, grow_z
-        )
+        reach = 0.0 if exact else np.asarray(lookup.cell_reach, dtype=float)
+        env.cache[key] = WorkspaceProfile.from_positions(ee, reach, grow_rho, grow_z)
     return env.cache[key]
 
 
