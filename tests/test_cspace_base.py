@@ -249,3 +249,29 @@ def test_a_carried_arm_marks_cells_by_the_obstacles_at_its_height() -> None:
     assert high[beside]
     clear = grid.cell_of(np.array([x1 + 0.6, (y0 + y1) / 2]))
     assert not high[clear]
+
+
+def test_hold_cells_are_the_cells_within_the_arms_reach_of_the_target() -> None:
+    """A ring-shaped workspace (ρ 0.3–0.5 m at z 0.25 m) holds a line from a band either side."""
+    from cbdsl.cspace.base import connected_cells, hold_cells
+    from cbdsl.cspace.reach import WorkspaceProfile
+    from cbdsl.fields.grid import GridSpec
+
+    angles = np.linspace(0.0, 2 * np.pi, 720, endpoint=False)
+    radii = np.linspace(0.3, 0.5, 21)
+    ring = np.array([(r * np.cos(a), r * np.sin(a), 0.25) for r in radii for a in angles])
+    profile = WorkspaceProfile.from_positions(ring)
+    grid = GridSpec(lower=(0.0, 0.0), upper=(10.0, 10.0), cells=(50, 50))
+    line = np.array([(x, 5.0, 0.25) for x in np.linspace(2.0, 8.0, 601)])
+    hold = hold_cells(grid, profile, line, 0.0)
+    index = np.stack(np.meshgrid(np.arange(50), np.arange(50), indexing="ij"), axis=-1)
+    centres = grid.centre(index.reshape(-1, 2)).reshape(50, 50, 2)
+    off = np.abs(centres[..., 1] - 5.0)
+    along = (centres[..., 0] > 2.6) & (centres[..., 0] < 7.4)
+    # a cell near the line reaches the line's points 0.3–0.5 m along it, so the whole band
+    assert hold[along & (off < 0.49)].all()
+    assert not hold[off > 0.51].any()
+    assert not hold[centres[..., 0] > 8.51].any() and not hold[centres[..., 0] < 1.49].any()
+    band = connected_cells(hold, (25, 23))  # y = 4.7: 0.3 m below the line
+    assert band[25, 23] and band[25, 26] and (band == hold).all()
+    assert not connected_cells(hold, (25, 10)).any()  # a start outside the cells: none
