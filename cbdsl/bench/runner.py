@@ -19,6 +19,7 @@ SUITES: tuple[str, ...] = (
     "cbdsl.bench.fields",
     "cbdsl.bench.sim",
     "cbdsl.bench.composition",
+    "cbdsl.bench.monitor",
 )
 
 
