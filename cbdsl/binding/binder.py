@@ -45,7 +45,6 @@ __all__ = [
     "LIMIT_MARGIN",
     "actuation_of",
     "bind",
-    "braking_time",
     "bind_file",
     "limit_margins",
 ]
@@ -138,24 +137,7 @@ def _limits(robot) -> PositionLimits:
     if manip is not None:
         band[list(manip.indices)] = BRAKING_BAND  # the arm's joints brake; base and gripper do not
     margin = limit_margins(lower, upper)
-    return PositionLimits(lower, upper, margin, braking=braking_time(robot), band=band)
-
-
-def braking_time(robot) -> float:
-    """How long [s] an arm joint takes to brake to its limit: :data:`BRAKING`, or longer
-    where the base needs longer to stop from its nominal speed (at its acceleration
-    limits), so that a joint compensating the base's motion never stops before the base.
-    """
-    base = robot.base
-    if base is None or robot.find_resource("Base") is None:
-        return BRAKING
-    from cbdsl.binding.harmonic import BASE_SPEED_FRACTION
-
-    stop = max(
-        BASE_SPEED_FRACTION * base.max_linear_velocity / base.max_linear_acceleration,
-        BASE_SPEED_FRACTION * base.max_angular_velocity / base.max_angular_acceleration,
-    )
-    return max(BRAKING, float(stop))
+    return PositionLimits(lower, upper, margin, braking=BRAKING, band=band)
 
 
 def _step_settings(main: ast.Expr) -> list[dict[str, float | int]]:
