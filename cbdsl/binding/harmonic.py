@@ -137,10 +137,10 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
     target (:func:`~cbdsl.cspace.base.hold_cells`) become obstacles of this
     controller's map, so the base descends a field that is complete for the composed
     task: it plans round an obstacle on the side where the hand can keep its goal.
-    When the base's own goal lies outside that region, the goal becomes the cells of
-    the region nearest to it, reachable from the start: the constrained equilibrium,
-    said in a note. When the start itself is outside the region (the hand cannot hold
-    its goal from there yet), the plain map stays. Returns ``(map, goals or None)``.
+    That holds only where a path that keeps the dominant's goal reaches the base's own
+    goal. When that goal lies outside the region (a note says so), or the start does
+    (the hand cannot hold its goal from there yet), the plain map stays and ◁ alone
+    keeps the dominant. Returns ``(map, goals or None)``.
     """
     from dataclasses import replace
 
@@ -168,27 +168,23 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
     goals = bmap.goal_mask(target, tolerance)
     if (goals & region).any():
         return composed, goals & region
-    # the goal: of the region, the cells nearest the target from which the hand holds
-    # without any of the region's slack (the cell centres' own hand positions, exactly)
-    strict = hold_cells(bmap.grid, _workspace(env, lookup, 0.0, 0.0, exact=True), samples, 0.0)
-    choice = region & strict if (region & strict).any() else region
+    # the goal lies where the hand cannot hold: the plain map stays, and the base stops
+    # where its dominant blocks it (a constrained equilibrium), which a note says at load
     index = np.stack(np.meshgrid(*(np.arange(n) for n in bmap.grid.cells), indexing="ij"), -1)
     centres = bmap.grid.centre(index.reshape(-1, 2)).reshape(*bmap.grid.cells, 2)
-    dist = np.where(choice, np.linalg.norm(centres - np.asarray(target.position), axis=-1), np.inf)
-    near = dist <= dist.min() + 0.5 * float(np.linalg.norm(bmap.grid.spacing))
-    best = centres[np.unravel_index(int(np.argmin(dist)), dist.shape)]
+    dist = np.where(region, np.linalg.norm(centres - np.asarray(target.position), axis=-1), np.inf)
     env.notes.append(
         Diagnostic(
             severity=Severity.NOTE,
             message=(
-                f"{label_of(atom)}: {atom.args[0].text!r} lies where the hand cannot hold "
-                f"{held_name!r}; the base goes as near as holding allows, "
-                f"({best[0]:.2f}, {best[1]:.2f}), {float(dist.min()):.2f} m from it"
+                f"{label_of(atom)}: no place within {float(dist.min()):.2f} m of "
+                f"{atom.args[0].text!r} lets the hand hold {held_name!r}; the base stops "
+                "where holding it blocks the base (a constrained equilibrium)"
             ),
             span=atom.args[0].span,
         )
     )
-    return composed, near
+    return bmap, None
 
 
 def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
@@ -228,20 +224,17 @@ def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
     return ctrl
 
 
-def _workspace(env: BindEnv, lookup, grow_rho: float, grow_z: float, exact: bool = False):
-    """The arm's (ρ, z) workspace profile, grown by the slacks [m] (cached per binding).
-
-    ``exact``: the arm cells' own hand positions only, not grown by how far the hand
-    moves within each cell.
-    """
+def _workspace(env: BindEnv, lookup, grow_rho: float, grow_z: float):
+    """The arm's (ρ, z) workspace profile, grown by the slacks [m] (cached per binding)."""
     from cbdsl.cspace.reach import WorkspaceProfile
 
-    key = ("workspace", round(grow_rho, 4), round(grow_z, 4), exact)
+    key = ("workspace", round(grow_rho, 4), round(grow_z, 4))
     if key not in env.cache:
         mount = lookup.mount if lookup.mount is not None else np.eye(4)
         ee = np.asarray(lookup.ee_positions, dtype=float) @ mount[:3, :3].T + mount[:3, 3]
-        reach = 0.0 if exact else np.asarray(lookup.cell_reach, dtype=float)
-        env.cache[key] = WorkspaceProfile.from_positions(ee, reach, grow_rho, grow_z)
+        env.cache[key] = WorkspaceProfile.from_positions(
+            ee, np.asarray(lookup.cell_reach, dtype=float), grow_rho, grow_z
+        )
     return env.cache[key]
 
 
