@@ -20,6 +20,7 @@ SUITES: tuple[str, ...] = (
     "cbdsl.bench.sim",
     "cbdsl.bench.composition",
     "cbdsl.bench.realtime",
+    "cbdsl.bench.monitor",
 )
 
 

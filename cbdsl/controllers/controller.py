@@ -70,6 +70,10 @@ class Evaluation:
     task_jacobian: np.ndarray | None = None
     holding: bool = False
     candidates: np.ndarray | None = field(default=None, repr=False)
+    #: judge this controller by its exact residual (``residual_at``), not its potential,
+    #: when it is a dominant: it holds its goal, or is close enough to it that its
+    #: potential (a coarse field) cannot see what a subordinate does to it
+    residual_figure: bool = False
 
 
 class Controller(ABC):
@@ -95,6 +99,14 @@ class Controller(ABC):
     @abstractmethod
     def potential_at(self, q: np.ndarray) -> float:
         """Φ at another configuration (exact; used by search-mode subject-to)."""
+
+    def residual_at(self, q: np.ndarray) -> float | None:
+        """The size of the task residual at ``q`` while holding ([m], [rad]); ``None``: none.
+
+        The run-time monitor of ``◁`` (:mod:`cbdsl.composition.monitor`) compares a
+        holding dominant's residual, not its potential, which is flat at its minimum.
+        """
+        return None
 
     def candidates(self, q: np.ndarray, evaluation: Evaluation) -> np.ndarray:
         """Candidate steps ranked best first (search mode); by default the step alone."""

@@ -97,7 +97,14 @@ def line_projector(target: LineTarget):
 class BaseCSpace:
     """The base's planar grid; see the module docstring."""
 
-    def __init__(self, robot: RobotModel, base_map: BaseMap, target: BaseTarget, tolerance=None):
+    def __init__(
+        self,
+        robot: RobotModel,
+        base_map: BaseMap,
+        target: BaseTarget,
+        tolerance=None,
+        goals: np.ndarray | None = None,
+    ):
         self.grid = base_map.grid
         self.coords = robot.dofs("Base")[:2]
         self.theta = int(robot.dofs("Base")[2])
@@ -112,7 +119,8 @@ class BaseCSpace:
         self.tolerance = float(tolerance or target.tolerance or BASE_TOLERANCE)
         self.zone = max(self.tolerance, 0.5 * float(np.linalg.norm(self.grid.spacing)))
         self._obstacles = np.asarray(base_map.obstacles)
-        self._goals = base_map.goal_mask(target, self.tolerance)
+        #: the goal cells: the target's, or those a composition gives (cbdsl.binding.harmonic)
+        self._goals = base_map.goal_mask(target, self.tolerance) if goals is None else goals
         n = robot.nq
         J = np.zeros((2, n))
         J[0, self.coords[0]] = J[1, self.coords[1]] = 1.0
@@ -158,6 +166,9 @@ class BaseCSpace:
         out[self.coords[0]] = speed * math.cos(theta)
         out[self.coords[1]] = speed * math.sin(theta)
         return out
+
+    def equivalent(self, q: np.ndarray) -> np.ndarray:
+        return q[self.coords]
 
     def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:
         out = np.zeros(self._n)
@@ -278,6 +289,23 @@ class ArmCSpace:
         out = np.zeros(self._n)
         out[self.coords] = velocity
         return out
+
+    def equivalent(self, q: np.ndarray) -> np.ndarray:
+        """The joints that, from the base pose of the last map, put the hand where ``q`` does.
+
+        ``θ + J_θ⁺ J_x (x − x_map)`` to first order (the base coupling of thesis 5.2.7,
+        which :meth:`coupling` differentiates). A posture's goal cells do not move
+        with the base, so it stays ``θ``.
+        """
+        sigma = q[self.coords]
+        if self.base is None or self._pose is None or isinstance(self.target, PostureTarget):
+            return sigma
+        dx = self.base_pose(q) - self._pose
+        dx[2] = math.remainder(float(dx[2]), math.tau)
+        if not np.any(dx):
+            return sigma
+        J = self.robot.jacobian(q, self.ee)[:3]
+        return sigma + damped_pinv(J[:, self.coords]) @ (J[:, self.base] @ dx)
 
     def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:
         out = np.zeros(self._n)

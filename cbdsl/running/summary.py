@@ -107,6 +107,27 @@ class BaseSummary(_Model):
     """x [m], y [m], θ [rad]."""
 
 
+class Violation(_Model):
+    """The worst excess the run-time monitor of ◁ found (cbdsl.composition.monitor)."""
+
+    time_s: float
+    node: str
+    dominant: str
+    subordinate: str
+    measure: Literal["residual", "potential"]
+    excess: float
+    """How much worse the subordinate made the dominant: [m] or [rad] for a residual,
+    relative to max(1, |Φ|) for a potential."""
+    tolerance: float
+
+
+class SubjectTo(_Model):
+    """The run-time monitor of ◁: how many violations above tolerance, and the worst."""
+
+    violations: int
+    worst: Violation | None
+
+
 class RunSummary(_Model):
     """Everything ``summary.json`` holds about one run."""
 
@@ -133,6 +154,10 @@ class RunSummary(_Model):
     base: BaseSummary | None
     metrics: dict[str, dict[str, float]]
     events: dict[str, int]
+    subject_to: SubjectTo
+    notes: list[str]
+    """What binding said that is not an error (e.g. a goal the composition cannot keep),
+    as ``file:line:col: note: …``."""
 
     def to_json(self) -> dict[str, Any]:
         """The summary as ``summary.json``'s object."""
@@ -272,7 +297,24 @@ def summarize(
         base=_base(bound, log),
         metrics=hand_errors(bound, log) if bound is not None else {},
         events=_event_counts(log),
+        subject_to=_subject_to(log),
+        notes=[_note(d) for d in bound.notes] if bound is not None else [],
     )
+
+
+def _subject_to(log: RunLog) -> SubjectTo:
+    found = log.events_of("subject_to_violation")
+    if not found:
+        return SubjectTo(violations=0, worst=None)
+    e = max(found, key=lambda e: e.data["excess"])
+    fields = ("node", "dominant", "subordinate", "measure", "excess", "tolerance")
+    worst = Violation(time_s=round(e.time, 6), **{k: e.data[k] for k in fields})
+    return SubjectTo(violations=len(found), worst=worst)
+
+
+def _note(d) -> str:
+    where = f"{d.span.file}:{d.span.line}:{d.span.column}: " if d.span is not None else ""
+    return f"{where}{d.severity.value}: {d.message}"
 
 
 def _fmt(value: Any) -> str:
@@ -298,6 +340,14 @@ def summary_lines(s: RunSummary) -> list[str]:
         lines.append(
             f"  step {step.index + 1} {step.start_s:7.2f}–{end} s  {step.outcome}{retry}: "
             f"{step.label}"
+        )
+    for note in s.notes:
+        lines.append(f"  {note}")
+    if s.subject_to.violations:
+        w = s.subject_to.worst
+        lines.append(
+            f"  ◁ violations: {s.subject_to.violations}, worst {w.excess:.3g} ({w.measure}) "
+            f"at {w.time_s:.2f} s: {w.subordinate} against {w.dominant}"
         )
     if t.count:
         lines.append(

@@ -23,8 +23,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from cbdsl.binding.bound import BoundPolicy
+from cbdsl.composition.monitor import check_subject_to
 from cbdsl.composition.sequence import SequenceMachine, SequenceState, StepOutcome, Transition
-from cbdsl.composition.tree import CompositeResult, evaluate_tree
+from cbdsl.composition.tree import CompositeResult, SubjectToTolerance, evaluate_tree
 from cbdsl.controllers.controller import Observation, Status
 from cbdsl.report.log import Activation, Event, MemberRecord, RunLog, TickRecord
 from cbdsl.sim.protocol import Backend, Command, State
@@ -54,6 +55,13 @@ class SchedulerSettings(BaseModel):
         0.5, ge=0.0, description="a step converges once it has been at equilibrium this long [s]"
     )
     realtime: bool = Field(False, description="pace the ticks to the wall clock")
+    monitor: bool = Field(
+        True, description="check every ◁ node each tick (cbdsl.composition.monitor)"
+    )
+    subject_to: SubjectToTolerance = Field(
+        default_factory=SubjectToTolerance,
+        description="what every ◁ restriction keeps and the monitor checks",
+    )
 
 
 @dataclass
@@ -234,6 +242,40 @@ class Scheduler:
             objects=state.objects,
         )
 
+    def _monitor(
+        self, step: int, result: CompositeResult, obs: Observation, scale: float, log: RunLog
+    ) -> None:
+        """Log a ``subject_to_violation`` event for every ◁ violation of this tick."""
+        cfg = self.settings
+        for v in check_subject_to(
+            self.policy.steps[step].tree,
+            result.members,
+            obs.q,
+            result.command * scale,
+            scale,
+            cfg.period,
+            cfg.subject_to,
+        ):
+            log.add_event(
+                Event(
+                    obs.time,
+                    "subject_to_violation",
+                    step=step,
+                    detail=f"{v.subordinate} made {v.dominant} worse by {v.excess:.3g}",
+                    data={
+                        "node": v.node,
+                        "dominant": v.dominant,
+                        "subordinate": v.subordinate,
+                        "measure": v.measure,
+                        "excess": v.excess,
+                        "tolerance": v.tolerance,
+                        "value": v.value,
+                        "without": v.without,
+                        "length": v.length,
+                    },
+                )
+            )
+
     # --------------------------------------------------------------- the run
 
     def run(self, seed: int | None = None, log: RunLog | None = None) -> RunLog:
@@ -287,8 +329,11 @@ class Scheduler:
                 tolerance=cfg.tolerance,
                 limits=pol.limits,
                 sideslip=pol.actuation.sideslip,
+                accept=cfg.subject_to,
             )
             command, scale = self.command_for(result, state)
+            if cfg.monitor:
+                self._monitor(step, result, obs, scale, log)
             outcome, reason = self.monitor.outcome(result, state.time)
             before = state
             events = []
