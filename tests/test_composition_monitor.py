@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from test_composition_tree import N, Quadratic, random_tree
 
 from cbdsl.composition.monitor import check_subject_to, subject_to_nodes
 from cbdsl.composition.tree import (
@@ -19,7 +20,6 @@ from cbdsl.composition.tree import (
     evaluate_tree,
 )
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
-from test_composition_tree import N, Quadratic, random_tree
 
 seeds = st.integers(0, 2**32 - 1)
 shapes = st.lists(st.integers(0, 2), min_size=1, max_size=6)

@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 
 from cbdsl.binding.binder import bind
-from cbdsl.cli.cmd_run import run_summary, simulate
 from cbdsl.report import RunLog, TickRecord, replay, series
 from cbdsl.report.html import REPLAY_ID, TIMEPLOTS_ID, build_page, write_report
 from cbdsl.report.timeplots import time_figure
 from cbdsl.report.view3d import replay_figure
+from cbdsl.running import RunSettings, run_bound
 from cbdsl.sim.protocol import ObjectPose
 from cbdsl.syntax import parse_policy
 
@@ -61,8 +61,8 @@ def run(tmp_path_factory):
     """(label, bound, log, summary) of the grasp-and-lift run."""
     tmp = tmp_path_factory.mktemp("report")
     bound = bind(parse_policy(_policy(tmp, "reach(grasp) → grip(close) → reach(carry)")))
-    log = simulate(bound, backend="kinematic", max_time=4.0)
-    return ("with composition", bound, log, run_summary(bound, log, "with composition"))
+    r = run_bound(bound, RunSettings(backend="kinematic", max_time=4.0), label="with composition")
+    return ("with composition", bound, r.log, r.summary.to_json())
 
 
 @pytest.fixture(scope="module")
@@ -168,8 +168,8 @@ def test_frames_are_every_kth_tick_and_the_last(n: int, most: int) -> None:
 
 def test_compare_runs_share_the_report(run, tmp_path) -> None:
     bound = run[1]
-    short = simulate(bound, backend="kinematic", max_time=1.0)
-    other = ("main, 1 s", bound, short, run_summary(bound, short, "main, 1 s"))
+    short = run_bound(bound, RunSettings(backend="kinematic", max_time=1.0), label="main, 1 s")
+    other = ("main, 1 s", bound, short.log, short.summary.to_json())
     text = write_report([run, other], tmp_path / "r.html").read_text(encoding="utf-8")
     assert "base path, main, 1 s" in text and "hand path, main, 1 s" in text
     assert "<th>with composition</th><th>main, 1 s</th>" in text
@@ -345,3 +345,60 @@ def test_clicking_an_event_moves_the_replay_there(page, run) -> None:
     )
     title = page.evaluate(f"() => document.getElementById('{REPLAY_ID}').layout.title.text")
     assert f"t = {grasp.time:.2f} s" in title
+
+
+# ------------------------------------------------------------------ Experiment 2, whole
+
+
+@pytest.fixture(scope="module")
+def experiment2(tmp_path_factory):
+    """Experiment 2 as shipped, the whole run (kinematic backend), and its report."""
+    path = Path("policies/experiment2.cb")
+    bound = bind(parse_policy(path.read_text(encoding="utf-8"), file=str(path)))
+    r = run_bound(bound, RunSettings(backend="kinematic", max_time=400.0), label="experiment 2")
+    report = tmp_path_factory.mktemp("e2") / "report.html"
+    write_report([("experiment 2", bound, r.log, r.summary.to_json())], report)
+    return r, report
+
+
+def test_experiment2s_summary_alone_shows_the_cup_delivered(experiment2) -> None:
+    r, _ = experiment2
+    s = r.summary.to_json()
+    assert s["outcome"] == "converged"
+    cup = s["objects"]["cup"]
+    assert not cup["held"] and cup["release"] is not None
+    assert cup["final_from_release_xy_m"] < 0.05
+    assert [step["index"] for step in s["steps"]] == list(range(9))
+    assert all(step["outcome"] == "converged" for step in s["steps"])
+    starts = [step["start_s"] for step in s["steps"]]
+    assert starts == sorted(starts) and s["steps"][-1]["end_s"] == pytest.approx(s["sim_time_s"])
+
+
+def test_a_screenshot_of_experiment2s_report_shows_robot_world_and_timeline(
+    browser, experiment2, tmp_path
+) -> None:
+    r, report = experiment2
+    pg = browser.new_page(viewport={"width": 1400, "height": 1000})
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(report.as_uri(), timeout=LOAD_TIMEOUT_MS)
+    pg.wait_for_function(
+        f"() => ['{REPLAY_ID}', '{TIMEPLOTS_ID}'].every("
+        "id => { const g = document.getElementById(id); return g && g._fullLayout; })",
+        timeout=LOAD_TIMEOUT_MS,
+    )
+    pg.wait_for_timeout(1000)
+    shot = tmp_path / "experiment2.png"
+    pg.screenshot(path=str(shot), full_page=True)
+    pixels = _pixels(shot.read_bytes())
+    for element in (REPLAY_ID, TIMEPLOTS_ID):
+        box = pg.locator(f"#{element}").bounding_box()
+        y0, y1 = int(box["y"]), int(box["y"] + box["height"])
+        x0, x1 = int(box["x"]), int(box["x"] + box["width"])
+        assert pixels[y0:y1, x0:x1].std() > 10  # the robot and world; the timeline's plots
+    rows = pg.locator("#events tr.event")
+    assert rows.count() == len(r.log.events)
+    kinds = {rows.nth(i).get_attribute("data-kind") for i in range(rows.count())}
+    assert {"grasp", "release", "advance"} <= kinds
+    assert not errors
+    pg.close()

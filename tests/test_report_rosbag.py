@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from cbdsl.binding.binder import bind
-from cbdsl.cli.cmd_run import simulate
 from cbdsl.errors import CbdslIOError
 from cbdsl.report.rosbag import BASE_FRAME, ODOM_FRAME, TOPICS, write_rosbag
 from cbdsl.report.writers import write_events
+from cbdsl.running import RunSettings, run_bound
 from cbdsl.syntax import parse_policy
 
 
@@ -22,7 +22,7 @@ def run():
     """Experiment 1's composition for 1.5 s: the base drives off while the hand holds the line."""
     text = Path("policies/experiment1.cb").read_text(encoding="utf-8")
     bound = bind(parse_policy(text, file="policies/experiment1.cb"))
-    log = simulate(bound, backend="kinematic", max_time=1.5)
+    log = run_bound(bound, RunSettings(backend="kinematic", max_time=1.5)).log
     return bound, log
 
 

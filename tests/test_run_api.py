@@ -89,7 +89,7 @@ def test_load_policy_takes_text_or_a_file_and_reports_errors() -> None:
     on_file = cbdsl.load_policy(ROOT / "policies" / "experiment1.cb", world="experiment1_obstacle")
     assert on_file.bound.world == "experiment1_obstacle"
     assert on_file.file.endswith("experiment1.cb")
-    with pytest.raises(cbdsl.CbdslIOError, match="cannot read"):
+    with pytest.raises(cbdsl.CbdslIOError, match="no such file"):
         cbdsl.load_policy("no/such/policy.cb")
     with pytest.raises(cbdsl.CheckError, match="unknown resource 'Arm'"):
         cbdsl.load_policy("robot pioneer2_edubot\nworld open\nmain = G^<Arm>φ(open)\n")

@@ -42,7 +42,7 @@ def test_exit_codes_say_converged_failed_timeout_and_bad_input(tmp_path, capsys)
     bad = "robot pioneer2_edubot\nworld open\nmain = G^<Gripper>φ(ajar)\n"
     assert run(policy(tmp_path, bad)) == 1
     assert run(str(tmp_path / "missing.cb")) == 2
-    assert "cannot read" in capsys.readouterr().err
+    assert "no such file" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
@@ -120,7 +120,14 @@ def test_a_run_owns_its_folder(tmp_path, capsys) -> None:
     assert "is not empty (compare3, notes.txt, summary.json)" in err and "--force" in err
     assert run(policy(tmp_path), "--out", str(out), "--force", "--plot", str(out)) == 0
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["events.jsonl", "notes.txt", "plot.png", "summary.json", "trajectory.csv"]
+    assert names == [
+        "events.jsonl",
+        "notes.txt",
+        "plot.png",
+        "report.html",
+        "summary.json",
+        "trajectory.csv",
+    ]
     assert (out / "notes.txt").read_text() == "mine"
     assert json.loads((out / "summary.json").read_text())["outcome"] == "converged"
     assert (out / "plot.png").read_bytes()[:4] == b"\x89PNG"

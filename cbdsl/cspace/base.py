@@ -46,8 +46,8 @@ from cbdsl.world.targets import BaseTarget
 from cbdsl.world.world import World
 
 __all__ = [
-    "DEFAULT_BASE_CELLS",
     "BaseMap",
+    "DEFAULT_BASE_CELLS",
     "base_grid",
     "base_obstacles",
     "carried_arm_obstacles",

@@ -3,7 +3,7 @@
 A run *owns* its output folder: :func:`claim_out_dir` refuses a folder that
 holds anything unless ``force`` is given, and with ``force`` it first removes
 cbdsl's own files from it (``trajectory.csv``, ``events.jsonl``,
-``summary.json``, ``plot.png``, the temporary files of interrupted writes) and
+``summary.json``, ``plot.png``, ``report.html``, the temporary files of interrupted writes) and
 the ``compare*/`` subfolders of earlier comparison runs; anything else stays.
 :func:`plot_destination` turns ``--plot`` into a file path (an existing
 folder gets ``plot.png`` in it). Both make sure the place can be written —
@@ -24,7 +24,7 @@ from cbdsl.errors import CbdslIOError, UsageError
 __all__ = ["OWN_FILES", "PLOT_SUFFIXES", "claim_out_dir", "plot_destination"]
 
 #: The files a run writes into its folder (and ``--force`` removes).
-OWN_FILES = ("trajectory.csv", "events.jsonl", "summary.json", "plot.png")
+OWN_FILES = ("trajectory.csv", "events.jsonl", "summary.json", "plot.png", "report.html")
 #: The figure formats ``--plot`` writes (matplotlib's, by the file's suffix).
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 

@@ -16,10 +16,10 @@ import signal
 import threading
 from collections.abc import Iterator
 
-__all__ = ["RunInterrupted", "deferred", "pending", "signals_interrupt"]
+__all__ = ["RunInterrupted", "SignalWatch", "deferred", "pending", "signals_interrupt"]
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
-_state = {"installed": False, "deferring": 0, "pending": None}
+_state = {"installed": False, "deferring": 0, "pending": None, "seen": None}
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -35,6 +35,7 @@ class RunInterrupted(KeyboardInterrupt):
 
 
 def _handler(signum: int, frame) -> None:
+    _state["seen"] = _state["seen"] or signum
     if _state["deferring"]:
         _state["pending"] = _state["pending"] or signum
         return
@@ -48,13 +49,31 @@ def signals_interrupt() -> Iterator[None]:
         yield
         return
     previous = {s: signal.signal(s, _handler) for s in _SIGNALS}
-    _state.update(installed=True, pending=None)
+    _state.update(installed=True, pending=None, seen=None)
     try:
         yield
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
         _state["installed"] = False
+
+
+class SignalWatch:
+    """A run listener that ends the run at the next tick after a signal was seen.
+
+    A signal whose exception was swallowed where it landed (Python ignores an
+    exception raised inside a C callback, e.g. numba compiling a kernel mid-run)
+    would otherwise be lost: the handler notes every signal, and this raises it
+    between ticks.
+    """
+
+    def on_tick(self, tick) -> None:
+        signum = _state["seen"]
+        if signum is not None and not _state["deferring"]:
+            raise RunInterrupted(signum)
+
+    def on_event(self, event) -> None:
+        pass
 
 
 @contextlib.contextmanager

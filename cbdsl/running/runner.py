@@ -157,14 +157,14 @@ def run_bound(
     """Run a bound policy with ``settings``; stream into the (claimed) folder ``out``."""
     from cbdsl.report.log import RunLog
     from cbdsl.report.writers import SUMMARY, RunFiles, write_json
-    from cbdsl.running.interrupt import deferred
+    from cbdsl.running.interrupt import SignalWatch, deferred
     from cbdsl.running.summary import summarize
     from cbdsl.scheduler import Scheduler, SchedulerSettings
     from cbdsl.sim import KinematicBackend, PymunkBackend
     from cbdsl.sim.adapter import spec_from
 
     began = time.perf_counter()
-    log = RunLog(coordinates=bound.actuation.coordinates, listeners=list(listeners))
+    log = RunLog(coordinates=bound.actuation.coordinates, listeners=[*listeners, SignalWatch()])
     files = None
     try:
         if out is not None:
