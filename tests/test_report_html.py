@@ -83,6 +83,17 @@ def browser():
         b.close()
 
 
+def _load(pg, report: Path) -> None:
+    """Open ``report`` and wait until both plotly figures are drawn."""
+    pg.goto(report.as_uri(), timeout=LOAD_TIMEOUT_MS)
+    pg.wait_for_function(
+        f"() => ['{REPLAY_ID}', '{TIMEPLOTS_ID}'].every("
+        "id => { const g = document.getElementById(id); return g && g._fullLayout; })",
+        timeout=LOAD_TIMEOUT_MS,
+    )
+    pg.wait_for_timeout(1000)
+
+
 @pytest.fixture(scope="module")
 def page(browser, report):
     """The report opened in Chromium, with every console message and page error it raised."""
@@ -101,13 +112,7 @@ def page(browser, report):
             route.abort()
 
     pg.route("**/*", offline)
-    pg.goto(report.as_uri(), timeout=LOAD_TIMEOUT_MS)
-    pg.wait_for_function(
-        f"() => ['{REPLAY_ID}', '{TIMEPLOTS_ID}'].every("
-        "id => { const g = document.getElementById(id); return g && g._fullLayout; })",
-        timeout=LOAD_TIMEOUT_MS,
-    )
-    pg.wait_for_timeout(1000)
+    _load(pg, report)
     pg.messages, pg.fetched = messages, fetched
     yield pg
     pg.close()
@@ -381,13 +386,7 @@ def test_a_screenshot_of_experiment2s_report_shows_robot_world_and_timeline(
     pg = browser.new_page(viewport={"width": 1400, "height": 1000})
     errors: list[str] = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
-    pg.goto(report.as_uri(), timeout=LOAD_TIMEOUT_MS)
-    pg.wait_for_function(
-        f"() => ['{REPLAY_ID}', '{TIMEPLOTS_ID}'].every("
-        "id => { const g = document.getElementById(id); return g && g._fullLayout; })",
-        timeout=LOAD_TIMEOUT_MS,
-    )
-    pg.wait_for_timeout(1000)
+    _load(pg, report)
     shot = tmp_path / "experiment2.png"
     pg.screenshot(path=str(shot), full_page=True)
     pixels = _pixels(shot.read_bytes())

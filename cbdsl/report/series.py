@@ -55,6 +55,8 @@ class HandError:
     target: str
     error: np.ndarray
     tolerance: float
+    #: the arm controller's own label (``label`` adds its step)
+    controller: str = ""
 
 
 def _target_name(world: Any, target: Any) -> str:
@@ -93,6 +95,7 @@ def hand_errors(bound: Any, log: RunLog) -> list[HandError]:
                     target=_target_name(bound.world_model, target),
                     error=err,
                     tolerance=float(inner.cspace.tolerance),
+                    controller=inner.label,
                 )
             )
     return out

@@ -25,35 +25,18 @@ def hand_errors(bound: BoundPolicy, log: RunLog) -> dict[str, dict[str, float]]:
     ``share_within_tolerance_after_reaching`` is the fraction (0–1) of those
     ticks with the hand within the target's tolerance.
     """
-    from cbdsl.controllers.harmonic import HarmonicController
-    from cbdsl.controllers.harmonic_maps import ArmCSpace
-    from cbdsl.cspace.distance import goal_distance
-    from cbdsl.world.targets import PostureTarget
+    from cbdsl.report.series import hand_errors as error_series
 
     out: dict[str, dict[str, float]] = {}
     if not log.ticks:
         return out
-    ee = log.ee_history()
-    steps = np.array([t.step for t in log.ticks])
-    known = np.isfinite(ee).all(axis=1)
-    for i, step in enumerate(bound.steps):
-        for c in step.controllers:
-            inner = getattr(c, "inner", c)
-            if not isinstance(inner, HarmonicController) or not isinstance(inner.cspace, ArmCSpace):
-                continue
-            target = inner.cspace.target
-            if target is None or isinstance(target, PostureTarget):
-                continue
-            rows = (steps == i) & known
-            if not rows.any():
-                continue
-            d, _ = goal_distance(target, ee[rows])
-            tol = inner.cspace.tolerance
-            reached = np.flatnonzero(d <= tol)
-            held = d[reached[0] :] if len(reached) else d
-            out[inner.label] = {
-                "hand_error_max_after_reaching_m": float(held.max()),
-                "hand_error_median_after_reaching_m": float(np.median(held)),
-                "share_within_tolerance_after_reaching": float(np.mean(held <= tol)),
-            }
+    for h in error_series(bound, log):
+        d = h.error[np.isfinite(h.error)]
+        reached = np.flatnonzero(d <= h.tolerance)
+        held = d[reached[0] :] if len(reached) else d
+        out[h.controller] = {
+            "hand_error_max_after_reaching_m": float(held.max()),
+            "hand_error_median_after_reaching_m": float(np.median(held)),
+            "share_within_tolerance_after_reaching": float(np.mean(held <= h.tolerance)),
+        }
     return out
