@@ -5,6 +5,9 @@
     python3 tasks.py test     # the full test suite (what CI runs)
     python3 tasks.py lint     # ruff check + ruff format --check
     python3 tasks.py bench    # cbdsl bench (pass --quick, --json …)
+    python3 tasks.py scenarios [--count N] [--robots …] [--modes …] [--kinds …]
+        [--backend kinematic|pymunk] [--seed S] [--out DIR] [--jobs J]
+                              # generated worlds: the figures of docs/scenarios.md
 
 Each task creates ``.venv`` in the checkout when it is missing, and installs the
 project with its test extras into it whenever ``pyproject.toml`` changed since
@@ -89,7 +92,18 @@ def task_demo(args: list[str]) -> int:
     )
 
 
-TASKS = {"demo": task_demo, "test": task_test, "lint": task_lint, "bench": task_bench}
+def task_scenarios(args: list[str]) -> int:
+    """Generated worlds, targets and policies; prints the figures as JSON (docs/scenarios.md)."""
+    return run(str(PY), "-m", "cbdsl.scenarios", *args)
+
+
+TASKS = {
+    "demo": task_demo,
+    "test": task_test,
+    "lint": task_lint,
+    "bench": task_bench,
+    "scenarios": task_scenarios,
+}
 
 
 def main(argv: list[str]) -> int:
