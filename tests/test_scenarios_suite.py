@@ -6,8 +6,8 @@ import json
 import math
 
 import numpy as np
-import pytest
 
+from cbdsl.scenarios.__main__ import main
 from cbdsl.scenarios.generate import generate
 from cbdsl.scenarios.suite import (
     CHATTER_WINDOW,
@@ -15,7 +15,7 @@ from cbdsl.scenarios.suite import (
     figures,
     reproduce_command,
     reversals,
-    run_scenario,
+    table,
 )
 
 DT = 0.05
@@ -75,6 +75,7 @@ def _row(**kw) -> dict:
         "contacts": 0,
         "chatter": 0,
         "path_ratio": 1.1,
+        "at_goal": True,
         "goal_ok": True,
         "equilibrium_ok": None,
         "explained": None,
@@ -88,28 +89,38 @@ def test_figures_group_per_robot_mode_kind_and_count_against_the_bar() -> None:
         _row(violations=3, worst_excess=0.4, hand_share=0.5, chatter=2, path_ratio=1.5),
         _row(mode="search", reachable=False, goal_ok=None, equilibrium_ok=False, explained=False),
         _row(outcome="error"),
+        _row(path_ratio=0.0, at_goal=False, goal_ok=False),
     ]
     f = figures(rows)
     g = f["groups"]["r projection line_hold"]
-    assert g["runs"] == 3 and g["errors"] == 1
-    assert g["zero_violations"] == 0.5 and g["worst_excess"] == 0.4
-    assert g["hand_share_min"] == 0.5 and g["hand_ok"] == 0.5
-    assert g["no_chatter"] == 0.5 and g["path_ok"] == 0.5 and g["path_ratio_max"] == 1.5
+    assert g["runs"] == 4 and g["errors"] == 1
+    assert g["zero_violations"] == round(2 / 3, 3) and g["worst_excess"] == 0.4
+    assert g["hand_share_min"] == 0.5 and g["hand_ok"] == round(2 / 3, 3)
+    # the base that stopped short has no path ratio; the run that did not bind did not converge
+    assert g["path_ok"] == 0.5 and g["path_ratio_max"] == 1.5
+    assert g["goal_ok"] == 0.5
     s = f["groups"]["r search line_hold"]
     assert s["goal_ok"] is None and s["equilibrium_ok"] == 0.0 and s["explained"] == 0.0
-    assert f["all"]["runs"] == 4
+    assert f["all"]["runs"] == 5
+    assert "| r | projection | line_hold | 4 (1 errors) |" in table(rows)
     json.dumps(f)
 
 
-@pytest.mark.parametrize("seed", [0])
-def test_a_base_run_is_measured_end_to_end(seed, tmp_path) -> None:
+def test_the_command_runs_a_base_scenario_and_measures_it_end_to_end(tmp_path, capsys) -> None:
+    seed = 0
     sc = generate("base_door", "pioneer2_edubot", seed)
-    row = run_scenario(sc, "projection", tmp_path, backend="kinematic", max_time=40.0)
+    argv = ["--count", "1", "--robots", sc.robot, "--kinds", sc.kind, "--modes", "projection"]
+    assert main([*argv, "--seed", str(seed), "--out", str(tmp_path)]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    (line,) = (tmp_path / "rows.jsonl").read_text(encoding="utf-8").splitlines()
+    row = json.loads(line)
+    assert printed["runs"] == 1 and f"{sc.robot} projection {sc.kind}" in printed["groups"]
     assert (tmp_path / "worlds" / f"{sc.name}.toml").read_text(encoding="utf-8") == sc.world
-    assert row["outcome"] in ("converged", "failed", "running")  # running: out of time
+    assert row["outcome"] in ("converged", "failed", "timeout", "running")
     assert row["violations"] == 0  # no ◁ in a base-only policy: nothing to violate
     assert row["hand_targets"] == 0 and row["hand_share"] is None
     assert row["contacts"] == row["contacts_base"] + row["contacts_arm"]
+    assert row["shortest_m"] == sc.shortest_m
     # the base cannot beat the shortest path of its own footprint by more than the grid's slack
     if row["at_goal"]:
         assert row["path_ratio"] >= 0.97

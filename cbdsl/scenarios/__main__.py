@@ -6,7 +6,9 @@
 Runs every ``(seed, robot, kind, mode)`` for seeds ``S … S+N−1``, appends one
 JSON row per run to ``OUT/rows.jsonl`` (with the world and policy files under
 ``OUT/worlds`` and ``OUT/policies``), and prints :func:`cbdsl.scenarios.suite.figures`
-of this invocation's rows. ``--jobs 2`` runs two scenarios at a time.
+of this invocation's rows. ``--jobs 2`` runs two scenarios at a time;
+``--from OUT/rows.jsonl`` runs nothing and prints the figures of rows already
+recorded; ``--markdown`` prints them as the table of docs/scenarios.md.
 """
 
 from __future__ import annotations
@@ -32,6 +34,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     p.add_argument("--out", type=Path, default=Path("out/scenarios"))
     p.add_argument("--jobs", type=int, default=1, help="scenarios run at a time (default 1)")
+    p.add_argument(
+        "--from",
+        dest="rows",
+        type=Path,
+        default=None,
+        metavar="ROWS",
+        help="run nothing: the figures of the rows in a rows.jsonl file",
+    )
+    p.add_argument("--markdown", action="store_true", help="print a Markdown table, not JSON")
     return p
 
 
@@ -54,9 +65,18 @@ def _one(spec_out):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from cbdsl.scenarios.suite import figures
+    from cbdsl.scenarios.suite import figures, table
 
     args = parser().parse_args(argv)
+    if args.rows is not None:
+        try:
+            text = args.rows.read_text(encoding="utf-8")
+        except OSError as exc:
+            print(f"error: cannot read {args.rows}: {exc.strerror or exc}", file=sys.stderr)
+            return 2
+        rows = [json.loads(line) for line in text.splitlines() if line.strip()]
+        print(table(rows) if args.markdown else json.dumps(figures(rows), indent=2))
+        return 0
     args.out.mkdir(parents=True, exist_ok=True)
     rows_path = args.out / "rows.jsonl"
     work = [(s, args.out, args.backend) for s in _specs(args)]
@@ -82,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         for item in work:
             keep(_one(item))
-    print(json.dumps(figures(rows), indent=2, ensure_ascii=False))
+    print(table(rows) if args.markdown else json.dumps(figures(rows), indent=2, ensure_ascii=False))
     return 0
 
 

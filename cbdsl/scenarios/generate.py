@@ -28,8 +28,11 @@ Kinds (:data:`KINDS`):
   point densely reachable from that pose.
 
 Every world is checked with :mod:`cbdsl.scenarios.shortest`: the start and B
-are free for the footprint disc and joined by a collision-free path, whose
-length is stored as ``shortest_m``.
+are joined by a path that keeps ``MIN_DOOR_MARGIN / 2`` (0.14 m, less the fine
+grid's 2 cm) of clearance beyond the footprint disc, so no passage on the way is narrower than the
+footprint's diameter + 0.28 m (clutter next to a door cannot narrow it
+further); ``shortest_m`` is the shortest collision-free length for the disc
+itself.
 """
 
 from __future__ import annotations
@@ -44,15 +47,25 @@ from pydantic import BaseModel, ConfigDict
 
 from cbdsl.errors import CbdslError
 from cbdsl.scenarios.reach import ArmSamples, arm_samples
-from cbdsl.scenarios.shortest import clearance_grid, shortest_path
+from cbdsl.scenarios.shortest import DEFAULT_CELL, clearance_grid, shortest_path
 from cbdsl.world import load_world
 from cbdsl.world.polygon import distance, segment_distance
 
-__all__ = ["KINDS", "MIN_DOOR_MARGIN", "Scenario", "generate", "policy_text", "world_toml"]
+__all__ = [
+    "ATTEMPTS",
+    "KINDS",
+    "MIN_DOOR_MARGIN",
+    "Scenario",
+    "generate",
+    "policy_text",
+    "world_toml",
+]
 
 KINDS = ("base_clutter", "base_door", "posture", "line_hold", "line_short", "point_reach")
 #: The narrowest door is the swing diameter plus this much [m].
 MIN_DOOR_MARGIN = 0.28
+#: Worlds drawn per scenario before giving up.
+ATTEMPTS = 200
 #: Tolerances written into the world: B [m], the line and the point [m].
 BASE_TOL = 0.1
 HAND_TOL = 0.02
@@ -271,6 +284,10 @@ def _validated(data: dict, radius: float, base_height: float, a, b):
         except CbdslError:
             return None
     grid = clearance_grid(world, base_height)
+    # the narrowest passage on the way is the footprint's diameter + MIN_DOOR_MARGIN or more
+    # (less one fine cell: a door of exactly that width must pass)
+    if shortest_path(grid, radius + MIN_DOOR_MARGIN / 2 - DEFAULT_CELL, a, b).length is None:
+        return None
     sp = shortest_path(grid, radius, a, b)
     if sp.length is None:
         return None
@@ -283,7 +300,7 @@ def generate(kind: str, robot: str, seed: int) -> Scenario:
         raise CbdslError(f"unknown scenario kind {kind!r}", choices=list(KINDS))
     rng = _rng(kind, robot, seed)
     arm = arm_samples(robot)
-    for _ in range(50):
+    for _ in range(ATTEMPTS):
         made = _attempt(kind, robot, seed, rng, arm)
         if made is not None:
             return made
@@ -355,7 +372,8 @@ def _attempt(kind: str, robot: str, seed: int, rng, arm: ArmSamples) -> Scenario
         door = _door(rng, kind, a, b, radius, hand, bounds)
         obstacles["wall_1"], obstacles["wall_2"] = door[0], door[1]
         note = (note + "; " if note else "") + f"door {door[2]:.2f} m"
-    _add_obstacles(rng, kind, obstacles, a, b, d, n, radius, hand, bounds, targets)
+    gap = door[3] if door else None
+    _add_obstacles(rng, kind, obstacles, a, b, d, n, radius, hand, bounds, targets, gap)
     start = {"base": a.tolist(), "heading_deg": heading}
     if start_posture is not None:
         start["posture"] = "stow"
@@ -415,10 +433,15 @@ def _door(rng, kind, a, b, radius, hand, bounds):
         offset = s * (near + far) / 2
     t = float(rng.uniform(0.35, 0.65))
     w1, w2 = _wall_with_door(a, b, t, offset, width, bounds)
-    return w1, w2, width
+    a, b = np.asarray(a), np.asarray(b)
+    d = (b - a) / np.linalg.norm(b - a)
+    n = np.array([-d[1], d[0]])
+    c = a + t * (b - a) + offset * n
+    return w1, w2, width, (c - width / 2 * n, c + width / 2 * n)
 
 
-def _add_obstacles(rng, kind, obstacles, a, b, d, n, radius, hand, bounds, targets) -> None:
+def _add_obstacles(rng, kind, obstacles, a, b, d, n, radius, hand, bounds, targets, gap) -> None:
+    """Random obstacles clear of A, B, the door's gap and (line kinds) the band to the line."""
     top = bounds[2][1]
     (x0, x1), (y0, y1) = bounds[0], bounds[1]
     count = int(rng.integers(2, 7))
@@ -433,6 +456,8 @@ def _add_obstacles(rng, kind, obstacles, a, b, d, n, radius, hand, bounds, targe
             centre = rng.uniform([x0, y0], [x1, y1])
         ob = _random_obstacle(rng, centre, top)
         if not _clear_of(ob, [a, b], radius + 0.15):
+            continue
+        if gap is not None and not _clear_of_segment(ob, gap[0], gap[1], 2 * radius + 0.3):
             continue
         if kind == "point_reach" and not _clear_of(ob, [targets["grasp"]["point"][:2]], 0.3):
             continue

@@ -22,11 +22,12 @@ The figures, precisely (docs/scenarios.md repeats them):
   ``chatter``: reversals (of either signal) that follow the previous reversal of
   the same signal within :data:`CHATTER_WINDOW`; the bar is none.
 * ``path_ratio``: the base's path length over the shortest collision-free path
-  (:mod:`cbdsl.scenarios.shortest`) from the start to B, or, when the base was
-  not expected to reach B (``line_short``), to where it ended.
+  (:mod:`cbdsl.scenarios.shortest`) from the start to B when it ended at B, or,
+  when it was not expected to reach B (``line_short``), to where it ended.
 * ``at_goal``: the base ended within B's tolerance; ``goal_ok``: a reachable
   scenario converged with the base at B and every hand target within tolerance
-  at the last tick; ``equilibrium_ok``: an unreachable-while-holding scenario
+  at the last tick (a scenario whose policy a bind-time check rejects, outcome
+  ``error``, counts as not converged); ``equilibrium_ok``: an unreachable-while-holding scenario
   converged short of B with the hand on its line, and ``explained``: its
   summary or events say "equilibrium".
 """
@@ -53,6 +54,7 @@ __all__ = [
     "reproduce_command",
     "reversals",
     "run_scenario",
+    "table",
 ]
 
 #: Dead bands of the reversal count: forward speed [m/s], turn rate [rad/s].
@@ -171,7 +173,7 @@ def measure(scenario: Scenario, bound, log, summary: dict, period: float) -> dic
     row.update(reversals(q, period))
     row.update(hand_figures(bound, log))
     if scenario.reachable:
-        row["path_ratio"] = row["path_m"] / scenario.shortest_m
+        row["path_ratio"] = row["path_m"] / scenario.shortest_m if at_goal else None
         hand_ok = row["hand_final_ok"] is not False
         row["goal_ok"] = summary["outcome"] == "converged" and at_goal and hand_ok
         row["equilibrium_ok"] = None
@@ -269,9 +271,15 @@ def figures(rows: list[dict]) -> dict:
 def _group(rows: list[dict]) -> dict:
     ok = [r for r in rows if r.get("outcome") != "error"]
     reach = [r for r in ok if r["reachable"]]
+    n_bind_errors = sum(r.get("outcome") == "error" and r["reachable"] for r in rows)
     unreach = [r for r in ok if not r["reachable"]]
     hand = [r["hand_share"] for r in ok if r.get("hand_share") is not None]
-    ratios = [r["path_ratio"] for r in ok if r.get("path_ratio") is not None]
+    # a path ratio means something only where the base ended at B, or short of it by design
+    ratios = [
+        r["path_ratio"]
+        for r in ok
+        if r.get("path_ratio") is not None and (r["at_goal"] or not r["reachable"])
+    ]
     return {
         "runs": len(rows),
         "errors": len(rows) - len(ok),
@@ -284,7 +292,8 @@ def _group(rows: list[dict]) -> dict:
         "no_chatter": _share([r["chatter"] == 0 for r in ok]),
         "path_ratio_max": round(max(ratios), 3) if ratios else None,
         "path_ok": _share([x <= 1.3 for x in ratios]),
-        "goal_ok": _share([r["goal_ok"] for r in reach]),
+        # a reachable scenario that does not bind (a check rejects it) has not converged
+        "goal_ok": _share([r["goal_ok"] for r in reach] + [False] * n_bind_errors),
         "equilibrium_ok": _share([r["equilibrium_ok"] for r in unreach]),
         "explained": _share([r["explained"] for r in unreach]),
         "outcomes": {o: sum(r.get("outcome") == o for r in rows) for o in _outcomes(rows)},
@@ -293,3 +302,35 @@ def _group(rows: list[dict]) -> dict:
 
 def _outcomes(rows) -> list[str]:
     return sorted({r.get("outcome", "?") for r in rows})
+
+
+def _pct(x) -> str:
+    return "—" if x is None else f"{100 * x:.0f} %"
+
+
+def _num(x, digits: int = 2) -> str:
+    return "—" if x is None else f"{x:.{digits}g}" if abs(x) < 0.01 else f"{x:.{digits}f}"
+
+
+def table(rows: list[dict]) -> str:
+    """The figures per robot × mode × kind as a Markdown table (shares of runs meeting the bar)."""
+    head = (
+        "| robot | mode | kind | runs | 0 violations | worst excess | hand ≥ 99 % "
+        "| min hand share | 0 contacts | no chatter | path ≤ 1.3 | max path ratio "
+        "| goal converged | equilibrium (explained) |"
+    )
+    lines = [head, "|" + " --- |" * 14]
+    f = figures(rows)
+    for key, g in f["groups"].items():
+        robot, mode, kind = key.split(" ")
+        eq = "—"
+        if g["equilibrium_ok"] is not None:
+            eq = f"{_pct(g['equilibrium_ok'])} ({_pct(g['explained'])})"
+        runs = f"{g['runs']}" + (f" ({g['errors']} errors)" if g["errors"] else "")
+        lines.append(
+            f"| {robot} | {mode} | {kind} | {runs} | {_pct(g['zero_violations'])} "
+            f"| {_num(g['worst_excess'])} | {_pct(g['hand_ok'])} | {_num(g['hand_share_min'])} "
+            f"| {_pct(g['zero_contacts'])} | {_pct(g['no_chatter'])} | {_pct(g['path_ok'])} "
+            f"| {_num(g['path_ratio_max'])} | {_pct(g['goal_ok'])} | {eq} |"
+        )
+    return "\n".join(lines)
