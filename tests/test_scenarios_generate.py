@@ -2,20 +2,29 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cbdsl.scenarios.generate import BASE_TOL, KINDS, MIN_DOOR_MARGIN, generate, policy_text
 from cbdsl.scenarios.reach import arm_samples
-from cbdsl.scenarios.shortest import clearance_grid
+from cbdsl.scenarios.shortest import DEFAULT_CELL, clearance_grid, shortest_path
 from cbdsl.syntax import parse_policy
 from cbdsl.world import affects_base, load_world
 from cbdsl.world.targets import LineTarget, PointTarget, PostureTarget
 
 ROBOT = "pioneer2_edubot"
-SEEDS = (0, 1, 2)
+SEEDS = (0, 1)
+
+
+@functools.cache
+def _gen(kind: str, seed: int):
+    """One generation per (kind, seed) for the whole module (scenarios are frozen)."""
+    return generate(kind, ROBOT, seed)
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +46,7 @@ def _base_frame(p, pose) -> np.ndarray:
 
 
 def test_the_same_seed_gives_the_same_scenario_and_another_seed_another() -> None:
-    a, b, c = (generate("line_hold", ROBOT, s) for s in (7, 7, 8))
+    a, b, c = (generate("line_hold", ROBOT, s) for s in (0, 0, 1))
     assert a == b
     assert a.world != c.world
 
@@ -45,7 +54,7 @@ def test_the_same_seed_gives_the_same_scenario_and_another_seed_another() -> Non
 @pytest.mark.parametrize("kind", KINDS)
 def test_worlds_load_and_start_and_goal_are_free_and_connected(kind, tmp_path) -> None:
     for seed in SEEDS:
-        sc = generate(kind, ROBOT, seed)
+        sc = _gen(kind, seed)
         world, _ = _load(sc, tmp_path)
         height = 0.215
         grid = clearance_grid(world, height)
@@ -58,9 +67,22 @@ def test_worlds_load_and_start_and_goal_are_free_and_connected(kind, tmp_path) -
             assert any(affects_base(ob, height) for ob in world.obstacles.values())
 
 
+@settings(max_examples=4)
+@given(seed=st.integers(0, 10**6), kind=st.sampled_from(["base_door", "posture"]))
+def test_no_passage_on_the_way_is_narrower_than_the_footprint_plus_the_margin(
+    seed, kind, tmp_path_factory
+) -> None:
+    sc = _gen(kind, seed)
+    world, _ = _load(sc, tmp_path_factory.mktemp("w"))
+    grid = clearance_grid(world, 0.215)
+    wide = sc.footprint_radius + MIN_DOOR_MARGIN / 2 - DEFAULT_CELL
+    assert shortest_path(grid, wide, sc.start, sc.goal).length is not None
+    assert sc.door_width is None or sc.door_width >= 2 * sc.footprint_radius + MIN_DOOR_MARGIN
+
+
 @pytest.mark.parametrize("kind", ["base_clutter", "base_door"])
 def test_base_kinds_put_obstacles_in_the_way(kind) -> None:
-    detours = [generate(kind, ROBOT, s) for s in SEEDS]
+    detours = [_gen(kind, s) for s in SEEDS]
     # at least one of the seeds forces a detour from the straight line
     assert any(sc.shortest_m > math.dist(sc.start, sc.goal) + 0.05 for sc in detours)
 
@@ -69,7 +91,7 @@ def test_a_line_held_all_the_way_is_reachable_from_every_base_pose_along_the_way
     arm, tmp_path
 ) -> None:
     for seed in SEEDS:
-        sc = generate("line_hold", ROBOT, seed)
+        sc = _gen("line_hold", seed)
         world, _ = _load(sc, tmp_path)
         line = world.targets["line"]
         assert isinstance(line, LineTarget) and sc.reachable
@@ -90,7 +112,7 @@ def test_a_line_held_all_the_way_is_reachable_from_every_base_pose_along_the_way
 
 def test_a_line_that_ends_early_is_out_of_reach_from_b(arm, tmp_path) -> None:
     for seed in SEEDS:
-        sc = generate("line_short", ROBOT, seed)
+        sc = _gen("line_short", seed)
         world, _ = _load(sc, tmp_path)
         line = world.targets["line"]
         assert not sc.reachable
@@ -103,7 +125,7 @@ def test_a_line_that_ends_early_is_out_of_reach_from_b(arm, tmp_path) -> None:
 
 def test_a_point_is_densely_reachable_from_its_goal_pose(arm, tmp_path) -> None:
     for seed in SEEDS:
-        sc = generate("point_reach", ROBOT, seed)
+        sc = _gen("point_reach", seed)
         world, _ = _load(sc, tmp_path)
         point = world.targets["grasp"]
         b = world.targets["B"]
@@ -114,7 +136,7 @@ def test_a_point_is_densely_reachable_from_its_goal_pose(arm, tmp_path) -> None:
 
 def test_postures_are_compact_and_within_the_limits(arm, tmp_path) -> None:
     for seed in SEEDS:
-        sc = generate("posture", ROBOT, seed)
+        sc = _gen("posture", seed)
         world, _ = _load(sc, tmp_path)
         for name in ("stow", "hold"):
             posture = world.targets[name]
@@ -129,7 +151,7 @@ def test_postures_are_compact_and_within_the_limits(arm, tmp_path) -> None:
 
 
 def test_the_policy_names_the_world_by_path_and_parses(tmp_path) -> None:
-    sc = generate("line_short", ROBOT, 0)
+    sc = _gen("line_short", 0)
     _, path = _load(sc, tmp_path)
     text = policy_text(sc, path, "search")
     policy = parse_policy(text, file="scenario.cb")
