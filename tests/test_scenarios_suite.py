@@ -126,3 +126,6 @@ def test_the_command_runs_a_base_scenario_and_measures_it_end_to_end(tmp_path, c
         assert row["path_ratio"] >= 0.97
     assert row["goal_ok"] == (row["outcome"] == "converged" and row["at_goal"])
     assert reproduce_command(row).endswith(f"--seed {seed}")
+    run = tmp_path / "runs" / f"{sc.name}-projection-kinematic"
+    ticks = (run / "trajectory.csv").read_text(encoding="utf-8").splitlines()
+    assert len(ticks) - 1 == round(row["duration_s"] / 0.05) + 1

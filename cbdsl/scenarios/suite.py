@@ -210,11 +210,17 @@ def run_scenario(
     period: float = 0.05,
     max_time: float | None = None,
 ) -> dict:
-    """Write, bind and run one scenario in ``mode``; its row of figures."""
+    """Write, bind and run one scenario in ``mode``; its row of figures.
+
+    Files under ``out``: ``worlds/NAME.toml``, ``policies/NAME-MODE.cb`` and the
+    run's ``trajectory.csv``, ``events.jsonl`` and ``summary.json`` in
+    ``runs/NAME-MODE-BACKEND/`` (``cbdsl.report.writers``).
+    """
     from cbdsl.binding.binder import bind
     from cbdsl.cli.cmd_run import run_summary, simulate
     from cbdsl.composition.tree import Mode
     from cbdsl.errors import CbdslError
+    from cbdsl.report.writers import write_run
     from cbdsl.syntax import parse_policy
 
     out.mkdir(parents=True, exist_ok=True)
@@ -247,6 +253,9 @@ def run_scenario(
         return row
     summary = run_summary(bound, log, scenario.name)
     row.update(measure(scenario, bound, log, summary, period))
+    run_dir = out / "runs" / f"{scenario.name}-{mode}-{backend}"
+    write_run(log, run_dir, extra={"label": scenario.name})
+    row["run"] = str(run_dir)
     row["wall_s"] = time.perf_counter() - t0
     row["reproduce"] = reproduce_command(row)
     return row
