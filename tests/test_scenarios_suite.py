@@ -66,6 +66,7 @@ def _row(**kw) -> dict:
         "kind": "line_hold",
         "robot": "r",
         "mode": "projection",
+        "backend": "kinematic",
         "outcome": "converged",
         "reachable": True,
         "violations": 0,
@@ -92,17 +93,17 @@ def test_figures_group_per_robot_mode_kind_and_count_against_the_bar() -> None:
         _row(path_ratio=0.0, at_goal=False, goal_ok=False),
     ]
     f = figures(rows)
-    g = f["groups"]["r projection line_hold"]
+    g = f["groups"]["r projection line_hold kinematic"]
     assert g["runs"] == 4 and g["errors"] == 1
     assert g["zero_violations"] == round(2 / 3, 3) and g["worst_excess"] == 0.4
     assert g["hand_share_min"] == 0.5 and g["hand_ok"] == round(2 / 3, 3)
     # the base that stopped short has no path ratio; the run that did not bind did not converge
     assert g["path_ok"] == 0.5 and g["path_ratio_max"] == 1.5
     assert g["goal_ok"] == 0.5
-    s = f["groups"]["r search line_hold"]
+    s = f["groups"]["r search line_hold kinematic"]
     assert s["goal_ok"] is None and s["equilibrium_ok"] == 0.0 and s["explained"] == 0.0
     assert f["all"]["runs"] == 5
-    assert "| r | projection | line_hold | 4 (1 errors) |" in table(rows)
+    assert "| r | projection | line_hold | kinematic | 4 (1 errors) |" in table(rows)
     json.dumps(f)
 
 
@@ -114,7 +115,8 @@ def test_the_command_runs_a_base_scenario_and_measures_it_end_to_end(tmp_path, c
     printed = json.loads(capsys.readouterr().out)
     (line,) = (tmp_path / "rows.jsonl").read_text(encoding="utf-8").splitlines()
     row = json.loads(line)
-    assert printed["runs"] == 1 and f"{sc.robot} projection {sc.kind}" in printed["groups"]
+    assert printed["runs"] == 1
+    assert f"{sc.robot} projection {sc.kind} kinematic" in printed["groups"]
     assert (tmp_path / "worlds" / f"{sc.name}.toml").read_text(encoding="utf-8") == sc.world
     assert row["outcome"] in ("converged", "failed", "timeout", "running")
     assert row["violations"] == 0  # no ◁ in a base-only policy: nothing to violate

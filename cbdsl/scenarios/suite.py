@@ -267,10 +267,11 @@ def _share(values) -> float | None:
 
 
 def figures(rows: list[dict]) -> dict:
-    """The acceptance figures, per robot × mode × kind and overall."""
+    """The acceptance figures, per robot × mode × kind × backend and overall."""
     groups: dict[str, list[dict]] = {}
     for r in rows:
-        groups.setdefault(f"{r['robot']} {r['mode']} {r['kind']}", []).append(r)
+        key = f"{r['robot']} {r['mode']} {r['kind']} {r.get('backend', 'kinematic')}"
+        groups.setdefault(key, []).append(r)
     out = {"bar": BAR, "runs": len(rows), "groups": {}, "all": _group(rows)}
     for key in sorted(groups):
         out["groups"][key] = _group(groups[key])
@@ -322,22 +323,22 @@ def _num(x, digits: int = 2) -> str:
 
 
 def table(rows: list[dict]) -> str:
-    """The figures per robot × mode × kind as a Markdown table (shares of runs meeting the bar)."""
+    """The figures per robot × mode × kind × backend as Markdown: shares of runs meeting the bar."""
     head = (
-        "| robot | mode | kind | runs | 0 violations | worst excess | hand ≥ 99 % "
+        "| robot | mode | kind | backend | runs | 0 violations | worst excess | hand ≥ 99 % "
         "| min hand share | 0 contacts | no chatter | path ≤ 1.3 | max path ratio "
         "| goal converged | equilibrium (explained) |"
     )
-    lines = [head, "|" + " --- |" * 14]
+    lines = [head, "|" + " --- |" * 15]
     f = figures(rows)
     for key, g in f["groups"].items():
-        robot, mode, kind = key.split(" ")
+        robot, mode, kind, backend = key.split(" ")
         eq = "—"
         if g["equilibrium_ok"] is not None:
             eq = f"{_pct(g['equilibrium_ok'])} ({_pct(g['explained'])})"
         runs = f"{g['runs']}" + (f" ({g['errors']} errors)" if g["errors"] else "")
         lines.append(
-            f"| {robot} | {mode} | {kind} | {runs} | {_pct(g['zero_violations'])} "
+            f"| {robot} | {mode} | {kind} | {backend} | {runs} | {_pct(g['zero_violations'])} "
             f"| {_num(g['worst_excess'])} | {_pct(g['hand_ok'])} | {_num(g['hand_share_min'])} "
             f"| {_pct(g['zero_contacts'])} | {_pct(g['no_chatter'])} | {_pct(g['path_ok'])} "
             f"| {_num(g['path_ratio_max'])} | {_pct(g['goal_ok'])} | {eq} |"
