@@ -19,7 +19,7 @@ def _world(obstacles: dict, size: float = 4.0) -> World:
     return World(
         bounds={"x": (0.0, size), "y": (0.0, size), "z": (0.0, 2.0)},
         obstacles=obstacles,
-        start={"base": (0.5, 0.5)},
+        start={"base": (0.05, 0.05)},  # outside every generated box
     )
 
 

@@ -10,11 +10,11 @@ clearance exceeds the radius.
 :func:`shortest_path` runs Dijkstra over the free cells with a 16-neighbourhood
 (the 8 king moves and the 8 knight moves, a knight move only when both cells it
 passes are free), then shortens the cell path by string pulling (a vertex is
-skipped when the straight segment past it stays in free cells, checked every
-quarter cell). The result is a collision-free polyline up to the grid's
-resolution, so its length is an upper bound of the true shortest length: a
-16-neighbourhood overestimates a straight run by at most 2.7 %, string pulling
-removes most of that. The denominator of the suite's path ratio is this length.
+skipped when every cell the straight segment past it crosses is free). The
+result is a collision-free polyline up to the grid's resolution, so its length
+is an upper bound of the true shortest length: a 16-neighbourhood overestimates
+a straight run by at most 2.7 %, string pulling removes most of that. The
+denominator of the suite's path ratio is this length.
 """
 
 from __future__ import annotations
@@ -178,9 +178,24 @@ class ShortestPath:
 
 
 def _visible(grid: ClearanceGrid, radius: float, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether every cell segment ab passes through is free (a conservative supercover).
+
+    Samples closer than a cell move each index by at most one; where both change
+    between two samples the segment crossed one of the two side cells (or their
+    shared corner), so both must be free.
+    """
     n = max(2, int(np.ceil(np.linalg.norm(b - a) / (0.25 * grid.cell))) + 1)
     pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
-    return bool((grid.at(pts) > radius).all())
+    nx, ny = grid.clearance.shape
+    i = np.clip(np.floor((pts[:, 0] - grid.lower[0]) / grid.cell).astype(np.int64), 0, nx - 1)
+    j = np.clip(np.floor((pts[:, 1] - grid.lower[1]) / grid.cell).astype(np.int64), 0, ny - 1)
+    free = grid.clearance > radius
+    if not free[i, j].all():
+        return False
+    corner = (i[1:] != i[:-1]) & (j[1:] != j[:-1])
+    return bool(
+        free[i[1:][corner], j[:-1][corner]].all() and free[i[:-1][corner], j[1:][corner]].all()
+    )
 
 
 def _pull(grid: ClearanceGrid, radius: float, pts: np.ndarray) -> np.ndarray:
