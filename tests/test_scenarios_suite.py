@@ -131,3 +131,14 @@ def test_the_command_runs_a_base_scenario_and_measures_it_end_to_end(tmp_path, c
     run = tmp_path / "runs" / f"{sc.name}-projection-kinematic"
     ticks = (run / "trajectory.csv").read_text(encoding="utf-8").splitlines()
     assert len(ticks) - 1 == round(row["duration_s"] / 0.05) + 1
+
+
+def test_two_jobs_run_in_a_process_pool_and_record_every_row(tmp_path, capsys) -> None:
+    argv = ["--count", "1", "--robots", "pioneer2_edubot", "--kinds", "base_clutter"]
+    argv += ["--modes", "projection", "search", "--jobs", "2", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["runs"] == 2
+    rows = [json.loads(x) for x in (tmp_path / "rows.jsonl").read_text().splitlines()]
+    assert sorted(r["mode"] for r in rows) == ["projection", "search"]
+    # no ◁ in a base-only policy: the mode changes nothing
+    assert rows[0]["path_m"] == rows[1]["path_m"]

@@ -56,16 +56,8 @@ def _specs(args) -> list[tuple[str, str, int, str]]:
     ]
 
 
-def _one(spec_out):
-    from cbdsl.scenarios.generate import generate
-    from cbdsl.scenarios.suite import run_scenario
-
-    (kind, robot, seed, mode), out, backend = spec_out
-    return run_scenario(generate(kind, robot, seed), mode, out, backend=backend)
-
-
 def main(argv: list[str] | None = None) -> int:
-    from cbdsl.scenarios.suite import figures, table
+    from cbdsl.scenarios.suite import figures, run_spec, table
 
     args = parser().parse_args(argv)
     if args.rows is not None:
@@ -97,11 +89,11 @@ def main(argv: list[str] | None = None) -> int:
         import multiprocessing
 
         with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
-            for row in pool.imap_unordered(_one, work):
+            for row in pool.imap_unordered(run_spec, work):
                 keep(row)
     else:
         for item in work:
-            keep(_one(item))
+            keep(run_spec(item))
     print(table(rows) if args.markdown else json.dumps(figures(rows), indent=2, ensure_ascii=False))
     return 0
 

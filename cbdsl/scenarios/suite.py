@@ -54,6 +54,7 @@ __all__ = [
     "reproduce_command",
     "reversals",
     "run_scenario",
+    "run_spec",
     "table",
 ]
 
@@ -259,6 +260,17 @@ def run_scenario(
     row["wall_s"] = time.perf_counter() - t0
     row["reproduce"] = reproduce_command(row)
     return row
+
+
+def run_spec(item) -> dict:
+    """Generate and run ``((kind, robot, seed, mode), out, backend)``: one row.
+
+    A module-level function, so that a process pool (``--jobs``) can pickle it.
+    """
+    from cbdsl.scenarios.generate import generate
+
+    (kind, robot, seed, mode), out, backend = item
+    return run_scenario(generate(kind, robot, seed), mode, out, backend=backend)
 
 
 def _share(values) -> float | None:
