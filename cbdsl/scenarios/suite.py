@@ -1,7 +1,7 @@
 """Run generated scenarios and measure whether ``◁``'s promises hold on them.
 
 :func:`run_scenario` writes the scenario's world and policy, binds the policy
-with a subject-to mode, runs it (``cbdsl.cli.cmd_run.simulate``) and returns one
+with a subject-to mode, runs it (:func:`cbdsl.running.run_bound`) and returns one
 row of figures (:func:`measure`). :func:`figures` aggregates rows per robot ×
 mode × kind against the acceptance bar (:data:`BAR`).
 
@@ -159,7 +159,7 @@ def measure(scenario: Scenario, bound, log, summary: dict, period: float) -> dic
     row: dict = {
         "outcome": summary["outcome"],
         "reason": summary.get("reason"),
-        "duration_s": summary["duration_s"],
+        "duration_s": summary["sim_time_s"],
         "violations": int(st.get("violations", 0)),
         "worst_excess": worst.get("excess"),
         "worst_measure": worst.get("measure"),
@@ -189,6 +189,7 @@ def measure(scenario: Scenario, bound, log, summary: dict, period: float) -> dic
             summary["outcome"] == "converged" and not at_goal and bool(row["hand_final_ok"])
         )
         texts = [summary.get("reason") or ""] + [e.detail or "" for e in log.events]
+        texts += summary.get("notes", [])
         row["explained"] = any("equilibrium" in t for t in texts)
     statuses = {m.label: m.status for m in log.ticks[-1].members} if log.ticks else {}
     row["final_status"] = statuses
@@ -218,10 +219,10 @@ def run_scenario(
     ``runs/NAME-MODE-BACKEND/`` (``cbdsl.report.writers``).
     """
     from cbdsl.binding.binder import bind
-    from cbdsl.cli.cmd_run import run_summary, simulate
     from cbdsl.composition.tree import Mode
     from cbdsl.errors import CbdslError
-    from cbdsl.report.writers import write_run
+    from cbdsl.running import RunSettings, run_bound
+    from cbdsl.running.destinations import claim_out_dir
     from cbdsl.syntax import parse_policy
 
     out.mkdir(parents=True, exist_ok=True)
@@ -244,18 +245,19 @@ def run_scenario(
         "policy": str(policy_path),
     }
     limit = max_time if max_time is not None else max_time_for(scenario.kind)
+    run_dir = out / "runs" / f"{scenario.name}-{mode}-{backend}"
     t0 = time.perf_counter()
     try:
         bound = bind(parse_policy(text, file=str(policy_path)), mode=Mode(mode))
-        log = simulate(bound, backend=backend, max_time=limit, period=period, seed=scenario.seed)
+        settings = RunSettings(backend=backend, max_time=limit, period=period, seed=scenario.seed)
+        folder = claim_out_dir(run_dir, force=True)
+        done = run_bound(bound, settings, label=scenario.name, out=folder)
     except CbdslError as exc:
         row.update({"outcome": "error", "reason": str(exc).splitlines()[0]})
         row["wall_s"] = time.perf_counter() - t0
         return row
-    summary = run_summary(bound, log, scenario.name)
-    row.update(measure(scenario, bound, log, summary, period))
-    run_dir = out / "runs" / f"{scenario.name}-{mode}-{backend}"
-    write_run(log, run_dir, extra={"label": scenario.name})
+    log = done.log
+    row.update(measure(scenario, bound, log, done.summary.to_json(), period))
     row["run"] = str(run_dir)
     row["wall_s"] = time.perf_counter() - t0
     row["reproduce"] = reproduce_command(row)
