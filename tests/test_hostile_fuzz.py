@@ -34,17 +34,7 @@ COUNTS = {
 SEED = 20261222
 
 #: Known failures outside this suite's subject, by kind and class: (pattern, owner).
-ELSEWHERE: dict[tuple[str, str], tuple[str, str]] = {
-    ("policy", "unlocated"): (
-        r"the policy names no (robot|world|main)",
-        "syntax checker: whole-policy diagnostics carry no line",
-    ),
-    ("cli", "internal"): (
-        r"embedded null byte|MemoryError",
-        "cmd_syntax/source.py: a NUL in a policy path, a policy path to /dev/zero",
-    ),
-    ("cli", "hang"): (r"^(check|fmt|parse)\b.*\bfifo\b", "source.py: a FIFO as a policy blocks"),
-}
+ELSEWHERE: dict[tuple[str, str], tuple[str, str]] = {}
 
 
 @pytest.fixture(scope="module")

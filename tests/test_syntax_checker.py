@@ -63,10 +63,16 @@ def test_header_problems(header: str, body: str, message: str) -> None:
     assert message in " | ".join(errors(body, header))
 
 
-def test_missing_parts_are_reported_for_the_file_without_a_position() -> None:
-    (d,) = [d for d in check_policy(parse_policy("robot r\nmain = G^<G>φ", file="q.cb"))]
-    assert d.span is None and d.file == "q.cb" and d.hint and "world" in d.hint
-    assert d.render().startswith("q.cb: error: the policy names no world")
+def test_missing_parts_are_reported_at_the_first_statement() -> None:
+    text = "# header\n\nrobot r\nmain = G^<G>φ"
+    (d,) = [d for d in check_policy(parse_policy(text, file="q.cb"))]
+    assert (d.span.line, d.span.column) == (3, 1) and d.hint and "world" in d.hint
+    assert d.render().startswith("q.cb:3:1: error: the policy names no world")
+    # an empty policy is the one case with nothing to point at
+    (only,) = {d.span.line for d in check_policy(parse_policy("\n# nothing\n", file="c.cb"))}
+    assert only == 2  # a policy of comments: at its first comment
+    empty = list(check_policy(parse_policy("\n\n", file="e.cb")))
+    assert len(empty) == 3 and all(d.span is None for d in empty)
 
 
 def test_definition_problems() -> None:

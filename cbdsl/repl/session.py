@@ -265,7 +265,7 @@ def _position(d: Diagnostic) -> tuple[int, int]:
 
 
 def _about_missing_main(d: Diagnostic) -> bool:
-    return d.span is None and d.message.startswith("the policy names no main")
+    return d.message.startswith("the policy names no main")
 
 
 def _about_unused(d: Diagnostic) -> bool:

@@ -116,12 +116,16 @@ def check_header(policy: Policy) -> Iterator[Diagnostic]:
         ("world", policy.worlds, 'world NAME (policies/worlds/NAME.toml) or world "path.toml"'),
         ("main", policy.mains, "main = <composition>"),
     )
+    # a missing declaration is reported at the policy's first statement (where a header
+    # goes), or its first comment; an empty policy has nothing to point at
+    first = next((x.span for x in (*policy.statements, *policy.comments)), None)
+    top = Span.point(first.line, first.column, first.file) if first is not None else None
     for what, found, example in singles:
         if not found:
             noun = "a main composition" if what == "main" else f"a {what}"
             yield _error(
                 f"the policy names no {what}: it needs {noun}",
-                None,
+                top,
                 file,
                 hint=f"add a line: {example}",
             )
