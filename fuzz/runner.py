@@ -128,7 +128,8 @@ def run_cases(cases: Iterable[Case], worker: Worker, scratch: Path) -> Iterator[
             outcome = worker.run({"argv": list(c.argv), "cwd": str(folder), "stdin": c.stdin})
         finally:
             shutil.rmtree(folder, ignore_errors=True)
-        empty = any(not data.strip() for name, data in c.files.items() if name.endswith(".toml"))
+        fed = (".toml", ".cb")  # a data file or a policy: an empty one has nothing to locate
+        empty = any(not data.strip() for name, data in c.files.items() if name.endswith(fed))
         failure = judge(outcome, about_content=c.kind in about_content, empty_file=empty)
         yield Result(c, outcome, failure)
 
