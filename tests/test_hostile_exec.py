@@ -27,9 +27,7 @@ _DANGEROUS = re.compile(
     r"\byaml\.|os\.system\(|\bsubprocess\.|\b__import__\(|shell=True"
 )
 #: Reviewed exceptions: (module, what it does).
-ALLOWED = {
-    ("syntax", "grammar.py"): "lark's parser tables cached in cbdsl's own cache folder",
-}
+ALLOWED: dict[tuple[str, str], str] = {}
 
 
 def test_no_reader_evaluates_or_unpickles_input() -> None:
