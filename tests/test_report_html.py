@@ -318,17 +318,23 @@ def _active(page) -> int:
 def test_play_advances_the_replay_and_pause_stops_it(page) -> None:
     rail = page.locator(f"#{REPLAY_ID} .slider-rail-rect").bounding_box()
     page.mouse.click(rail["x"] + 2, rail["y"] + rail["height"] / 2)
-    page.wait_for_timeout(1500)
+    # wait for the click to take effect (a loaded machine renders late), not a fixed time
+    page.wait_for_function(
+        f"() => document.getElementById('{REPLAY_ID}')._fullLayout.sliders[0].active === 0",
+        timeout=LOAD_TIMEOUT_MS,
+    )
     start = _active(page)
     buttons = page.locator(f"#{REPLAY_ID} .updatemenu-button")
     labels = [buttons.nth(i).text_content() for i in range(buttons.count())]
     assert labels == ["▶ 0.5×", "▶ 1×", "▶ 2×", "▶ 4×", "❚❚ pause"]
     buttons.nth(1).click()
-    page.wait_for_function(
-        f"() => document.getElementById('{REPLAY_ID}')._fullLayout.sliders[0].active > {start}",
-        timeout=60_000,
-    )
-    buttons.nth(4).click()
+    try:
+        page.wait_for_function(
+            f"() => document.getElementById('{REPLAY_ID}')._fullLayout.sliders[0].active > {start}",
+            timeout=LOAD_TIMEOUT_MS,
+        )
+    finally:
+        buttons.nth(4).click()  # paused whatever happens: the next tests share the page
     page.wait_for_timeout(500)
     paused = _active(page)
     page.wait_for_timeout(1500)
@@ -346,7 +352,7 @@ def test_clicking_an_event_moves_the_replay_there(page, run) -> None:
     page.wait_for_function(
         f"() => {{ const s = document.getElementById('{REPLAY_ID}')._fullLayout.sliders[0];"
         f" return Math.abs(parseFloat(s.steps[s.active].value) - {grasp.time}) < 0.03; }}",
-        timeout=60_000,
+        timeout=LOAD_TIMEOUT_MS,
     )
     title = page.evaluate(f"() => document.getElementById('{REPLAY_ID}').layout.title.text")
     assert f"t = {grasp.time:.2f} s" in title
