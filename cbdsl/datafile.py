@@ -46,6 +46,7 @@ __all__ = [
     "parse_toml",
     "read_data_file",
     "read_data_text",
+    "read_keyed",
     "scan_limits",
     "validation_diagnostics",
 ]
@@ -284,6 +285,19 @@ def read_data_file(path: str | Path, what: str = "data file") -> bytes:
     """The bytes of a robot, world or URDF file, at most :data:`MAX_FILE_BYTES`, from an
     ordinary file only (:func:`cbdsl.source.read_bytes`; exit code 2 otherwise)."""
     return read_bytes(path, what, MAX_FILE_BYTES)
+
+
+def read_keyed(path: str | Path, what: str) -> tuple[str, str, str, str]:
+    """A data file read once, with its cache key: ``(file, resolved path, digest, text)``.
+
+    Loaders cache what they parse under this key (the path as given and resolved,
+    and a BLAKE2b digest of the text), so an edited file is parsed again.
+    """
+    import hashlib
+
+    text = read_data_text(path, what)
+    digest = hashlib.blake2b(text.encode()).hexdigest()
+    return str(path), str(Path(path).resolve()), digest, text
 
 
 def read_data_text(path: str | Path, what: str = "data file") -> str:

@@ -20,7 +20,6 @@ per joint). Checks that need the kinematic model (unknown joints and frames) are
 
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -36,7 +35,7 @@ from pydantic import (
     model_validator,
 )
 
-from cbdsl.datafile import KeyPath, key_index, locate, model_from_text, read_data_text
+from cbdsl.datafile import KeyPath, key_index, locate, model_from_text, read_keyed
 from cbdsl.errors import RobotFileError
 from cbdsl.fields.grid import MAX_DIMENSIONS
 from cbdsl.robot.erd import erd_dir
@@ -612,10 +611,7 @@ def load_description(path: str | Path) -> DescriptionFile:
     on every input): the cache is keyed on the path (as given and resolved) and a hash
     of the bytes.
     """
-    path = Path(path)
-    text = read_data_text(path, "robot file")
-    digest = hashlib.blake2b(text.encode()).hexdigest()
-    return _load_description(str(path), str(path.resolve()), digest, text)
+    return _load_description(*read_keyed(path, "robot file"))
 
 
 @lru_cache(maxsize=32)

@@ -8,11 +8,10 @@ A policy header names its world (``world experiment1``); the name resolves to
 
 from __future__ import annotations
 
-import hashlib
 from functools import lru_cache
 from pathlib import Path
 
-from cbdsl.datafile import model_from_text, read_data_text
+from cbdsl.datafile import model_from_text, read_keyed
 from cbdsl.errors import CbdslIOError, WorldFileError
 from cbdsl.paths import data_dir
 from cbdsl.source import Span
@@ -90,10 +89,7 @@ def load_world(ref: str | Path, span: Span | None = None) -> World:
     on every input): the cache is keyed on the path (as given and resolved) and a hash
     of the bytes.
     """
-    path = resolve_world(ref, span)
-    text = read_data_text(path, "world file")
-    digest = hashlib.blake2b(text.encode()).hexdigest()
-    return _load_world(str(path), str(path.resolve()), digest, text)
+    return _load_world(*read_keyed(resolve_world(ref, span), "world file"))
 
 
 @lru_cache(maxsize=32)
