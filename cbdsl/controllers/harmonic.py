@@ -147,6 +147,10 @@ class CSpaceMap(Protocol):
     def equivalent(self, q: np.ndarray) -> np.ndarray:
         """σ on the last map that stands for ``q`` (``q[coords]`` unless the map moves)."""
 
+    def residual_norm(self, q: np.ndarray) -> float | None:
+        """``‖r‖`` of the exact goal residual at ``q`` (with a heading, ``√(‖r‖² + e_θ²)``,
+        e_θ [rad]); ``None`` for a goal-free map. Cheaper than :meth:`terminal`."""
+
 
 class HarmonicController(Controller):
     """Descend a relaxed harmonic field, then converge on the goal exactly (see module)."""
@@ -321,13 +325,7 @@ class HarmonicController(Controller):
 
     def residual_at(self, q: np.ndarray) -> float | None:
         """``‖r‖`` [m] of the exact goal residual; with a heading ``√(‖r‖² + e_θ²)``, e_θ [rad]."""
-        term = self.cspace.terminal(q)
-        if term is None:
-            return None
-        r = _norm(term.r)
-        if term.heading_error is None:
-            return r
-        return math.hypot(r, float(term.heading_error))
+        return self.cspace.residual_norm(q)
 
     # ------------------------------------------------------------- one tick
 

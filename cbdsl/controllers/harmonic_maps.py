@@ -167,6 +167,11 @@ class BaseCSpace:
         out[self.coords[1]] = speed * math.sin(theta)
         return out
 
+    def residual_norm(self, q: np.ndarray) -> float | None:
+        term = self.terminal(q)
+        r = math.sqrt(float(term.r @ term.r))
+        return r if term.heading_error is None else math.hypot(r, float(term.heading_error))
+
     def equivalent(self, q: np.ndarray) -> np.ndarray:
         return q[self.coords]
 
@@ -273,6 +278,20 @@ class ArmCSpace:
         term = self._terminal(q)
         self._last_terminal = (np.array(q, dtype=float), term)
         return term
+
+    def residual_norm(self, q: np.ndarray) -> float | None:
+        """``‖r‖`` at ``q`` from the hand position alone (no Jacobian, unlike :meth:`terminal`)."""
+        if self.target is None:
+            return None
+        last = self._last_terminal
+        if last is not None and np.array_equal(last[0], q):
+            r = last[1].r
+        elif isinstance(self.target, PostureTarget):
+            r = q[self.coords] - self.posture
+        else:
+            p = self.robot.frame_position(q, self.ee)
+            r = self._project @ (p - self._closest(p))
+        return math.sqrt(float(r @ r))
 
     def _terminal(self, q: np.ndarray) -> Terminal:
         if isinstance(self.target, PostureTarget):
