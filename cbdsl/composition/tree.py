@@ -48,6 +48,7 @@ __all__ = [
     "SubjectToTolerance",
     "dominant_figure",
     "evaluate_tree",
+    "excess",
     "flat",
     "leaves",
 ]
@@ -363,13 +364,6 @@ def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], ti
     return _project(u, equalities, inequalities, bounds)
 
 
-def _within(
-    d: MemberResult, q_with: np.ndarray, q_without: np.ndarray, tol: SubjectToTolerance
-) -> bool:
-    _, worse, bound, _, _ = excess(d.controller, d.evaluation, q_with, q_without, tol)
-    return worse <= bound
-
-
 def _accepted(step: np.ndarray, doms: Sequence[MemberResult], tick: _Tick) -> np.ndarray:
     """``step``, shortened by halves until no dominant's exact figure is worse (else zero).
 
@@ -379,12 +373,24 @@ def _accepted(step: np.ndarray, doms: Sequence[MemberResult], tick: _Tick) -> np
     if not doms or not np.any(step):
         return step
     q_dom = tick.q + tick.dt * sum((d.step for d in doms), np.zeros_like(step))
+    base = [dominant_figure(d.controller, d.evaluation, q_dom)[1] for d in doms]
     for k in range(BACKTRACKS + 1):
         trial = step * 0.5**k
         q_with = q_dom + tick.dt * trial
-        if all(_within(d, q_with, q_dom, tick.accept) for d in doms):
+        if all(
+            _worse(d, q_with, without, tick.accept) <= 0.0
+            for d, without in zip(doms, base, strict=True)
+        ):
             return trial
     return np.zeros_like(step)
+
+
+def _worse(d: MemberResult, q_with: np.ndarray, without: float, tol: SubjectToTolerance) -> float:
+    """How far ``d``'s figure at ``q_with`` exceeds ``without`` beyond its tolerance."""
+    measure, with_ = dominant_figure(d.controller, d.evaluation, q_with)
+    if measure == "potential":
+        return (with_ - without) / max(1.0, abs(without)) - tol.potential
+    return with_ - without - tol.residual
 
 
 def _visit(node: Node, doms: tuple[int, ...], tick: _Tick) -> tuple[int, ...]:
