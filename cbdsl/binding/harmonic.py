@@ -61,13 +61,18 @@ def _tolerance(atom: ast.Controller) -> float | None:
     return float(kw.value.value) if kw is not None else None
 
 
-def _dominant_arm_targets(env: BindEnv):
-    """The world targets of the arm H controllers this atom is subject to, nearest first."""
+def _dominant_arm_goals(env: BindEnv):
+    """``(name, target)`` of the arm H controllers this atom is subject to, nearest first."""
     for dom in env.dominants:
         if dom.type.text != "H" or not dom.args:
             continue
         if env.robot.resource(dom.resources[0].text).kind == "arm":
-            yield env.world.target(dom.args[0].text)
+            yield dom.args[0].text, env.world.target(dom.args[0].text)
+
+
+def _dominant_arm_targets(env: BindEnv):
+    """The world targets of the arm H controllers this atom is subject to, nearest first."""
+    return (target for _, target in _dominant_arm_goals(env))
 
 
 def hold_projector(env: BindEnv):
@@ -119,15 +124,9 @@ def _carrying(env: BindEnv, bmap):
 
 def _held_cartesian(env: BindEnv):
     """``(name, target)`` of the nearest dominant arm H with a Cartesian goal, or ``None``."""
-    for dom in env.dominants:
-        if dom.type.text != "H" or not dom.args:
-            continue
-        if env.robot.resource(dom.resources[0].text).kind != "arm":
-            continue
-        target = env.world.target(dom.args[0].text)
-        if not isinstance(target, PostureTarget):
-            return dom.args[0].text, target
-    return None
+    return next(
+        ((n, t) for n, t in _dominant_arm_goals(env) if not isinstance(t, PostureTarget)), None
+    )
 
 
 def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):

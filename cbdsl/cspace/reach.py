@@ -20,7 +20,6 @@ of the arm's field to find a way there.
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -160,17 +159,11 @@ def reachable_base_positions(
     ``obstacles`` is the base map's (nx, ny) mask, ``centres`` the (nx, ny, 2)
     cell centres. A start in an obstacle cell still counts itself.
     """
-    nx, ny = obstacles.shape
-    seen = np.zeros_like(obstacles, dtype=bool)
-    seen[start_cell] = True
-    queue = deque([start_cell])
-    while queue:
-        i, j = queue.popleft()
-        for a, b in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
-            if 0 <= a < nx and 0 <= b < ny and not seen[a, b] and not obstacles[a, b]:
-                seen[a, b] = True
-                queue.append((a, b))
-    return centres[seen]
+    from cbdsl.cspace.base import connected_cells  # numba: not for `cbdsl check`
+
+    free = ~np.asarray(obstacles, dtype=bool)
+    free[start_cell] = True  # a start in an obstacle cell still counts itself
+    return centres[connected_cells(free, start_cell)]
 
 
 @dataclass(frozen=True)
