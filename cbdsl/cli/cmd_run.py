@@ -305,23 +305,9 @@ def _report(args, runs: list[Run], plot: Path | None) -> None:
     sys.stdout.flush()
 
 
-def _report_destination(path: Path) -> Path:
-    """``--report``'s file, checked writable before the run (a folder gets report.html)."""
-    from cbdsl.errors import UsageError
-    from cbdsl.running.destinations import plot_destination
-
-    if str(path) == "":
-        raise UsageError("--report needs a file name (got an empty one)")
-    if path.is_dir():
-        path = path / "report.html"
-    # the same checks as a figure's file, for an .html name
-    plot_destination(path.with_suffix(".png"), flag="--report")
-    return path
-
-
 def run(args: argparse.Namespace) -> int:
     from cbdsl.running import RunInterrupted, signals_interrupt
-    from cbdsl.running.destinations import claim_out_dir, plot_destination
+    from cbdsl.running.destinations import claim_out_dir, plot_destination, report_destination
     from cbdsl.running.interrupt import deferred, pending
     from cbdsl.running.loading import check_header_options
 
@@ -329,7 +315,7 @@ def run(args: argparse.Namespace) -> int:
         settings = settings_from(args)
         folder = claim_out_dir(args.out, force=args.force) if args.out is not None else None
         plot = plot_destination(args.plot) if args.plot is not None else None
-        report = _report_destination(args.report) if args.report is not None else None
+        report = report_destination(args.report) if args.report is not None else None
         check_header_options(args.robot, args.world)
         runs: list[Run] = []
         between = None  # a signal between two runs (the finished ones keep their files)

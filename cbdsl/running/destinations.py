@@ -21,7 +21,7 @@ from pathlib import Path
 
 from cbdsl.errors import CbdslIOError, UsageError
 
-__all__ = ["OWN_FILES", "PLOT_SUFFIXES", "claim_out_dir", "plot_destination"]
+__all__ = ["OWN_FILES", "PLOT_SUFFIXES", "claim_out_dir", "plot_destination", "report_destination"]
 
 #: The files a run writes into its folder (and ``--force`` removes).
 OWN_FILES = ("trajectory.csv", "events.jsonl", "summary.json", "plot.png", "report.html")
@@ -105,5 +105,16 @@ def plot_destination(plot: str | Path, *, flag: str = "--plot") -> Path:
         )
     if path.is_dir():
         raise CbdslIOError(f"{flag}: {path} is a folder")
+    _writable(path.parent, flag)
+    return path
+
+
+def report_destination(report: str | Path, *, flag: str = "--report") -> Path:
+    """The HTML report's file: ``report`` itself, or ``report/report.html`` for a folder."""
+    if str(report) == "":
+        raise UsageError(f"{flag} needs a file name (got an empty one)")
+    path = Path(report)
+    if path.is_dir():
+        path = path / "report.html"
     _writable(path.parent, flag)
     return path

@@ -303,13 +303,15 @@ def summarize(
 
 
 def _subject_to(log: RunLog) -> SubjectTo:
-    found = log.events_of("subject_to_violation")
-    if not found:
-        return SubjectTo(violations=0, worst=None)
-    e = max(found, key=lambda e: e.data["excess"])
+    from cbdsl.report.writers import subject_to_summary
+
+    found = subject_to_summary(log)
+    w = found["worst"]
     fields = ("node", "dominant", "subordinate", "measure", "excess", "tolerance")
-    worst = Violation(time_s=round(e.time, 6), **{k: e.data[k] for k in fields})
-    return SubjectTo(violations=len(found), worst=worst)
+    worst = (
+        None if w is None else Violation(time_s=round(w["time_s"], 6), **{k: w[k] for k in fields})
+    )
+    return SubjectTo(violations=found["violations"], worst=worst)
 
 
 def _note(d) -> str:
