@@ -71,14 +71,6 @@ def _label(node: Node) -> str:
     return "(" + " ; ".join(_label(m) for m in node.members) + ")"
 
 
-def _count(node: Node) -> int:
-    if isinstance(node, Leaf):
-        return 1
-    if isinstance(node, SubjectTo):
-        return _count(node.dominant) + _count(node.subordinate)
-    return sum(_count(m) for m in node.members)
-
-
 def _walk(node: Node, start: int, out: list[SubjectToNode]) -> int:
     """Collect the ◁ nodes under ``node`` whose first member is ``start``; return the next index.
 
