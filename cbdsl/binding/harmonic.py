@@ -30,13 +30,31 @@ ARM_SPEED_FRACTION = 0.5
 
 
 def _base_map(env: BindEnv):
-    from cbdsl.cspace.base import map_base
+    """The base's map on the coarsest grid that resolves the way to the world's base targets
+    (:mod:`cbdsl.cspace.base_resolution`); a note says when it is finer than the robot's."""
+    from cbdsl.cspace.base_resolution import choose_base_map
 
     key = ("base_map",)
     if key not in env.cache:
         robot = env.robot
         cells = tuple(robot.base_resource.grid_cells)
-        env.cache[key] = map_base(env.world, robot.base.swing_radius, robot.base.height, cells)
+        chosen = choose_base_map(env.world, robot.base.swing_radius, robot.base.height, cells)
+        if chosen.refined:
+            grid = chosen.bmap.grid
+            env.notes.append(
+                Diagnostic(
+                    severity=Severity.NOTE,
+                    message=(
+                        f"the base grid is refined from {cells[0]} × {cells[1]} to "
+                        f"{grid.cells[0]} × {grid.cells[1]} cells "
+                        f"({float(max(grid.spacing)):.3f} m): the robot's grid leaves no "
+                        "corridor three cells wide on the way from the start to "
+                        + ", ".join(repr(n) for n in chosen.coarse_unresolved)
+                    ),
+                    span=env.world.span_of("targets", chosen.coarse_unresolved[0], "base"),
+                )
+            )
+        env.cache[key] = chosen.bmap
     return env.cache[key]
 
 
