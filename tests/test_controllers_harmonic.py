@@ -149,6 +149,37 @@ def test_a_reversing_far_step_takes_the_best_neighbour_move(base_h) -> None:
     assert ctrl._discrete_cell is None
 
 
+def test_the_base_steers_by_a_gradient_continuous_across_cell_faces(base_h) -> None:
+    """The exact gradient of the multilinear field jumps where the interpolation's cells meet
+    (the lines through cell centres); the base's far step descends the cell-averaged one,
+    which does not, and which still descends the field."""
+    _robot, ctrl = base_h
+    grid = ctrl.cspace.grid
+    h = np.asarray(grid.spacing, dtype=float)
+    rng = np.random.default_rng(3)
+    jumps_exact, jumps_smooth, checked = [], [], 0
+    for _ in range(200):
+        cell = rng.integers(2, np.asarray(grid.cells) - 2)
+        face = grid.lower[0] + (cell[0] + 0.5) * h[0]  # cell i's centre line: a dual face
+        y = grid.lower[1] + (cell[1] + rng.uniform(0.1, 0.9)) * h[1]
+        left, right = np.array([face - 1e-7, y]), np.array([face + 1e-7, y])
+        # away from obstacles: every point the averages read is in free space
+        around = [p + d for p in (left, right) for d in (0, *np.diag(h), *np.diag(-h))]
+        if not np.all(np.isfinite(ctrl.field.potential(np.stack(around)))):
+            continue
+        gl, gr = ctrl.field.gradient(left), ctrl.field.gradient(right)
+        if np.linalg.norm(gl) < 1e-6:
+            continue
+        sl, sr = ctrl._steering_gradient(left, gl), ctrl._steering_gradient(right, gr)
+        assert float(sl @ gl) > 0.0 and float(sr @ gr) > 0.0  # both still descend φ
+        jumps_exact.append(np.linalg.norm(gl - gr) / np.linalg.norm(gl))
+        jumps_smooth.append(np.linalg.norm(sl - sr) / np.linalg.norm(sl))
+        checked += 1
+    assert checked >= 50
+    assert max(jumps_smooth) < 1e-4  # continuous: no jump across the face
+    assert max(jumps_exact) > 100 * max(jumps_smooth)  # where the exact gradient jumps
+
+
 class _ShiftingMap:
     """The arm scenario's masks, shifted along joint 1 by ``int(q[0])`` cells (a base move)."""
 
@@ -159,6 +190,7 @@ class _ShiftingMap:
         self.grid = self.scenario.grid
         self.coords = np.arange(5)
         self.shift: int | None = None
+        self.steers_smoothly = False
 
     def masks(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         self.shift = int(q[0])

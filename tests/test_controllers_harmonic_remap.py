@@ -19,6 +19,7 @@ class _Map:
     """
 
     zone = 1.0
+    steers_smoothly = False
 
     def __init__(self, moves_masks: bool = True) -> None:
         self.scenario = arm_boxes()

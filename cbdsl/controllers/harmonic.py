@@ -125,6 +125,9 @@ class CSpaceMap(Protocol):
 
     grid: GridSpec
     coords: np.ndarray  # indices of q that are the grid's coordinates (σ)
+    #: descend the gradient averaged over a cell each way, not the exact one (a base's
+    #: turn rate follows its direction: see HarmonicController._steering_gradient)
+    steers_smoothly: bool
 
     def masks(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Obstacle and goal cells at configuration ``q``."""
@@ -198,6 +201,10 @@ class HarmonicController(Controller):
         #: the far regime's last unit direction in σ, and the cell it moves discretely from
         self._last_direction: np.ndarray | None = None
         self._discrete_cell: tuple[int, ...] | None = None
+        #: the half-width [σ units] of the far step's averaged gradient (None: the exact one)
+        self._steer_step = (
+            np.asarray(cspace.grid.spacing, dtype=float) if cspace.steers_smoothly else None
+        )
 
     # ------------------------------------------------------------- the field
 
@@ -381,11 +388,39 @@ class HarmonicController(Controller):
             holding=True,
         )
 
+    def _steering_gradient(self, sigma: np.ndarray, grad: np.ndarray) -> np.ndarray:
+        """``∇φ`` averaged over one cell each way: ``(φ(σ + h eₖ) − φ(σ − h eₖ)) / 2h``.
+
+        The exact gradient of the multilinear interpolant jumps across every cell face,
+        and a differential base turns at a rate proportional to the lateral part of
+        its steered direction, so each jump is a jolt of the turn rate: the base weaves
+        from cell to cell. The central difference over ``±h`` is the interpolant's
+        derivative averaged over two cells, continuous in σ. A component whose
+        neighbour point is in an obstacle or off the grid keeps the exact value, and
+        the average is used only while it still descends the interpolant (``g·∇φ >
+        0``). Only a map with ``steers_smoothly`` asks for it (the base's: arm joints
+        follow their rates directly, with nothing to jolt).
+        """
+        h = self._steer_step
+        n = len(sigma)
+        pts = np.repeat(sigma[None, :], 2 * n, axis=0)
+        k = np.arange(n)
+        pts[2 * k, k] += h
+        pts[2 * k + 1, k] -= h
+        phi, _ = self.field.potential_and_gradient(pts)
+        ahead, behind = phi[0::2], phi[1::2]
+        ok = np.isfinite(ahead) & np.isfinite(behind)
+        smooth = np.where(ok, (ahead - behind) / (2.0 * h), grad)
+        return smooth if float(smooth @ grad) > 0.0 else grad
+
     def _far_step(self, q: np.ndarray, grad: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
         """Down ``−∇φ`` at nominal speed; the best ranked neighbour move (5.1.2) instead where
         the gradient vanishes, or reverses the last tick's direction (a valley between
-        cells, where ``−∇φ`` flips each tick), until the robot has left that cell."""
+        cells, where ``−∇φ`` flips each tick), until the robot has left that cell. A map
+        that ``steers_smoothly`` descends :meth:`_steering_gradient` instead of ``∇φ``."""
         sigma = q[self.cspace.coords]
+        if self._steer_step is not None and _norm(grad) > FLAT:
+            grad = self._steering_gradient(sigma, grad)
         norm = _norm(grad)
         direction = -grad / norm if norm > FLAT else None
         cell = self.cspace.grid.cell_of(sigma)

@@ -97,6 +97,9 @@ def line_projector(target: LineTarget):
 class BaseCSpace:
     """The base's planar grid; see the module docstring."""
 
+    #: the far step descends the cell-averaged gradient (a differential base turns with it)
+    steers_smoothly = True
+
     def __init__(
         self,
         robot: RobotModel,
@@ -203,6 +206,9 @@ class BaseCSpace:
 
 class ArmCSpace:
     """The arm's joint grid seen from the current base pose; see the module docstring."""
+
+    #: the far step descends the exact gradient (joints follow their rates directly)
+    steers_smoothly = False
 
     def __init__(
         self,
