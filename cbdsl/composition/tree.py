@@ -96,6 +96,11 @@ class SubjectToTolerance(BaseModel):
 
 #: how many times a subordinate's step is halved before it is refused
 BACKTRACKS = 4
+#: the share of the tolerance a step may use when it is accepted: the test sees the
+#: dominants' steps and this subordinate's, not the saturation scale applied to the
+#: whole command nor the other concurrent members', so the monitor's full tolerance
+#: keeps the rest as headroom for what the test cannot see
+ACCEPT_SHARE = 0.5
 
 
 def dominant_figure(
@@ -386,11 +391,12 @@ def _accepted(step: np.ndarray, doms: Sequence[MemberResult], tick: _Tick) -> np
 
 
 def _worse(d: MemberResult, q_with: np.ndarray, without: float, tol: SubjectToTolerance) -> float:
-    """How far ``d``'s figure at ``q_with`` exceeds ``without`` beyond its tolerance."""
+    """How far ``d``'s figure at ``q_with`` exceeds ``without`` beyond :data:`ACCEPT_SHARE`
+    of its tolerance."""
     measure, with_ = dominant_figure(d.controller, d.evaluation, q_with)
     if measure == "potential":
-        return (with_ - without) / max(1.0, abs(without)) - tol.potential
-    return with_ - without - tol.residual
+        return (with_ - without) / max(1.0, abs(without)) - ACCEPT_SHARE * tol.potential
+    return with_ - without - ACCEPT_SHARE * tol.residual
 
 
 def _visit(node: Node, doms: tuple[int, ...], tick: _Tick) -> tuple[int, ...]:
