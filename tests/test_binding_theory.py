@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -40,11 +43,33 @@ def shape(bound) -> list:
     ] + [list(bound.links), bound.mode, bound.retries]
 
 
+_SHAPE_IN_A_FRESH_PROCESS = """
+import json, sys
+sys.path.insert(0, sys.argv[2])
+from test_binding_theory import shape
+from cbdsl.binding.binder import bind
+from cbdsl.syntax import parse_policy
+path = sys.argv[1]
+policy = parse_policy(open(path, encoding="utf-8").read(), file=path)
+print(json.dumps(shape(bind(policy)), default=str))
+"""
+
+
 @pytest.mark.parametrize("name", ["experiment1", "experiment2", "hierarchy"])
 def test_binding_is_deterministic(name: str) -> None:
+    """The same shape bound here and in a fresh interpreter, which shares no cached robot
+    model, lookup table or map with this one (both read the on-disk table cache)."""
     path = ROOT / "policies" / f"{name}.cb"
     policy = parse_policy(path.read_text(encoding="utf-8"), file=str(path))
-    assert shape(bind(policy)) == shape(bind(policy))
+    here = json.loads(json.dumps(shape(bind(policy)), default=str))
+    fresh = subprocess.run(
+        [sys.executable, "-c", _SHAPE_IN_A_FRESH_PROCESS, str(path), str(ROOT / "tests")],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=ROOT,
+    )
+    assert json.loads(fresh.stdout) == here
 
 
 expr = st.recursive(

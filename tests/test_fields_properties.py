@@ -14,6 +14,7 @@ that inequality is checked directly too.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -43,6 +44,23 @@ def _relaxed(obstacles, goals, k):
     field = HarmonicField(grid, RelaxSettings(boundary_k=k))
     field.set_masks(obstacles, goals)
     return field, field.relax()
+
+
+def _stuck_cells(field: HarmonicField) -> int:
+    """An oracle independent of the completeness kernels: free cells none of whose
+    ``3ⁿ − 1`` neighbours has a strictly larger ``ln V`` (off the grid counts as none)."""
+    log_v = np.asarray(field.log_values, dtype=float)
+    free = np.asarray(field.status) == CellStatus.FREE
+    padded = np.pad(log_v, 1, constant_values=-np.inf)
+    centre = tuple(slice(1, n + 1) for n in log_v.shape)
+    rises = np.zeros(log_v.shape, dtype=bool)
+    for offset in itertools.product((-1, 0, 1), repeat=log_v.ndim):
+        if any(offset):
+            window = tuple(
+                slice(1 + o, n + 1 + o) for o, n in zip(offset, log_v.shape, strict=True)
+            )
+            rises |= padded[window] > padded[centre]
+    return int((free & ~rises).sum())
 
 
 def _walk(field: HarmonicField, start: tuple[int, ...], limit: int) -> bool:
@@ -87,6 +105,7 @@ def _check(obstacles, goals, start, k) -> None:
     oracle = check_completeness(field)
     assert oracle.complete or oracle.goals == 0
     assert oracle.stuck == 0
+    assert _stuck_cells(field) == 0  # and by an oracle that shares no code with the field
     if field.status[start] == CellStatus.FREE:
         assert _walk(field, start, limit=obstacles.size + 1)
 
@@ -111,9 +130,9 @@ def test_any_blend_is_sub_mean_value_and_reports_honestly(case, k) -> None:
     assume((goals & ~obstacles).any())
     field, report = _relaxed(obstacles, goals, k)
     assert report.converged
-    # never silently incomplete: the report and the oracle agree, with a reason
-    oracle = check_completeness(field)
-    assert report.complete == (oracle.stuck == 0 and not (report.reason or "").count("walled"))
+    # never silently incomplete: the report and an independent oracle agree, with a reason
+    stuck = _stuck_cells(field)
+    assert report.complete == (stuck == 0 and not (report.reason or "").count("walled"))
     assert (report.reason is None) == (report.complete and report.converged)
     if k >= 0.05:
         assert report.complete, report.reason

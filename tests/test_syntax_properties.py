@@ -253,9 +253,16 @@ def test_random_expressions_only_raise_cbdsl_errors(text: str) -> None:
 
 
 def _both_ways(text: str, start: str) -> tuple[object, object]:
-    """The result with the shipped tables and with tables built now (or the errors of each)."""
+    """The result with the shipped tables and with tables built now (or the errors of each).
+
+    The parser falls back to building tables when the shipped ones are stale, which
+    would compare built tables with built ones: the shipped tables must be current."""
+    from cbdsl.syntax.grammar import _shipped
     from cbdsl.syntax.parser import _run
 
+    assert _shipped() is not None, (
+        "the shipped tables are stale: run cbdsl.syntax.grammar's rewrite"
+    )
     out = []
     for shipped in (True, False):
         try:

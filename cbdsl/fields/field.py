@@ -672,10 +672,6 @@ class HarmonicField:
             raise ParameterError(f"cell {idx} is not on the {self.grid.shape} grid")
         return idx
 
-    def cell_status(self, x: np.ndarray) -> CellStatus:
-        """The status of the cell holding configuration ``x`` (clamped to the grid)."""
-        return CellStatus(int(self.status[self.grid.cell_of(x)]))
-
     @property
     def has_goals(self) -> bool:
         """Whether the current masks leave any goal cell (a goal inside an obstacle is none)."""

@@ -27,7 +27,6 @@ import pinocchio as pin
 __all__ = [
     "ROOT_JOINT",
     "UrdfError",
-    "frame_index",
     "frame_indices",
     "load_urdf",
     "mount_arm",
@@ -57,11 +56,6 @@ def frame_indices(model: pin.Model) -> dict[str, int]:
         ):
             out[f.name] = i
     return out
-
-
-def frame_index(model: pin.Model, name: str) -> int | None:
-    """The index of frame ``name`` as :func:`frame_indices` resolves it, or ``None``."""
-    return frame_indices(model).get(name)
 
 
 def placement(xyz: Sequence[float], rpy: Sequence[float]) -> pin.SE3:

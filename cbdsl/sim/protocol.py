@@ -99,14 +99,6 @@ class SimEvent:
     subject: str
     detail: str = ""
 
-    def to_dict(self) -> dict[str, float | str]:
-        """A JSON-ready record (for the run's ``events.jsonl``)."""
-        return {
-            "time": self.time,
-            "kind": self.kind.value,
-            "subject": self.subject,
-            "detail": self.detail,
-        }
 
 
 @dataclass(frozen=True, slots=True)
