@@ -1,4 +1,4 @@
-"""Binding checks against robot and world files, with positions and choices (issue 5)."""
+"""Binding checks against robot and world files, with positions and choices."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Binding as a theory (issue 5, property 7): deterministic, and check never lies to bind."""
+"""Binding as a theory: deterministic, and check never lies to bind."""
 
 from __future__ import annotations
 

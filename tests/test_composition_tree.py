@@ -1,4 +1,4 @@
-"""Composition of ◁ and ; as a theory, on random quadratic potentials (issue 5, properties 1–5)."""
+"""Composition of ◁ and ; as a theory, on random quadratic potentials."""
 
 from __future__ import annotations
 

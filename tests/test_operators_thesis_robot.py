@@ -1,4 +1,4 @@
-"""One run per operator on the thesis robot (Pioneer2 + Edubot), kinematic backend (issue 5)."""
+"""One run per operator on the thesis robot (Pioneer2 + Edubot), kinematic backend."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The scheduler runs bound policies on a backend: sequences, retries, logs (issue 5)."""
+"""The scheduler runs bound policies on a backend: sequences, retries, logs."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Per-step settings, ``step @ {timeout = 30 s, retries = 2}`` (issue 5): syntax to binding."""
+"""Per-step settings, ``step @ {timeout = 30 s, retries = 2}``: syntax to binding."""
 
 from __future__ import annotations
 

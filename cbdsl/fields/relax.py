@@ -344,8 +344,8 @@ def sweep_adaptively(
     for bit, so the choice only changes the time. Each sweep runs in the mode that
     was faster lately (wall clock, smoothed); every ``probe_every`` sweeps the other
     mode is timed once. Where other processes hold the cores, a parallel sweep waits
-    for its slowest thread: on the arm grid at load average 4, 3.5–4.1 ms against
-    2.0–2.8 ms serial; idle, parallel is about twice as fast. ``clock`` [s].
+    for its slowest thread, and serial can win; idle, parallel is about twice as fast
+    (docs/benchmarks.md has the figures). ``clock`` [s].
     """
     seconds = {True: 0.0, False: math.inf}  # smoothed wall time per sweep, by "parallel?"
     parallel = True
