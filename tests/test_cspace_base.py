@@ -10,8 +10,8 @@ from scipy import ndimage
 
 from cbdsl.cspace import base_grid, base_obstacles, footprint_radius, map_base
 from cbdsl.errors import BindingError, ParameterError
+from cbdsl.geometry.polygon import distance as polygon_distance
 from cbdsl.world import Obstacle, StartState, World, load_world
-from cbdsl.world.polygon import distance as polygon_distance
 
 BASE_HEIGHT = 0.215
 RADIUS = 0.26

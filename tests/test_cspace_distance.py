@@ -8,8 +8,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from cbdsl.cspace import goal_distance
-from cbdsl.cspace.distance import closest_on_segment
 from cbdsl.errors import BindingError, ParameterError
+from cbdsl.geometry.polygon import closest_on_segment
 from cbdsl.world import BaseTarget, BoxTarget, LineTarget, PointTarget, PostureTarget, SphereTarget
 
 coord = st.floats(-3, 3)

@@ -14,12 +14,12 @@ from hypothesis import strategies as st
 
 from cbdsl.datafile import MAX_DIGITS, MAX_FILE_BYTES, MAX_NESTING, read_data_text
 from cbdsl.errors import CbdslIOError, RobotFileError, WorldFileError
+from cbdsl.geometry.polygon import MAX_VERTICES, polygon_problem, segments_touch
 from cbdsl.paths import data_dir
 from cbdsl.robot.description import load_description
 from cbdsl.robot.limits import MAX_BASE_GRID_CELLS
 from cbdsl.world import load_world
 from cbdsl.world.limits import MAX_TOLERANCE
-from cbdsl.world.polygon import MAX_VERTICES, _segments_touch, polygon_problem
 
 WORLD = (data_dir("policies") / "worlds" / "experiment1.toml").read_text(encoding="utf-8")
 ROBOT = (data_dir("robots") / "pioneer2_edubot.toml").read_text(encoding="utf-8")
@@ -287,7 +287,7 @@ def _brute_force_crosses(v: np.ndarray) -> bool:
         for j in range(i + 2, n):
             if i == 0 and j == n - 1:
                 continue
-            if _segments_touch(v[i], v[(i + 1) % n], v[j], v[(j + 1) % n]):
+            if segments_touch(v[i], v[(i + 1) % n], v[j], v[(j + 1) % n]):
                 return True
     return False
 

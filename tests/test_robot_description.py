@@ -12,11 +12,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from cbdsl.errors import RobotFileError
+from cbdsl.geometry.polygon import polygon_problem
 from cbdsl.paths import data_dir
 from cbdsl.robot import RobotModel
 from cbdsl.robot.description import BaseSpec
 from cbdsl.robot.suggest import MAX_LISTED, choices_for
-from cbdsl.world.polygon import polygon_problem
 
 ARM_ONLY = """\
 name = "edubot_arm"

@@ -92,7 +92,7 @@ def test_every_path_is_collision_free_and_no_shorter_than_straight(spec) -> None
     pts = _samples(sp.points)
     assert (grid.at(pts) > R).all()
     # the clearance grid is exact at cell centres: check it against the obstacles directly
-    from cbdsl.world.polygon import distance
+    from cbdsl.geometry.polygon import distance
 
     centres = np.array([grid.centre(*grid.index(p)) for p in pts[::20]])
     exact = np.min([distance(ob.footprint, centres) for ob in world.obstacles.values()], axis=0)

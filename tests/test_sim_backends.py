@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from cbdsl.geometry.polygon import convex_pieces
 from cbdsl.sim import (
     BaseImpulse,
     Command,
@@ -19,7 +20,6 @@ from cbdsl.sim import (
     make_backend,
 )
 from cbdsl.sim.geometry import FootprintWorld, PrismSet
-from cbdsl.sim.polygon import convex_pieces
 from cbdsl.sim.sample import pioneer_base, sample_obstacles, sample_spec
 from cbdsl.sim.spec import GRAVITY
 

@@ -10,17 +10,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cbdsl.sim.geometry import FootprintWorld, PrismSet, arm_contacts, segment_prism_distance
-from cbdsl.sim.polygon import (
-    bounds_walls,
+from cbdsl.geometry.polygon import (
     ccw,
     contains_point,
     convex_pieces,
     is_convex,
-    is_simple,
     polygon_moment,
+    polygon_problem,
     signed_area,
 )
+from cbdsl.sim.geometry import FootprintWorld, PrismSet, arm_contacts, segment_prism_distance
+from cbdsl.sim.spec import bounds_walls
 
 L_SHAPE = ((0.0, 0.0), (1.0, 0.0), (1.0, 0.2), (0.2, 0.2), (0.2, 1.0), (0.0, 1.0))
 SQUARE = ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))
@@ -186,11 +186,13 @@ def test_circle_clearance_is_the_signed_distance_minus_the_radius(poly, x, y, r)
 
 
 def test_simple_polygons() -> None:
-    assert is_simple(SQUARE) and is_simple(L_SHAPE)
-    assert not is_simple(((0, 0), (1, 1), (1, 0), (0, 1)))  # bow tie
-    assert not is_simple(((0, 0), (1, 0), (1, 0), (0, 1)))  # repeated vertex
-    assert not is_simple(((0, 0), (1, 0), (2, 0)))  # no area
-    assert not is_simple(((0, 0), (1, 0)))
+    assert polygon_problem(SQUARE) is None and polygon_problem(L_SHAPE) is None
+    assert "intersects itself" in polygon_problem(((0, 0), (1, 1), (1, 0), (0, 1)))  # bow tie
+    figure_eight = ((0, 0), (2, 0), (1, 1), (2, 2), (0, 2), (1, 1))
+    assert "vertices 2 and 5" in polygon_problem(figure_eight)  # touches itself at a vertex
+    assert polygon_problem(((0, 0), (1, 0), (1, 0), (0, 1))) is None  # a repeat is dropped
+    assert "zero area" in polygon_problem(((0, 0), (1, 0), (2, 0)))
+    assert "at least 3" in polygon_problem(((0, 0), (1, 0)))
 
 
 def test_orientation_and_convexity() -> None:

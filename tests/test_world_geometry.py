@@ -10,8 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from matplotlib.path import Path as MplPath
 
-from cbdsl.world import Obstacle, affects_base, obstacle_kind
-from cbdsl.world.polygon import (
+from cbdsl.geometry.polygon import (
     boundary_distance,
     contains,
     distance,
@@ -20,6 +19,7 @@ from cbdsl.world.polygon import (
     segment_meets,
     signed_area,
 )
+from cbdsl.world import Obstacle, affects_base, obstacle_kind
 
 
 @st.composite

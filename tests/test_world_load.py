@@ -9,6 +9,7 @@ import pytest
 
 from cbdsl.cspace.frames import manip_in_world, thesis_mount
 from cbdsl.errors import BindingError, CbdslIOError, WorldFileError
+from cbdsl.geometry.polygon import segment_meets
 from cbdsl.world import (
     BaseTarget,
     LineTarget,
@@ -20,7 +21,6 @@ from cbdsl.world import (
     shipped_worlds,
 )
 from cbdsl.world.load import worlds_dir
-from cbdsl.world.polygon import segment_meets
 
 THESIS_BASE_HEIGHT = 0.215  # [m] Pioneer 2
 THESIS_REACH = 0.45  # [m] from the arm's base, the design figure of the brief

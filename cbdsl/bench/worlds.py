@@ -12,7 +12,7 @@ the thesis robot: footprint radius 0.26 m, base height 0.215 m, Appendix A mount
 
 No targets are set for this suite. Two records carry a same-run reference: the
 same mask computed by plain vectorised NumPy over every cell or voxel centre
-(:mod:`cbdsl.world.polygon` distances, no culling, no kernels), which is what the
+(:mod:`cbdsl.geometry.polygon` distances, no culling, no kernels), which is what the
 windowed numba kernels replace.
 """
 
@@ -95,7 +95,7 @@ def _ms(
 def _numpy_base_map(world, radius: float, base_height: float, cells: tuple[int, int]) -> np.ndarray:
     """The centre-mode base map by brute force: every cell against every obstacle."""
     from cbdsl.cspace import base_grid
-    from cbdsl.world.polygon import distance
+    from cbdsl.geometry.polygon import distance
 
     grid = base_grid(world, cells)
     axes = [grid.lower[d] + (np.arange(grid.cells[d]) + 0.5) * grid.spacing[d] for d in (0, 1)]

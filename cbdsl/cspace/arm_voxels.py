@@ -32,8 +32,8 @@ from numpy.typing import ArrayLike
 from cbdsl.cspace import voxel_kernels
 from cbdsl.cspace.frames import base_pose_matrix, check_rigid, manip_in_world, transform_points
 from cbdsl.cspace.voxels import ROUNDING_SLACK, VoxelGrid, obstacle_voxels
+from cbdsl.geometry import polygon
 from cbdsl.robot.description import BaseSpec
-from cbdsl.world import polygon
 from cbdsl.world.world import World
 
 __all__ = [

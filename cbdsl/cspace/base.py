@@ -39,8 +39,8 @@ from numpy.typing import ArrayLike
 from cbdsl.cspace import cell_kernels
 from cbdsl.errors import BindingError, ParameterError
 from cbdsl.fields.grid import GridSpec
+from cbdsl.geometry import polygon
 from cbdsl.source import Span
-from cbdsl.world import polygon
 from cbdsl.world.obstacles import Obstacle
 from cbdsl.world.targets import BaseTarget
 from cbdsl.world.world import World

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from cbdsl.errors import BindingError, ParameterError
+from cbdsl.geometry.polygon import closest_on_segment
 from cbdsl.world.targets import (
     BaseTarget,
     BoxTarget,
@@ -29,19 +30,7 @@ from cbdsl.world.targets import (
     SphereTarget,
 )
 
-__all__ = ["closest_on_segment", "closest_point_fn", "goal_distance"]
-
-
-def closest_on_segment(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> np.ndarray:
-    """The point of segment ab closest to each point (shape ``(..., d)``)."""
-    p = np.asarray(points, dtype=float)
-    a = np.asarray(a, dtype=float)
-    ab = np.asarray(b, dtype=float) - a
-    denom = float(ab @ ab)
-    if denom == 0.0:
-        return np.broadcast_to(a, p.shape).copy()
-    t = np.clip(((p - a) @ ab) / denom, 0.0, 1.0)
-    return a + t[..., None] * ab
+__all__ = ["closest_point_fn", "goal_distance"]
 
 
 def _closest(target: CartesianTarget | BaseTarget, p: np.ndarray) -> np.ndarray:

@@ -27,7 +27,7 @@ import math
 import numba
 import numpy as np
 
-from cbdsl.cspace.cell_kernels import polygon_dist2
+from cbdsl.geometry.kernels import polygon_dist2
 
 __all__ = ["mark_box", "mark_outside_box", "mark_prism", "mark_segment"]
 

@@ -37,7 +37,7 @@ _SPEEDS = (0.5, 1.0, 2.0, 4.0)
 
 def _prism_mesh(footprint: np.ndarray, z0: float, z1: float) -> tuple[np.ndarray, ...]:
     """Vertices (x, y, z) and triangles (i, j, k) of a vertical prism over ``footprint``."""
-    from cbdsl.sim.polygon import ccw, convex_pieces
+    from cbdsl.geometry.polygon import ccw, convex_pieces
 
     ring = [tuple(map(float, p)) for p in ccw([tuple(p) for p in footprint])]
     n = len(ring)

@@ -38,6 +38,7 @@ from pydantic import (
 from cbdsl.datafile import KeyPath, key_index, locate, model_from_text, read_keyed
 from cbdsl.errors import RobotFileError
 from cbdsl.fields.grid import MAX_DIMENSIONS
+from cbdsl.geometry.polygon import polygon_problem, signed_area
 from cbdsl.robot.erd import erd_dir
 from cbdsl.robot.limits import (
     MAX_ARM_GRID_CELLS,
@@ -290,10 +291,8 @@ class BaseSpec(BaseModel):
             return value
         if len(value) < 3:
             raise ValueError(f"a footprint polygon needs at least 3 vertices, not {len(value)}")
-        if abs(_signed_area(value)) < 1e-12:
+        if abs(signed_area(value)) < 1e-12:
             raise ValueError("the footprint polygon has no area")
-        from cbdsl.world.polygon import polygon_problem
-
         problem = polygon_problem(value)
         if problem:
             raise ValueError(f"the footprint {problem.removeprefix('the ')}")
@@ -320,15 +319,8 @@ class BaseSpec(BaseModel):
         """The polygon's vertices counter-clockwise, or ``None`` for a circular footprint."""
         if self.footprint is None:
             return None
-        ccw = _signed_area(self.footprint) > 0
+        ccw = signed_area(self.footprint) > 0
         return self.footprint if ccw else tuple(reversed(self.footprint))
-
-
-def _signed_area(points: tuple[tuple[float, float], ...]) -> float:
-    total = 0.0
-    for (x0, y0), (x1, y1) in zip(points, points[1:] + points[:1], strict=True):
-        total += x0 * y1 - x1 * y0
-    return total / 2.0
 
 
 _KIND_FIELDS: dict[ResourceKind, frozenset[str]] = {

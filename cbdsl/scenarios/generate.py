@@ -46,10 +46,10 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from cbdsl.errors import CbdslError
+from cbdsl.geometry.polygon import distance, segment_distance
 from cbdsl.scenarios.reach import ArmSamples, arm_samples
 from cbdsl.scenarios.shortest import DEFAULT_CELL, clearance_grid, shortest_path
 from cbdsl.world import load_world
-from cbdsl.world.polygon import distance, segment_distance
 
 __all__ = [
     "ATTEMPTS",

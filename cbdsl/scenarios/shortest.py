@@ -24,8 +24,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from cbdsl.geometry.polygon import distance
 from cbdsl.world import World, affects_base
-from cbdsl.world.polygon import distance
 
 __all__ = ["ClearanceGrid", "ShortestPath", "clearance_grid", "shortest_path"]
 

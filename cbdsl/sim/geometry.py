@@ -36,6 +36,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from cbdsl.geometry.kernels import inside, point_segment, segments_touch
+
 __all__ = [
     "FootprintWorld",
     "PackedPolygons",
@@ -74,60 +76,6 @@ def pack_polygons(polygons: Sequence[Sequence[tuple[float, float]]]) -> PackedPo
         vertices[offsets[i] : offsets[i + 1]] = pts
         boxes[i] = (pts[:, 0].min(), pts[:, 1].min(), pts[:, 0].max(), pts[:, 1].max())
     return PackedPolygons(vertices, offsets, boxes)
-
-
-# ---------------------------------------------------------------------------- 2-D basics
-
-
-@njit(cache=True, inline="always")
-def _point_segment(px, py, ax, ay, bx, by):
-    """Squared distance from p to segment ab, and the closest point's parameter on ab."""
-    ux, uy = bx - ax, by - ay
-    uu = ux * ux + uy * uy
-    s = 0.0
-    if uu > 0.0:
-        s = ((px - ax) * ux + (py - ay) * uy) / uu
-        s = min(max(s, 0.0), 1.0)
-    dx, dy = ax + s * ux - px, ay + s * uy - py
-    return dx * dx + dy * dy, s
-
-
-@njit(cache=True)
-def _inside(px, py, verts, start, end):
-    """Crossing-number test: whether p lies inside the polygon verts[start:end]."""
-    inside = False
-    n = end - start
-    for k in range(n):
-        ax, ay = verts[start + k, 0], verts[start + k, 1]
-        bx, by = verts[start + (k + 1) % n, 0], verts[start + (k + 1) % n, 1]
-        if (ay > py) != (by > py):
-            xc = ax + (py - ay) * (bx - ax) / (by - ay)
-            if px < xc:
-                inside = not inside
-    return inside
-
-
-@njit(cache=True, inline="always")
-def _cross(ox, oy, ax, ay, bx, by):
-    return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
-
-
-@njit(cache=True)
-def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
-    """Whether closed segments ab and cd share a point."""
-    d1 = _cross(cx, cy, dx, dy, ax, ay)
-    d2 = _cross(cx, cy, dx, dy, bx, by)
-    d3 = _cross(ax, ay, bx, by, cx, cy)
-    d4 = _cross(ax, ay, bx, by, dx, dy)
-    if ((d1 > 0.0 > d2) or (d1 < 0.0 < d2)) and ((d3 > 0.0 > d4) or (d3 < 0.0 < d4)):
-        return True
-    if d1 == 0.0 and _point_segment(ax, ay, cx, cy, dx, dy)[0] == 0.0:
-        return True
-    if d2 == 0.0 and _point_segment(bx, by, cx, cy, dx, dy)[0] == 0.0:
-        return True
-    if d3 == 0.0 and _point_segment(cx, cy, ax, ay, bx, by)[0] == 0.0:
-        return True
-    return d4 == 0.0 and _point_segment(dx, dy, ax, ay, bx, by)[0] == 0.0
 
 
 # ---------------------------------------------------------------------------- capsule vs prism
@@ -175,7 +123,7 @@ def _edge_rect_dist2(a, b, cx, cy, ex, ey, zmin, zmax):
         mid = 0.5 * (lo + hi)
         g = np.empty(3)
         for i, t in enumerate((lo, mid, hi)):
-            d2, _ = _point_segment(a[0] + t * vx, a[1] + t * vy, cx, cy, ex, ey)
+            d2, _ = point_segment(a[0] + t * vx, a[1] + t * vy, cx, cy, ex, ey)
             dz = _dz(a[2] + t * vz, zmin, zmax)
             g[i] = d2 + dz * dz
         best = min(best, g[0], g[2])
@@ -220,7 +168,7 @@ def _segment_prism_dist2(a, b, verts, start, end, zmin, zmax):
     for k in range(nt - 1):
         lo, hi = ts[k], ts[k + 1]
         mid = 0.5 * (lo + hi)
-        if not _inside(a[0] + mid * vx, a[1] + mid * vy, verts, start, end):
+        if not inside(a[0] + mid * vx, a[1] + mid * vy, verts, start, end):
             continue
         z_lo, z_hi = a[2] + lo * vz, a[2] + hi * vz
         if min(z_lo, z_hi) <= zmax and max(z_lo, z_hi) >= zmin:
@@ -418,16 +366,16 @@ def _footprint_clearances(x, y, th, radius, foot, verts, offsets, out):
             for e in range(n):
                 ax, ay = verts[start + e, 0], verts[start + e, 1]
                 bx, by = verts[start + (e + 1) % n, 0], verts[start + (e + 1) % n, 1]
-                d2, t = _point_segment(x, y, ax, ay, bx, by)
+                d2, t = point_segment(x, y, ax, ay, bx, by)
                 if d2 < best2:
                     best2, qx, qy = d2, ax + t * (bx - ax), ay + t * (by - ay)
             d = math.sqrt(best2)
-            inside = _inside(x, y, verts, start, end)
+            within = inside(x, y, verts, start, end)
             if d > 0.0:
                 nx, ny = (x - qx) / d, (y - qy) / d
-                if inside:
+                if within:
                     nx, ny = -nx, -ny
-            out[j, 0] = -d - radius if inside else d - radius
+            out[j, 0] = -d - radius if within else d - radius
             out[j, 1], out[j, 2] = nx, ny
             least = min(least, out[j, 0])
             continue
@@ -439,24 +387,24 @@ def _footprint_clearances(x, y, th, radius, foot, verts, offsets, out):
             for f in range(k):
                 cx, cy = world[f, 0], world[f, 1]
                 dx, dy = world[(f + 1) % k, 0], world[(f + 1) % k, 1]
-                if _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
+                if segments_touch(ax, ay, bx, by, cx, cy, dx, dy):
                     overlap = True
                     break
             if overlap:
                 break
         if not overlap:
-            overlap = _inside(world[0, 0], world[0, 1], verts, start, end) or _inside(
+            overlap = inside(world[0, 0], world[0, 1], verts, start, end) or inside(
                 verts[start, 0], verts[start, 1], world, 0, k
             )
         if overlap:
             depth = 1e-12  # how deep the deepest footprint vertex is inside the polygon
             for f in range(k):
-                if _inside(world[f, 0], world[f, 1], verts, start, end):
+                if inside(world[f, 0], world[f, 1], verts, start, end):
                     to_edge = math.inf
                     for e in range(n):
                         ax, ay = verts[start + e, 0], verts[start + e, 1]
                         bx, by = verts[start + (e + 1) % n, 0], verts[start + (e + 1) % n, 1]
-                        d2, _ = _point_segment(world[f, 0], world[f, 1], ax, ay, bx, by)
+                        d2, _ = point_segment(world[f, 0], world[f, 1], ax, ay, bx, by)
                         to_edge = min(to_edge, d2)
                     depth = max(depth, math.sqrt(to_edge))
             out[j, 0], out[j, 1], out[j, 2] = -depth, 0.0, 0.0
@@ -467,14 +415,14 @@ def _footprint_clearances(x, y, th, radius, foot, verts, offsets, out):
             ax, ay = verts[start + e, 0], verts[start + e, 1]
             bx, by = verts[start + (e + 1) % n, 0], verts[start + (e + 1) % n, 1]
             for f in range(k):  # footprint vertex to obstacle edge
-                d2, t = _point_segment(world[f, 0], world[f, 1], ax, ay, bx, by)
+                d2, t = point_segment(world[f, 0], world[f, 1], ax, ay, bx, by)
                 if d2 < best2:
                     best2 = d2
                     nx, ny = world[f, 0] - ax - t * (bx - ax), world[f, 1] - ay - t * (by - ay)
             for f in range(k):  # obstacle vertex to footprint edge
                 cx, cy = world[f, 0], world[f, 1]
                 dx, dy = world[(f + 1) % k, 0], world[(f + 1) % k, 1]
-                d2, t = _point_segment(ax, ay, cx, cy, dx, dy)
+                d2, t = point_segment(ax, ay, cx, cy, dx, dy)
                 if d2 < best2:
                     best2 = d2
                     nx, ny = cx + t * (dx - cx) - ax, cy + t * (dy - cy) - ay

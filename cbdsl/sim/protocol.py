@@ -100,7 +100,6 @@ class SimEvent:
     detail: str = ""
 
 
-
 @dataclass(frozen=True, slots=True)
 class ObjectPose:
     """An object's centre [m] in the world, and whether the gripper holds it."""

@@ -32,15 +32,14 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from cbdsl.errors import CbdslError, Diagnostic
-from cbdsl.sim.polygon import (
+from cbdsl.geometry.polygon import (
     Point,
-    bounds_walls,
     ccw,
     contains_point,
     convex_pieces,
     is_convex,
-    is_simple,
     polygon_moment,
+    polygon_problem,
 )
 from cbdsl.world.perturbations import (
     BaseImpulse,
@@ -72,6 +71,8 @@ __all__ = [
     "SensorNoise",
     "SimSpec",
     "SimSpecError",
+    "WALL_THICKNESS",
+    "bounds_walls",
 ]
 
 #: Standard gravity [m/s²]; it sets the wheels' traction limit μ·m·g.
@@ -91,9 +92,30 @@ class SimSpecError(CbdslError):
 def _polygon(value: tuple[Point2, ...], what: str) -> tuple[Point2, ...]:
     if len(value) < 3:
         raise ValueError(f"{what} needs at least 3 vertices, not {len(value)}")
-    if not is_simple(value):
-        raise ValueError(f"{what} must be a simple polygon (no repeated vertex, no crossing edge)")
+    problem = polygon_problem(value)
+    if problem is not None:
+        raise ValueError(f"{what} must be a simple polygon: {problem}")
     return ccw(value)
+
+
+#: Thickness of the boxes that wall the world in [m]: far more than any step's motion.
+WALL_THICKNESS = 1.0
+
+
+def bounds_walls(bounds: tuple[float, float, float, float]) -> list[tuple[Point, ...]]:
+    """Four boxes :data:`WALL_THICKNESS` thick just outside ``bounds`` (x0, y0, x1, y1) [m]."""
+    x0, y0, x1, y1 = (float(v) for v in bounds)
+    t = WALL_THICKNESS
+
+    def box(a: float, b: float, c: float, d: float) -> tuple[Point, ...]:
+        return ((a, b), (c, b), (c, d), (a, d))
+
+    return [
+        box(x0 - t, y0 - t, x0, y1 + t),
+        box(x1, y0 - t, x1 + t, y1 + t),
+        box(x0, y0 - t, x1, y0),
+        box(x0, y1, x1, y1 + t),
+    ]
 
 
 # ---------------------------------------------------------------------------- base

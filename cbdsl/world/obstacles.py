@@ -25,7 +25,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationInfo, field_validator, model_validator
 
-from cbdsl.world import polygon
+from cbdsl.geometry import polygon
 from cbdsl.world.limits import MAX_TOTAL_VERTICES, Coordinate
 
 __all__ = ["Obstacle", "ObstacleKind", "affects_base", "obstacle_kind"]
@@ -65,7 +65,7 @@ class Obstacle(BaseModel):
     @field_validator("polygon", mode="before")
     @classmethod
     def _budget(cls, vertices: Any, info: ValidationInfo) -> Any:
-        """At most :data:`~cbdsl.world.polygon.MAX_VERTICES` vertices, before any is read,
+        """At most :data:`~cbdsl.geometry.polygon.MAX_VERTICES` vertices, before any is read,
         and :data:`~cbdsl.world.limits.MAX_TOTAL_VERTICES` over the file's obstacles."""
         if isinstance(vertices, (list, tuple)):
             if len(vertices) > polygon.MAX_VERTICES:

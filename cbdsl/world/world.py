@@ -46,8 +46,8 @@ from pydantic import (
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from cbdsl.errors import BindingError
+from cbdsl.geometry import polygon
 from cbdsl.source import Span
-from cbdsl.world import polygon
 from cbdsl.world.limits import MAX_NAMED, Angle, Coordinate
 from cbdsl.world.objects import GraspObject
 from cbdsl.world.obstacles import Obstacle, affects_base

@@ -1,6 +1,8 @@
-"""Planar polygon geometry for obstacle footprints (x-y plane of the world, [m]).
+"""Planar polygons [m]: validity, orientation, containment, distances, convex pieces.
 
-Obstacle footprints are simple polygons: at least three distinct vertices, a
+The one place each planar-polygon question is answered, for world obstacles, base
+footprints, the base C-space and the simulator (its numba kernels are in
+:mod:`cbdsl.geometry.kernels`). Polygons are simple: at least three distinct vertices, a
 non-zero area, and no edge crossing or touching another except its two
 neighbours at their shared vertices. :func:`polygon_problem` says in words what
 is wrong with a vertex list (the world-file validator reports it at the key);
@@ -9,12 +11,16 @@ and orders the rest counter-clockwise.
 
 The queries (:func:`contains`, :func:`boundary_distance`, :func:`distance`) are
 vectorised over any number of query points, so that the base C-space mapping can
-evaluate a whole grid window in one call.
+evaluate a whole grid window in one call. :func:`ccw`, :func:`contains_point`,
+:func:`is_convex`, :func:`convex_pieces` and :func:`polygon_moment` take vertex
+tuples, as the simulator's specs hold them (pymunk's ``Poly`` shapes must be convex,
+and it would silently take the convex hull otherwise).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -22,15 +28,25 @@ from numpy.typing import ArrayLike
 __all__ = [
     "AREA_EPSILON",
     "MAX_VERTICES",
+    "Point",
     "boundary_distance",
+    "ccw",
+    "closest_on_segment",
     "contains",
+    "contains_point",
+    "convex_pieces",
     "distance",
+    "is_convex",
     "normalise",
+    "polygon_moment",
     "polygon_problem",
     "segment_distance",
     "segment_meets",
+    "segments_touch",
     "signed_area",
 ]
+
+Point = tuple[float, float]
 
 #: Polygons with an area below this [m²] count as degenerate (zero area).
 AREA_EPSILON = 1e-9
@@ -107,7 +123,7 @@ def _on_segment(a: tuple, b: tuple, p: tuple) -> bool:
     )
 
 
-def _segments_touch(a: ArrayLike, b: ArrayLike, c: ArrayLike, d: ArrayLike) -> bool:
+def segments_touch(a: ArrayLike, b: ArrayLike, c: ArrayLike, d: ArrayLike) -> bool:
     """Whether closed segments ab and cd share at least one point (scalar, plain floats)."""
     a, b, c, d = (tuple(map(float, p)) for p in (a, b, c, d))  # type: ignore[arg-type]
     return _touch(a, b, c, d)
@@ -305,15 +321,22 @@ def contains(vertices: np.ndarray, points: ArrayLike) -> np.ndarray:
     return inside.reshape(shape)
 
 
-def segment_distance(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> np.ndarray:
-    """Euclidean distance [m] from each point (shape ``(..., d)``) to the segment ab."""
+def closest_on_segment(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> np.ndarray:
+    """The point of segment ab closest to each point (shape ``(..., d)``, any dimension d)."""
     p = np.asarray(points, dtype=float)
     a = np.asarray(a, dtype=float)
     ab = np.asarray(b, dtype=float) - a
-    denom = float(np.dot(ab, ab))
-    ap = p - a
-    t = np.zeros(p.shape[:-1]) if denom == 0.0 else np.clip((ap @ ab) / denom, 0.0, 1.0)
-    return np.linalg.norm(ap - t[..., None] * ab, axis=-1)
+    denom = float(ab @ ab)
+    if denom == 0.0:
+        return np.broadcast_to(a, p.shape).copy()
+    t = np.clip(((p - a) @ ab) / denom, 0.0, 1.0)
+    return a + t[..., None] * ab
+
+
+def segment_distance(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> np.ndarray:
+    """Euclidean distance [m] from each point (shape ``(..., d)``) to the segment ab."""
+    p = np.asarray(points, dtype=float)
+    return np.linalg.norm(p - closest_on_segment(p, a, b), axis=-1)
 
 
 def boundary_distance(vertices: np.ndarray, points: ArrayLike) -> np.ndarray:
@@ -351,3 +374,88 @@ def segment_meets(vertices: np.ndarray, a: ArrayLike, b: ArrayLike) -> bool:
         return True
     k = len(v)
     return bool(_touch_v(np.tile(a, (k, 1)), np.tile(b, (k, 1)), v, np.roll(v, -1, axis=0)).any())
+
+
+# ------------------------------------------------------------- vertex tuples (the simulator's)
+
+#: Tolerance for collinearity (ear clipping, convexity) [m²].
+_COLLINEAR = 1e-12
+
+
+def ccw(poly: Sequence[Point]) -> tuple[Point, ...]:
+    """The same polygon as float tuples, its vertices counter-clockwise."""
+    pts = tuple((float(x), float(y)) for x, y in poly)
+    return pts if signed_area(pts) >= 0 else pts[::-1]
+
+
+def contains_point(poly: Sequence[Point], x: float, y: float) -> bool:
+    """Whether ``(x, y)`` lies inside the polygon or on its boundary."""
+    p = (float(x), float(y))
+    n = len(poly)
+    for i in range(n):
+        a, b = tuple(map(float, poly[i])), tuple(map(float, poly[(i + 1) % n]))
+        if abs(_orient(a, b, p)) <= 1e-12 and _on_segment(a, b, p):
+            return True
+    return bool(contains(np.asarray(poly, dtype=float), np.array([p]))[0])
+
+
+def is_convex(poly: Sequence[Point]) -> bool:
+    """Whether the (simple) polygon is convex; collinear vertices are allowed."""
+    n = len(poly)
+    sign = 0.0
+    for i in range(n):
+        c = _orient(poly[i], poly[(i + 1) % n], poly[(i + 2) % n])
+        if abs(c) <= _COLLINEAR:
+            continue
+        if sign == 0.0:
+            sign = c
+        elif (c > 0) != (sign > 0):
+            return False
+    return True
+
+
+def convex_pieces(poly: Sequence[Point]) -> list[tuple[Point, ...]]:
+    """The polygon itself when convex, else its triangles by ear clipping (CCW each).
+
+    Deterministic: the ears are clipped in vertex order, so a world builds the
+    same pymunk shapes every run.
+    """
+    pts = list(ccw(poly))
+    if is_convex(pts):
+        return [tuple(pts)]
+    triangles: list[tuple[Point, ...]] = []
+    while len(pts) > 3:
+        for i in range(len(pts)):
+            a, b, c = pts[i - 1], pts[i], pts[(i + 1) % len(pts)]
+            if _orient(a, b, c) <= _COLLINEAR:
+                continue  # reflex or collinear: not an ear
+            others = [p for p in pts if p not in (a, b, c)]
+            if any(_in_triangle(p, a, b, c) for p in others):
+                continue
+            triangles.append((a, b, c))
+            del pts[i]
+            break
+        else:  # numerically degenerate remainder: keep it whole rather than loop
+            break
+    triangles.append(tuple(pts))
+    return triangles
+
+
+def _in_triangle(p: Point, a: Point, b: Point, c: Point) -> bool:
+    return _orient(a, b, p) >= 0 and _orient(b, c, p) >= 0 and _orient(c, a, p) >= 0
+
+
+def polygon_moment(mass: float, poly: Sequence[Point]) -> float:
+    """Moment of inertia [kg·m²] of a uniform lamina of ``mass`` [kg] about the origin of
+    its vertices' frame."""
+    pts = ccw(poly)
+    n = len(pts)
+    num = 0.0
+    den = 0.0
+    for i in range(n):
+        x0, y0 = pts[i]
+        x1, y1 = pts[(i + 1) % n]
+        c = x0 * y1 - x1 * y0
+        num += c * (x0 * x0 + x0 * x1 + x1 * x1 + y0 * y0 + y0 * y1 + y1 * y1)
+        den += c
+    return mass * num / (6.0 * den)
