@@ -10,6 +10,8 @@ the base can go (:mod:`cbdsl.cspace.reach`).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from cbdsl.binding.factories import BindEnv, keyword, label_of
@@ -22,7 +24,7 @@ from cbdsl.fields.field import HarmonicField
 from cbdsl.syntax import ast
 from cbdsl.world.targets import BaseTarget, LineTarget, PointTarget, PostureTarget
 
-__all__ = ["BASE_SPEED_FRACTION", "build_harmonic", "hold_projector"]
+__all__ = ["BASE_SPEED_FRACTION", "CarriedArm", "build_harmonic", "hold_projector"]
 
 #: The far regime's nominal speed as a fraction of the resource's velocity limits.
 BASE_SPEED_FRACTION = 0.4
@@ -85,12 +87,51 @@ def hold_projector(env: BindEnv):
     return None
 
 
-def _held_posture(env: BindEnv) -> np.ndarray | None:
-    """The arm posture [rad] a dominant ``H^<Manip>φ(posture)`` holds while this base moves."""
-    for target in _dominant_arm_targets(env):
+def _held_posture(env: BindEnv) -> tuple[str, np.ndarray] | None:
+    """The name and joints [rad] of the posture a dominant ``H^<Manip>φ(posture)`` holds
+    while this base moves, or ``None``."""
+    for name, target in _dominant_arm_goals(env):
         if isinstance(target, PostureTarget):
-            return np.asarray(target.joints(env.robot.name), dtype=float)
+            return name, np.asarray(target.joints(env.robot.name), dtype=float)
     return None
+
+
+@dataclass(frozen=True)
+class CarriedArm:
+    """An arm held in one posture while the base carries it: how far it sticks out.
+
+    ``posture`` is the held posture's name, ``reach`` [m] the links' greatest
+    horizontal distance from the base's centre (their radius included), ``z_range``
+    [m] the heights they span, ``cells`` the base cells where that arm could meet an
+    obstacle (:func:`~cbdsl.cspace.base.carried_arm_obstacles`).
+    """
+
+    posture: str
+    reach: float
+    z_range: tuple[float, float]
+    cells: np.ndarray
+
+
+def _carried_arm(env: BindEnv, bmap) -> CarriedArm | None:
+    """The arm a dominant posture holds while this base moves (cached per binding)."""
+    from cbdsl.cspace.base import carried_arm_obstacles
+
+    held = _held_posture(env)
+    robot = env.robot
+    if held is None or robot.base is None or robot.find_resource("Manip") is None:
+        return None
+    name, posture = held
+    key = ("carrying", tuple(np.round(posture, 9)))
+    if key not in env.cache:
+        q = robot.configuration(base=[0.0, 0.0, 0.0], arm=posture)
+        seg = robot.link_segments(q).reshape(-1, 3)
+        radius = float(robot.link_radii.max()) if len(robot.link_radii) else 0.0
+        reach = float(np.hypot(seg[:, 0], seg[:, 1]).max()) + radius
+        z_range = (float(seg[:, 2].min()) - radius, float(seg[:, 2].max()) + radius)
+        cells = carried_arm_obstacles(env.world, bmap.grid, reach, z_range)
+        cells.flags.writeable = False
+        env.cache[key] = CarriedArm(name, reach, z_range, cells)
+    return env.cache[key]
 
 
 def _carrying(env: BindEnv, bmap):
@@ -102,24 +143,64 @@ def _carrying(env: BindEnv, bmap):
     """
     from dataclasses import replace
 
-    from cbdsl.cspace.base import carried_arm_obstacles
-
-    posture = _held_posture(env)
-    robot = env.robot
-    if posture is None or robot.base is None or robot.find_resource("Manip") is None:
+    carried = _carried_arm(env, bmap)
+    if carried is None:
         return bmap
-    key = ("carrying", tuple(np.round(posture, 9)))
-    if key not in env.cache:
-        q = robot.configuration(base=[0.0, 0.0, 0.0], arm=posture)
-        seg = robot.link_segments(q).reshape(-1, 3)
-        radius = float(robot.link_radii.max())
-        reach = float(np.hypot(seg[:, 0], seg[:, 1]).max()) + radius
-        z_range = (float(seg[:, 2].min()) - radius, float(seg[:, 2].max()) + radius)
-        extra = carried_arm_obstacles(env.world, bmap.grid, reach, z_range)
-        obstacles = np.asarray(bmap.obstacles) | extra
-        obstacles.flags.writeable = False
-        env.cache[key] = replace(bmap, obstacles=obstacles)
-    return env.cache[key]
+    obstacles = np.asarray(bmap.obstacles) | carried.cells
+    obstacles.flags.writeable = False
+    return replace(bmap, obstacles=obstacles)
+
+
+def _check_carried_goal(atom: ast.Controller, env: BindEnv, plain, target) -> None:
+    """A base goal that only the carried arm's grown obstacles block fails here, saying so.
+
+    The base's own map leaves the goal's cell free, but the arm held in a dominant
+    posture would meet an obstacle there. The error is placed at the goal's
+    argument, with notes at the target's and the obstacle's lines in the world file.
+    """
+    from cbdsl.world import polygon
+
+    carried = _carried_arm(env, plain)
+    point = np.asarray(target.position, dtype=float)
+    if carried is None or not plain.grid.contains(point):
+        return
+    cell = plain.cell_of(point)
+    if plain.obstacles[cell] or not carried.cells[cell]:
+        return
+    lo, hi = carried.z_range
+    near = min(
+        (
+            (float(polygon.distance(ob.footprint, point)), ob_name, ob)
+            for ob_name, ob in env.world.obstacles.items()
+            if ob.z_min < hi and ob.z_max > lo
+        ),
+        key=lambda item: item[0],
+    )
+    d, ob_name, ob = near
+    name = atom.args[0].text
+    message = (
+        f"{label_of(atom)}: base target {name!r} at ({point[0]:g}, {point[1]:g}) is "
+        f"unreachable with the arm held in posture {carried.posture!r}: the held arm reaches "
+        f"{carried.reach:.2f} m from the base's centre at heights {lo:.2f}–{hi:.2f} m, and "
+        f"obstacle {ob_name!r} (heights {ob.z_min:g}–{ob.z_max:g} m) is {d:.2f} m from the "
+        "target, so the base may not stand there"
+    )
+    hint = (
+        f"hold a posture that keeps the arm within {d:.2f} m of the base's centre or clear "
+        f"of heights {ob.z_min:g}–{ob.z_max:g} m, or move the target at least "
+        f"{carried.reach:.2f} m from {ob_name!r}"
+    )
+    diagnostics = [Diagnostic(message=message, span=atom.args[0].span, hint=hint)]
+    for what, loc in (
+        (f"base target {name!r}", ("targets", name)),
+        (f"obstacle {ob_name!r}", ("obstacles", ob_name)),
+    ):
+        span = env.world.span_of(*loc)
+        if span is not None:
+            diagnostics.append(
+                Diagnostic(severity=Severity.NOTE, message=f"{what} is defined here", span=span)
+            )
+    raise BindingError.from_diagnostics(diagnostics)
 
 
 def _held_cartesian(env: BindEnv):
@@ -190,7 +271,9 @@ def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
     robot = env.robot
     if not isinstance(target, BaseTarget):
         raise BindingError("H^<Base> needs a base position as its goal", span=atom.span)
-    bmap, goals = _holding(atom, env, _carrying(env, _base_map(env)), target, _tolerance(atom))
+    plain = _base_map(env)
+    _check_carried_goal(atom, env, plain, target)
+    bmap, goals = _holding(atom, env, _carrying(env, plain), target, _tolerance(atom))
     cspace = BaseCSpace(robot, bmap, target, _tolerance(atom), goals=goals)
     field = HarmonicField(cspace.grid)
     field.set_masks(*cspace.masks(robot.neutral))

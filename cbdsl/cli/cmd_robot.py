@@ -53,7 +53,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="Q",
         help="the Manip joints in order (default neutral)",
     )
-    p.add_argument("--frame", default="ee", help="the frame (default ee)")
+    p.add_argument(
+        "--frame", default=None, help="the frame (default: the Manip resource's end effector)"
+    )
     p.add_argument(
         "--degrees", action="store_true", help="revolute joint angles and THETA in degrees"
     )
@@ -243,13 +245,15 @@ def run_kin(args: argparse.Namespace) -> int:
     robot = load_robot(args.name)
     if robot.find_resource("Manip") is None:  # pragma: no cover - files always have one
         raise UsageError(f"{robot.name} has no Manip resource")
-    if args.frame not in robot.frame_names:
-        from cbdsl.robot.suggest import choices_for
+    frame = args.frame if args.frame is not None else robot.manip.ee
+    if frame not in robot.frame_names:
+        import difflib
 
+        near = difflib.get_close_matches(frame, robot.frame_names, n=1, cutoff=0.5)
         raise UsageError(
-            f"robot {robot.name} has no frame {args.frame!r}",
-            choices=choices_for(args.frame, robot.frame_names),
-            hint=f"'cbdsl robot show {args.name} --frames' lists them all",
+            f"robot {robot.name} has no frame {frame!r}",
+            choices=tuple(robot.frame_names),
+            hint=f"did you mean {near[0]!r}?" if near else None,
         )
     q = _configuration(robot, args)
     for i in robot.manip.indices:
@@ -269,14 +273,14 @@ def run_kin(args: argparse.Namespace) -> int:
     dofs = [
         i for r in ("Base", "Manip") if robot.find_resource(r) for i in robot.resource(r).indices
     ]
-    fk = robot.frame_kinematics(q, args.frame, np.array(dofs))
-    w = robot.manipulability(q, args.frame, "Manip")
+    fk = robot.frame_kinematics(q, frame, np.array(dofs))
+    w = robot.manipulability(q, frame, "Manip")
     if args.json:
         print(
             json.dumps(
                 {
                     "robot": robot.name,
-                    "frame": args.frame,
+                    "frame": frame,
                     "q": dict(zip(robot.coordinate_names, q.tolist(), strict=True)),
                     "columns": names,
                     "position": fk.position.tolist(),
@@ -292,7 +296,7 @@ def run_kin(args: argparse.Namespace) -> int:
     shown = ", ".join(
         f"{n} = {_fmt(v, u)}" for n, v, u in zip(robot.coordinate_names, q, units, strict=True)
     )
-    print(f"{robot.name}, frame {args.frame}")
+    print(f"{robot.name}, frame {frame}")
     print(f"  q: {shown}")
     print("  position [m]: " + "  ".join(f"{v: .6f}" for v in fk.position))
     print("  rotation:")
@@ -300,8 +304,9 @@ def run_kin(args: argparse.Namespace) -> int:
         print("    " + "  ".join(f"{v: .6f}" for v in row))
     print("  jacobian (world-aligned; rows vx vy vz [m/s] then ωx ωy ωz [rad/s], per unit rate")
     print("  of each coordinate: x, y in m/s, angles in rad/s):")
-    print("      " + "".join(f"{n[:10]:>11}" for n in names))
+    width = max(11, *(len(n) + 1 for n in names))
+    print("      " + "".join(f"{n:>{width}}" for n in names))
     for label, row in zip(("vx", "vy", "vz", "ωx", "ωy", "ωz"), fk.jacobian, strict=True):
-        print(f"    {label}" + "".join(f"{v:>11.5f}" for v in row))
+        print(f"    {label}" + "".join(f"{v:>{width}.5f}" for v in row))
     print(f"  manipulability (translational Jacobian over Manip): {w:.6g}")
     return 0
