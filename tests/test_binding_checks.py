@@ -176,3 +176,14 @@ def test_a_base_carrying_a_posture_avoids_what_the_arm_would_hit() -> None:
     shelf = grid.cell_of(np.array([6.5, 6.0]))
     assert carry[shelf] and not stow[shelf]
     assert carry.sum() > stow.sum()
+
+
+def test_a_definition_used_twice_reports_its_warning_once() -> None:
+    extra = "m(p) = H^<Manip>φ(grasp) ◁ H^<Manip>φ(p)\n"
+    ds, _ = diags_for("m(stow) → m(carry)", extra=extra)
+    warns = [d for d in ds if d.severity is Severity.WARNING]
+    assert len(warns) == 1 and "no actuator dimensions left" in warns[0].message
+    assert (warns[0].span.line, warns[0].span.column) == (3, 8)
+    ds, _ = diags_for("H^<Manip>φ(grasp) ◁ H^<Manip>φ(stow) → H^<Manip>φ(grasp) ◁ H^<Manip>φ(stow)")
+    warns = [d for d in ds if d.severity is Severity.WARNING]
+    assert [d.span.column for d in warns] == [8, 47]  # two places: two warnings

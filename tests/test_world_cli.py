@@ -96,3 +96,31 @@ def test_a_broken_file_is_an_input_error_in_a_fresh_process(tmp_path) -> None:
     )
     assert out.returncode == 1 and "Traceback" not in out.stderr
     assert f"{p}:4:1: error: targets.t.point:" in out.stderr
+
+
+def test_robot_gives_the_base_height_and_footprint(capsys) -> None:
+    from cbdsl.cli.app import build_parser
+    from cbdsl.cli.cmd_world import _base_of
+    from cbdsl.robot.catalog import robot_path
+    from cbdsl.robot.description import load_description
+
+    assert main(["world", "show", "experiment2", "--robot", "tiago"]) == 0
+    out = capsys.readouterr().out
+    assert "for a base 0.3 m high" in out
+    assert "crate       base" in out and "shelf       arm" in out
+    so100 = load_description(robot_path("so100_rover")).description.base
+    parser = build_parser()
+    args = parser.parse_args(["world", "plot", "open", "-o", "x.png", "--robot", "so100_rover"])
+    assert _base_of(args) == (so100.height, so100.swing_radius)
+    args = parser.parse_args(
+        ["world", "plot", "open", "-o", "x.png", "--robot", "so100_rover", "--base-height", "1"]
+    )
+    assert _base_of(args) == (1.0, so100.swing_radius)  # a flag wins over --robot
+    args = parser.parse_args(["world", "plot", "open", "-o", "x.png"])
+    assert _base_of(args) == (0.215, 0.26)  # the thesis robot without --robot
+
+
+def test_plot_with_an_unknown_robot_is_a_usage_error(tmp_path, capsys) -> None:
+    out = tmp_path / "w.png"
+    assert main(["world", "plot", "open", "-o", str(out), "--robot", "pioner"]) == 2
+    assert "unknown robot 'pioner'" in capsys.readouterr().err and not out.exists()

@@ -757,6 +757,12 @@ def check_context(policy: Policy) -> tuple[list[Diagnostic], BindingContext | No
     """
     diags = check_policy(policy)
     if errors_only(diags):
-        return diags, None
+        return _distinct(diags), None
     found, ctx = _binding_pass(policy)
-    return diags + found, ctx
+    return _distinct(diags + found), ctx
+
+
+def _distinct(diags: list[Diagnostic]) -> list[Diagnostic]:
+    """Each diagnostic once, in order: a definition used twice is checked once per use, and
+    both uses report the same problem at the same place in the definition."""
+    return list(dict.fromkeys(diags))

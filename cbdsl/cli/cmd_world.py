@@ -3,8 +3,10 @@
 ``world show FILE|NAME`` prints a summary (bounds, obstacles with what they stop,
 targets, objects, start); ``--json`` prints the validated model instead.
 ``world plot FILE|NAME -o out.png`` draws the world from above. Obstacle kinds
-depend on the robot's base height, ``--base-height`` (default: the thesis's
-Pioneer 2, 0.215 m).
+depend on the robot's base height: ``--robot NAME|FILE`` takes it (and, for the
+plot, the footprint's swing radius) from a robot file, ``--base-height`` and
+``--footprint`` give them by hand and win over ``--robot``; without either, the
+thesis's Pioneer 2 (0.215 m, 0.26 m).
 """
 
 from __future__ import annotations
@@ -33,6 +35,35 @@ def _positive(text: str) -> float:
     return value
 
 
+def _robot_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--robot",
+        metavar="NAME|FILE",
+        help="take the base's height (and footprint) from this robot file or shipped robot",
+    )
+
+
+def _base_of(args: argparse.Namespace) -> tuple[float, float]:
+    """The base's height and swing radius [m]: the flags, else ``--robot``'s, else the thesis's."""
+    height, footprint = DEFAULT_BASE_HEIGHT, DEFAULT_FOOTPRINT
+    if args.robot is not None:
+        from cbdsl.errors import UsageError
+        from cbdsl.robot.catalog import robot_path
+        from cbdsl.robot.description import load_description
+
+        robot = load_description(robot_path(args.robot)).description
+        if robot.base is None:
+            raise UsageError(
+                f"robot {args.robot!r} has no mobile base; give --base-height instead"
+            )
+        height, footprint = float(robot.base.height), float(robot.base.swing_radius)
+    if args.base_height is not None:
+        height = args.base_height
+    if getattr(args, "footprint", None) is not None:
+        footprint = args.footprint
+    return height, footprint
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("world", help="show or plot a world file")
     wsub = p.add_subparsers(dest="world_command", metavar="ACTION", parser_class=type(p))
@@ -47,11 +78,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     show.add_argument(
         "--base-height",
         type=_positive,
-        default=DEFAULT_BASE_HEIGHT,
+        default=None,
         metavar="M",
         help=f"height of the robot base [m], decides what obstacles stop "
-        f"(default {DEFAULT_BASE_HEIGHT})",
+        f"(default: --robot's, else {DEFAULT_BASE_HEIGHT})",
     )
+    _robot_option(show)
     show.set_defaults(handler=run_show)
 
     plot = wsub.add_parser("plot", help="draw a world from above")
@@ -62,17 +94,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     plot.add_argument(
         "--base-height",
         type=_positive,
-        default=DEFAULT_BASE_HEIGHT,
+        default=None,
         metavar="M",
-        help=f"height of the robot base [m] (default {DEFAULT_BASE_HEIGHT})",
+        help=f"height of the robot base [m] (default: --robot's, else {DEFAULT_BASE_HEIGHT})",
     )
     plot.add_argument(
         "--footprint",
         type=_positive,
-        default=DEFAULT_FOOTPRINT,
+        default=None,
         metavar="M",
-        help=f"footprint radius drawn round the start [m] (default {DEFAULT_FOOTPRINT})",
+        help=f"footprint radius drawn round the start [m] "
+        f"(default: --robot's swing radius, else {DEFAULT_FOOTPRINT})",
     )
+    _robot_option(plot)
     plot.set_defaults(handler=run_plot)
 
 
@@ -92,7 +126,7 @@ def run_show(args: argparse.Namespace) -> int:
     if args.json:
         print(world.model_dump_json(indent=2))
         return 0
-    print(summary(world, args.base_height))
+    print(summary(world, _base_of(args)[0]))
     return 0
 
 
@@ -101,7 +135,8 @@ def run_plot(args: argparse.Namespace) -> int:
     from cbdsl.world.plot import plot_world
 
     world = load_world(args.world)
-    out = plot_world(world, args.output, args.base_height, args.footprint)
+    height, footprint = _base_of(args)
+    out = plot_world(world, args.output, height, footprint)
     print(f"wrote {out}")
     return 0
 
