@@ -27,6 +27,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "cbdsl.cli.cmd_robot",
     "cbdsl.cli.cmd_world",
     "cbdsl.cli.cmd_armlut",
+    "cbdsl.cli.cmd_cache",
     "cbdsl.cli.cmd_fields",
     "cbdsl.cli.cmd_run",
     "cbdsl.cli.cmd_repl",

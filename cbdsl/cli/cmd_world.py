@@ -53,9 +53,7 @@ def _base_of(args: argparse.Namespace) -> tuple[float, float]:
 
         robot = load_description(robot_path(args.robot)).description
         if robot.base is None:
-            raise UsageError(
-                f"robot {args.robot!r} has no mobile base; give --base-height instead"
-            )
+            raise UsageError(f"robot {args.robot!r} has no mobile base; give --base-height instead")
         height, footprint = float(robot.base.height), float(robot.base.swing_radius)
     if args.base_height is not None:
         height = args.base_height

@@ -22,6 +22,17 @@ Arrays derived from a table (the obstacle cells fixed in the manipulator-base
 frame, for a floor and ceiling height) are kept beside it under names the
 caller derives from their inputs (:func:`load_derived`, :func:`save_derived`),
 each with its digest in a ``.json`` of the same name.
+
+**Size bound.** Every robot variant (a changed link, grid or mount) gets new
+tables, so the cache is bounded: after a table is stored, the least recently
+used tables (by the modification time of their ``meta.json``, which a load
+touches) are removed until the whole cache holds at most :func:`cache_limit`
+bytes — :data:`DEFAULT_LIMIT` (4 GiB), or ``$CBDSL_CACHE_LIMIT`` (``500M``,
+``2G``, ``1.5GiB`` or plain bytes). The table just stored is never removed, so a
+table larger than the limit still serves the run that built it.
+:func:`list_tables`, :func:`clear_tables` and :func:`prune_tables` are what
+``cbdsl cache list|size|clear`` runs. A table is removed by renaming it out of
+place first, so a reader sees a whole table or none.
 """
 
 from __future__ import annotations
@@ -30,9 +41,12 @@ import contextlib
 import hashlib
 import json
 import os
+import re
 import secrets
 import shutil
-from collections.abc import Mapping
+import time
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -45,10 +59,18 @@ from cbdsl.robot.description import resolve_model_path
 from cbdsl.robot.model import RobotModel
 
 __all__ = [
+    "DEFAULT_LIMIT",
     "FORMAT",
+    "LIMIT_VARIABLE",
+    "StoredTable",
+    "cache_limit",
+    "clear_tables",
     "digest",
+    "list_tables",
     "load_derived",
     "load_tables",
+    "parse_size",
+    "prune_tables",
     "save_derived",
     "save_tables",
     "table_folder",
@@ -57,6 +79,12 @@ __all__ = [
 
 #: Version of the table layout; bump it when what a table holds changes.
 FORMAT = 2
+
+#: The cache's default size bound [bytes]: room for Tiago's 0.9 GiB tables and a few others.
+DEFAULT_LIMIT = 4 << 30
+
+#: The environment variable that sets the bound (``500M``, ``2G``, ``1.5GiB``, bytes).
+LIMIT_VARIABLE = "CBDSL_CACHE_LIMIT"
 
 #: Array name → (dtype, shape) of a stored table.
 ArraySpec = Mapping[str, tuple[np.dtype, tuple[int, ...]]]
@@ -170,6 +198,8 @@ def load_tables(
             if not _matches(array, records.get(name), dtype, shape):
                 return None
             out[name] = array
+        with contextlib.suppress(OSError):  # least recently used: a load counts as a use
+            os.utime(folder / "meta.json")
         return out
     except (OSError, ValueError, TypeError, AttributeError, json.JSONDecodeError):
         return None
@@ -201,6 +231,7 @@ def save_tables(
             with contextlib.suppress(OSError):
                 os.rename(folder, trash)
         os.rename(tmp, folder)
+        prune_tables(cache_limit(), root, keep=(key,))
         return True
     except OSError:  # another process renamed its copy into place first
         return False
@@ -250,3 +281,136 @@ def save_derived(key: str, name: str, array: np.ndarray, root: Path | None = Non
             with contextlib.suppress(OSError):
                 leftover.unlink()
         return False
+
+
+# -- size, listing and the bound ---------------------------------------------------------
+
+_SIZE = re.compile(r"\s*(\d+(?:\.\d+)?)\s*([kmgt]?)(i?b)?\s*", re.IGNORECASE)
+_SCALE = {"": 1, "k": 1 << 10, "m": 1 << 20, "g": 1 << 30, "t": 1 << 40}
+
+
+def parse_size(text: str) -> int:
+    """Bytes from ``"4G"``, ``"500M"``, ``"1.5GiB"``, ``"2048"`` (K, M, G, T are powers of 1024).
+
+    Raises :class:`~cbdsl.errors.CbdslIOError` naming the accepted forms.
+    """
+    match = _SIZE.fullmatch(text)
+    if match is None:
+        raise CbdslIOError(
+            f"{LIMIT_VARIABLE}={text!r} is not a size",
+            hint="give bytes, or a number with K, M, G or T (powers of 1024), e.g. 2G or 500M",
+        )
+    return int(float(match.group(1)) * _SCALE[match.group(2).lower()])
+
+
+def cache_limit() -> int:
+    """The cache's size bound [bytes]: ``$CBDSL_CACHE_LIMIT``, else :data:`DEFAULT_LIMIT`."""
+    text = os.environ.get(LIMIT_VARIABLE)
+    return DEFAULT_LIMIT if text is None or not text.strip() else parse_size(text)
+
+
+@dataclass(frozen=True)
+class StoredTable:
+    """One table in the cache: its key, what it is for, its size [bytes] and last use [s]."""
+
+    key: str
+    robot: str
+    cells: tuple[int, ...]
+    nbytes: int
+    used: float
+    folder: Path
+
+
+def _folder_bytes(folder: Path) -> int:
+    total = 0
+    for entry in folder.iterdir():
+        with contextlib.suppress(OSError):
+            if entry.is_file() and not entry.is_symlink():
+                total += entry.stat().st_size
+    return total
+
+
+def _armlut_root(root: Path | None) -> Path | None:
+    folder = table_folder("x", root)
+    return None if folder is None else folder.parent
+
+
+def list_tables(root: Path | None = None) -> list[StoredTable]:
+    """The tables in the cache (under ``root``, default :func:`~cbdsl.paths.cache_dir`),
+    most recently used first. Folders being written or removed (``.``-names) are left out."""
+    base = _armlut_root(root)
+    if base is None or not base.is_dir():
+        return []
+    out = []
+    for folder in base.iterdir():
+        if folder.name.startswith(".") or folder.is_symlink() or not folder.is_dir():
+            continue
+        meta_path = folder / "meta.json"
+        try:
+            used = meta_path.stat().st_mtime
+            meta = json.loads(meta_path.read_text(encoding="utf-8"))
+            robot = str(meta.get("robot", "?"))
+            cells = tuple(int(c) for c in meta.get("cells", ()))
+        except (OSError, ValueError, TypeError, AttributeError):
+            used, robot, cells = 0.0, "?", ()  # broken: listed, and removed first
+        with contextlib.suppress(OSError):
+            out.append(StoredTable(folder.name, robot, cells, _folder_bytes(folder), used, folder))
+    out.sort(key=lambda t: t.used, reverse=True)
+    return out
+
+
+def _remove(folder: Path) -> bool:
+    """Rename ``folder`` out of place, then delete it; ``False`` when it cannot be."""
+    trash = folder.parent / f".{folder.name}.{os.getpid()}.{secrets.token_hex(4)}.old"
+    try:
+        os.rename(folder, trash)
+    except OSError:
+        return False
+    shutil.rmtree(trash, ignore_errors=True)
+    return True
+
+
+def _stale_leftovers(base: Path, older_than: float) -> None:
+    """Temporary folders of writers that died (``.``-names older than ``older_than`` [s])."""
+    now = time.time()
+    for entry in base.iterdir():
+        with contextlib.suppress(OSError):
+            if entry.name.startswith(".") and now - entry.stat().st_mtime > older_than:
+                shutil.rmtree(entry, ignore_errors=True)
+
+
+def prune_tables(
+    limit: int, root: Path | None = None, keep: Iterable[str] = ()
+) -> list[StoredTable]:
+    """Remove the least recently used tables until the cache holds at most ``limit`` bytes.
+
+    Tables whose key is in ``keep`` stay whatever their size. Returns the removed ones.
+    """
+    tables = list_tables(root)
+    kept = set(keep)
+    total = sum(t.nbytes for t in tables)
+    removed = []
+    for table in reversed(tables):  # least recently used first
+        if total <= limit:
+            break
+        if table.key in kept:
+            continue
+        if _remove(table.folder):
+            total -= table.nbytes
+            removed.append(table)
+    base = _armlut_root(root)
+    if base is not None and base.is_dir():
+        _stale_leftovers(base, older_than=3600.0)
+    return removed
+
+
+def clear_tables(root: Path | None = None, keys: Iterable[str] = ()) -> list[StoredTable]:
+    """Remove the tables whose key starts with one of ``keys`` (every table when none)."""
+    prefixes = tuple(keys)
+    removed = []
+    for table in list_tables(root):
+        if prefixes and not table.key.startswith(prefixes):
+            continue
+        if _remove(table.folder):
+            removed.append(table)
+    return removed
