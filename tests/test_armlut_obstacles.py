@@ -24,7 +24,8 @@ SAMPLES = 240  # per link, for the reference distances (≤ 0.7 mm apart)
 
 @pytest.fixture(scope="module")
 def lookup() -> ArmLookup:
-    return ArmLookup.build(load_robot("pioneer2_edubot"), COARSE, cache=False)
+    """The tables over the thesis's own cube (96³ × 10 mm), which these masks are drawn in."""
+    return ArmLookup.build(load_robot("pioneer2_edubot"), COARSE, VoxelGrid(), cache=False)
 
 
 def world_of(*obstacles: Obstacle) -> World:

@@ -177,7 +177,11 @@ def test_the_table_is_compact_and_read_only(lookup) -> None:
     assert lookup.nbytes == 6 * n * 3 * 4 + n * 4 + n * 4
     with pytest.raises(ValueError, match="read-only"):
         lookup.point_table[0, 0, 0] = 1.0
-    assert lookup.voxel_grid == VoxelGrid()
+    vg = lookup.voxel_grid  # fitted to the arm's reach, on the thesis cube's lattice
+    pts = np.asarray(lookup.point_table).reshape(-1, 3)
+    assert np.all(pts >= vg.lower + vg.cell_size) and np.all(pts <= vg.upper - vg.cell_size)
+    assert vg.cell_size == VoxelGrid().cell_size
+    np.testing.assert_allclose(np.round(vg.lower / vg.cell_size), vg.lower / vg.cell_size)
 
 
 def test_the_arm_maps_flat_cell_is_the_lookups(lookup, rng) -> None:

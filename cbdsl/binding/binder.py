@@ -34,7 +34,7 @@ from cbdsl.composition.tree import (
     PositionLimits,
     SubjectTo,
 )
-from cbdsl.errors import BindingError, CbdslError, CheckError, Severity
+from cbdsl.errors import BindingError, CbdslError, CheckError, Diagnostic, Severity
 from cbdsl.syntax import ast
 from cbdsl.syntax.checker import step_settings
 from cbdsl.syntax.formatter import format_expression
@@ -146,6 +146,60 @@ def _step_settings(main: ast.Expr) -> list[dict[str, float | int]]:
     return [step_settings(s) if isinstance(s, ast.AnnotatedStep) else {} for s in steps]
 
 
+def _unseen_notes(env: BindEnv) -> list[Diagnostic]:
+    """A located warning for each obstacle the arm's voxel map may not see.
+
+    Only a box set in the robot file (``resources.Manip.voxels`` with ``lower`` and
+    ``upper``) can miss one: the default map holds the arm's whole reach
+    (:mod:`cbdsl.cspace.arm_coverage`). Checked when an arm H was bound.
+    """
+    from cbdsl.binding.harmonic import _base_positions
+    from cbdsl.cspace.arm_coverage import unseen_obstacles
+
+    lookup = env.cache.get(("arm_lookup",))
+    setting = env.robot.manip.voxels if lookup is not None else None
+    if setting is None or setting.lower is None or len(lookup.link_radii) == 0:
+        return []
+    vg = lookup.voxel_grid
+    bases, slack = _base_positions(env)
+    found = unseen_obstacles(
+        env.world,
+        lookup.point_table,
+        float(np.max(lookup.link_radii)) + slack,
+        (vg.lower, vg.upper),
+        lookup.mount,
+        bases,
+    )
+    notes = []
+    for unseen in found:
+        if unseen.name in env.world.obstacles:
+            z0, z1 = unseen.z
+            what, loc = (
+                f"obstacle {unseen.name!r} (heights {z0:g}–{z1:g} m)",
+                ("obstacles", unseen.name),
+            )
+        else:
+            what, loc = (
+                f"the world's {unseen.name}",
+                ("bounds", "z" if unseen.name != "walls" else "x"),
+            )
+        lo, hi = (", ".join(f"{v:g}" for v in c) for c in (vg.lower, vg.upper))
+        notes.append(
+            Diagnostic(
+                severity=Severity.WARNING,
+                message=(
+                    f"{what} may lie outside what the arm's maps can see: {unseen.why} "
+                    f"(resources.Manip.voxels: [{lo}]–[{hi}] m in the arm's base frame); "
+                    "the arm is not kept clear of it there"
+                ),
+                span=env.world.span_of(*loc) or env.world.span_of(loc[0]),
+                hint="drop the voxels box's lower and upper (the map is then sized from the "
+                "arm's reach), or widen them",
+            )
+        )
+    return notes
+
+
 def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
     """Bind a parsed policy; :class:`CheckError` with every diagnostic if a check fails.
 
@@ -181,6 +235,7 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
     links = [Link.THEN]
     if isinstance(ctx.main, ast.Sequence):
         links += [Link.RETRY if lk.op is ast.SeqOp.RETRY else Link.THEN for lk in ctx.main.links]
+    env.notes.extend(_unseen_notes(env))
     manip = robot.find_resource("Manip")
     ee = manip.ee if manip is not None else None
     return BoundPolicy(

@@ -86,6 +86,12 @@ def run(args: argparse.Namespace) -> int:
         "loaded": lookup.loaded,
         "seconds": built,
         "ee_outside_voxels": int(np.count_nonzero(np.asarray(lookup.ee_voxel) < 0)),
+        "voxels": {
+            "cells": list(lookup.voxel_grid.cells),
+            "cell_size": lookup.voxel_grid.cell_size,
+            "lower": [float(v) for v in lookup.voxel_grid.lower],
+            "upper": [float(v) for v in lookup.voxel_grid.upper],
+        },
         "r_cell": [float(reach.min()), float(np.median(reach)), float(reach.max())],
         "fixed_obstacle_share": float(fixed.mean()),
     }
@@ -128,7 +134,11 @@ def _text(r: dict) -> str:
         f"  {how} in {1e3 * r['seconds']:.0f} ms; key {r['key'][:16]}…",
         f"  r_cell (end-effector reach within a cell): {lo:.0f} / {med:.0f} / {hi:.0f} mm "
         "(min / median / max)",
-        f"  end effector outside the voxel cube in {r['ee_outside_voxels']:,} cells",
+        f"  voxel map: {' × '.join(map(str, r['voxels']['cells']))} voxels of "
+        f"{1e3 * r['voxels']['cell_size']:g} mm, "
+        f"[{', '.join(f'{v:.3f}' for v in r['voxels']['lower'])}]–"
+        f"[{', '.join(f'{v:.3f}' for v in r['voxels']['upper'])}] m (arm base frame)",
+        f"  end effector outside the voxel map in {r['ee_outside_voxels']:,} cells",
         f"  blocked by a floor at z = 0 and the base body: {100 * r['fixed_obstacle_share']:.1f} %",
     ]
     if "world" in r:

@@ -65,11 +65,12 @@ from cbdsl.cspace import arm_kernels as kernels
 from cbdsl.cspace.arm_cache import load_derived, load_tables, save_derived, save_tables, table_key
 from cbdsl.cspace.arm_voxels import POINT_SLACK, FixedVoxels, world_masks
 from cbdsl.cspace.frames import manip_in_world
-from cbdsl.cspace.voxels import VoxelGrid
+from cbdsl.cspace.voxels import AUTO_CELL_SIZE, AUTO_VOXEL_BUDGET, VoxelGrid, fit_voxel_grid
 from cbdsl.errors import BindingError, ParameterError
 from cbdsl.fields.grid import GridSpec
 from cbdsl.robot.chain import ArmChain
 from cbdsl.robot.description import BaseSpec
+from cbdsl.robot.limits import MAX_VOXEL_CELLS
 from cbdsl.robot.model import RobotModel
 from cbdsl.world.targets import (
     BoxTarget,
@@ -287,19 +288,24 @@ class ArmLookup:
     ) -> ArmLookup:
         """The tables for ``robot``'s arm over ``grid`` (default: the Manip resource's grid).
 
-        ``voxel_grid`` defaults to the 96³ × 10 mm cube. With ``cache`` the tables
+        ``voxel_grid`` defaults to the robot file's ``voxels`` box, else the box of
+        every link point over the grid (:func:`_voxel_setting`). With ``cache`` the tables
         are loaded from the disk cache when there, and stored there when computed:
         ``True`` for :func:`cbdsl.paths.cache_dir`, a folder for another cache,
         ``False`` for none.
         """
         root = None if isinstance(cache, bool) else Path(cache)
         grid = grid if grid is not None else robot.manip.grid_spec()
-        voxel_grid = voxel_grid or VoxelGrid()
+        explicit, fit_size = _voxel_setting(robot, voxel_grid)
         chain, ee_point = arm_chain(robot)
         _check_grid(chain, grid)
         pairs = np.ascontiguousarray(robot.link_point_pairs, dtype=np.int64)
         radii = np.asarray(robot.link_radii, dtype=np.float64)
-        key = table_key(robot, chain, pairs, radii, ee_point, grid, voxel_grid.model_dump_json())
+        if explicit is not None:
+            voxel_key = explicit.model_dump_json()
+        else:
+            voxel_key = f"fit cell {fit_size} auto {AUTO_CELL_SIZE} budget {AUTO_VOXEL_BUDGET}"
+        key = table_key(robot, chain, pairs, radii, ee_point, grid, voxel_key)
         n, p = grid.size, chain.n_points
         table_bytes = n * (12 * p + 8)
         if table_bytes > MAX_TABLE_BYTES:
@@ -312,15 +318,23 @@ class ArmLookup:
             "point_table": (np.dtype(np.float32), (p, n, 3)),
             "ee_voxel": (np.dtype(np.int32), (n,)),
             "cell_reach": (np.dtype(np.float32), (n,)),
+            "voxels": (np.dtype(np.float64), (7,)),
         }
         use_cache = cache is not False
         arrays = load_tables(key, spec, root) if use_cache else None
         loaded = arrays is not None
         if arrays is None:
-            arrays = _compute(chain, ee_point, grid, voxel_grid)
+            arrays = _compute(chain, ee_point, grid, explicit, fit_size)
             if use_cache:
-                meta = {"robot": robot.name, "cells": list(grid.cells)}
+                vg = _voxels_from_array(arrays["voxels"])
+                meta = {
+                    "robot": robot.name,
+                    "cells": list(grid.cells),
+                    "voxel_cells": list(vg.cells),
+                    "voxel_size": vg.cell_size,
+                }
                 save_tables(key, arrays, meta, root)
+        voxel_grid = _voxels_from_array(arrays["voxels"])
         for array in arrays.values():
             if array.flags.writeable:
                 array.flags.writeable = False
@@ -760,38 +774,98 @@ def _not_cartesian(target: object) -> BindingError:
     )
 
 
+def _voxel_setting(
+    robot: RobotModel, voxel_grid: VoxelGrid | None
+) -> tuple[VoxelGrid | None, float | None]:
+    """The voxel map a build uses: an explicit grid, or ``None`` and the cell size to fit.
+
+    ``voxel_grid`` when given; else the robot file's ``voxels`` box; else ``None``
+    (fit to the points, :func:`~cbdsl.cspace.voxels.fit_voxel_grid`), with the file's
+    ``cell_size`` when it gives one (``None``: sized by the voxel budget).
+    """
+    if voxel_grid is not None:
+        return voxel_grid, None
+    setting = robot.manip.voxels
+    if setting is None:
+        return None, None
+    if setting.lower is not None:
+        return VoxelGrid(
+            cells=setting.cells, cell_size=setting.cell_size, origin=setting.lower
+        ), None
+    return None, float(setting.cell_size)
+
+
+def _voxels_array(grid: VoxelGrid) -> np.ndarray:
+    return np.array([*grid.cells, grid.cell_size, *grid.origin], dtype=np.float64)
+
+
+def _voxels_from_array(values: np.ndarray) -> VoxelGrid:
+    v = np.asarray(values, dtype=float)
+    return VoxelGrid(
+        cells=tuple(int(c) for c in np.rint(v[:3])),
+        cell_size=float(v[3]),
+        origin=tuple(float(c) for c in v[4:7]),
+    )
+
+
+def _fitted(lo: np.ndarray, hi: np.ndarray, cell_size: float | None) -> VoxelGrid:
+    """The voxel box round the points box ``[lo, hi]``, within the voxel budget."""
+    vg = fit_voxel_grid(lo, hi, cell_size)
+    if vg.size > MAX_VOXEL_CELLS:
+        raise ParameterError(
+            f"the arm's voxel map at {cell_size:g} m would have {vg.size:,} voxels "
+            f"({' × '.join(map(str, vg.cells))}), over the budget of {MAX_VOXEL_CELLS:,}",
+            hint="give resources.Manip.voxels a larger cell_size, or drop it (sized to fit)",
+        )
+    return vg
+
+
 def _compute(
-    chain: ArmChain, ee_point: int, grid: GridSpec, voxel_grid: VoxelGrid
+    chain: ArmChain,
+    ee_point: int,
+    grid: GridSpec,
+    voxel_grid: VoxelGrid | None,
+    cell_size: float | None,
 ) -> dict[str, np.ndarray]:
-    """The per-cell tables by batch kinematics of every cell centre."""
+    """The per-cell tables by batch kinematics of every cell centre.
+
+    Without ``voxel_grid`` the voxel map is fitted to the stored link points
+    (``cell_size`` as :func:`_fitted` takes it); the end effector's voxel is read
+    from its stored (float32) position.
+    """
     n, p, nd = grid.size, chain.n_points, grid.ndim
     table = np.empty((p, n, 3), dtype=np.float32)
-    ee_voxel = np.empty(n, dtype=np.int32)
     chunk = min(n, _BUILD_CHUNK)
     q = np.empty((chunk, nd))
     buf = np.empty((chunk, p, 3))
     lower = np.array(grid.lower, dtype=float)
     spacing = np.ascontiguousarray(grid.spacing, dtype=float)
     cells = np.array(grid.cells, dtype=np.int64)
-    v_origin = voxel_grid.lower
-    v_cells = np.array(voxel_grid.cells, dtype=np.int64)
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
     for start in range(0, n, chunk):
         m = min(chunk, n - start)
         kernels.cell_centres(start, lower, spacing, cells, q[:m])
         chain.points(q[:m], out=buf[:m])
-        kernels.store_points(
-            buf[:m],
-            start,
-            table,
-            ee_point,
-            v_origin,
-            float(voxel_grid.cell_size),
-            v_cells,
-            ee_voxel,
-        )
+        kernels.store_table(buf[:m], start, table, lo, hi)
+    if voxel_grid is None:
+        voxel_grid = _fitted(lo, hi, cell_size)
+    ee_voxel = np.empty(n, dtype=np.int32)
+    kernels.voxel_indices(
+        table[ee_point],
+        voxel_grid.lower,
+        float(voxel_grid.cell_size),
+        np.array(voxel_grid.cells, dtype=np.int64),
+        ee_voxel,
+    )
     reach = np.empty(n, dtype=np.float32)
     kernels.cell_reach(table[ee_point], cells, _reach_factors(chain, grid), reach)
-    return {"point_table": table, "ee_voxel": ee_voxel, "cell_reach": reach}
+    return {
+        "point_table": table,
+        "ee_voxel": ee_voxel,
+        "cell_reach": reach,
+        "voxels": _voxels_array(voxel_grid),
+    }
 
 
 def arm_masks(

@@ -78,7 +78,7 @@ __all__ = [
 ]
 
 #: Version of the table layout; bump it when what a table holds changes.
-FORMAT = 2
+FORMAT = 3
 
 #: The cache's default size bound [bytes]: room for Tiago's 0.9 GiB tables and a few others.
 DEFAULT_LIMIT = 4 << 30

@@ -7,9 +7,10 @@ C order of the grid's shape (the last joint varies fastest), as
 
 * :func:`cell_centres`: joint configurations at the centres of a run of cells,
   with :class:`~cbdsl.fields.grid.GridSpec`'s formula ``lower + (i + ½)·h``.
-* :func:`store_points`: a batch of link points stored point-major as float32,
-  with each configuration's end-effector voxel (flat index into the voxel
-  grid, −1 outside it).
+* :func:`store_table`: a batch of link points stored point-major as float32,
+  widening the box that holds them all (the voxel map is fitted to it), and
+  :func:`voxel_indices`: each configuration's end-effector voxel (flat index
+  into the voxel grid, −1 outside it).
 * :func:`cell_reach`: ``r_cell``, how far the end effector can move within half
   a cell, from the end effector at neighbouring cell centres (see
   :mod:`cbdsl.cspace.arm` for why that bound is exact).
@@ -26,7 +27,7 @@ C order of the grid's shape (the last joint varies fastest), as
 * :func:`csr_by_voxel`: the thesis's table (voxel → cells) as CSR.
 
 ``cache=True`` throughout, ``nogil`` where the kernel runs per base pose. Only
-the build's :func:`cell_reach` and :func:`link_hits_parallel` (for calls that
+the build's :func:`cell_reach`, :func:`voxel_indices` and :func:`link_hits_parallel` (for calls that
 test more than :data:`~cbdsl.cspace.arm.PARALLEL_MIN` links) are ``parallel``:
 on the shared two-core machine a parallel call costs up to 8 ms just to wake
 the second thread, more than most of these calls take on one core. No
@@ -52,7 +53,8 @@ __all__ = [
     "ee_within",
     "link_hits",
     "link_hits_parallel",
-    "store_points",
+    "store_table",
+    "voxel_indices",
 ]
 
 #: Groups of cells per unit of parallel work.
@@ -72,28 +74,41 @@ def cell_centres(start, lower, spacing, cells, out):  # pragma: no cover - numba
 
 
 @njit(cache=True, nogil=True)
-def store_points(points, start, table, ee, origin, size, cells, ee_voxel):  # pragma: no cover
-    """Store a batch of link points point-major as float32, and the end effector's voxel.
+def store_table(points, start, table, lo, hi):  # pragma: no cover - numba
+    """Store a batch of link points point-major as float32, widening the box ``[lo, hi]``.
 
     ``points`` (n, n_points, 3) float64 for cells ``start … start + n − 1`` go to
-    ``table[:, start:start + n]`` (n_points, N, 3); ``ee_voxel[start + s]`` is the
-    flat index of the voxel holding point ``ee`` (from the float64 position), −1
-    outside the grid (lower corner ``origin``, voxels of ``size`` [m]), as
-    :meth:`~cbdsl.cspace.voxels.VoxelGrid.voxel_of` computes it.
+    ``table[:, start:start + n]`` (n_points, N, 3); ``lo`` and ``hi`` (3,) grow to
+    hold every stored (rounded) point.
     """
     n, n_points = points.shape[0], points.shape[1]
     for s in range(n):
         for m in range(n_points):
             for a in range(3):
-                table[m, start + s, a] = points[s, m, a]
+                v = np.float32(points[s, m, a])
+                table[m, start + s, a] = v
+                if v < lo[a]:
+                    lo[a] = v
+                if v > hi[a]:
+                    hi[a] = v
+
+
+@njit(cache=True, parallel=True)
+def voxel_indices(points, origin, size, cells, out):  # pragma: no cover - numba
+    """The flat voxel index of each point (n, 3) [m], −1 outside the grid, into ``out``.
+
+    As :meth:`~cbdsl.cspace.voxels.VoxelGrid.voxel_of` computes it (lower corner
+    ``origin``, voxels of ``size`` [m], ``cells`` per axis).
+    """
+    for s in prange(points.shape[0]):
         flat = 0
         inside = True
         for a in range(3):
-            i = math.floor((points[s, ee, a] - origin[a]) / size)
+            i = math.floor((np.float64(points[s, a]) - origin[a]) / size)
             if i < 0 or i >= cells[a]:
                 inside = False
             flat = flat * cells[a] + i
-        ee_voxel[start + s] = flat if inside else -1
+        out[s] = flat if inside else -1
 
 
 @njit(cache=True, parallel=True)

@@ -6,11 +6,12 @@ manipulator-base frame (section 5.1.1.1, Table 5.1). The joint side of those
 tables comes from forward kinematics (a later stage); this module fills the
 Cartesian side for the current base pose:
 
-* :class:`VoxelGrid`: the cube: 96 × 96 × 96 cells of 0.01 m, **centred on the
-  manipulator base** by default (origin at −0.48 m on every axis), so it holds a
-  ball of 0.48 m around the arm's first joint in every direction (the thesis arm
-  reaches 0.5 m fully extended, the brief's design figure is 0.45 m). Index
-  ``[i, j, k]`` runs along the manip-base frame's x, y and z.
+* :class:`VoxelGrid`: a box of cubic voxels in the manip-base frame; index
+  ``[i, j, k]`` runs along that frame's x, y and z. ``VoxelGrid()`` is the
+  thesis's cube, 96 × 96 × 96 cells of 0.01 m centred on the manipulator base.
+  An arm's lookup tables size theirs from the arm's reach instead
+  (:func:`fit_voxel_grid`): the box of every link point at every joint cell
+  centre, so no obstacle a link can meet lies outside it.
 * :func:`obstacle_voxels`: every obstacle prism of the world (and, by default,
   the world's walls, floor and ceiling), carried into the manip-base frame at a
   base pose, inflated by a link radius, voxelised **conservatively**: a voxel is
@@ -52,7 +53,15 @@ from cbdsl.world.targets import (
 )
 from cbdsl.world.world import World
 
-__all__ = ["ROUNDING_SLACK", "VoxelGrid", "goal_voxels", "obstacle_voxels"]
+__all__ = [
+    "AUTO_CELL_SIZE",
+    "AUTO_VOXEL_BUDGET",
+    "ROUNDING_SLACK",
+    "VoxelGrid",
+    "fit_voxel_grid",
+    "goal_voxels",
+    "obstacle_voxels",
+]
 
 #: Added to every threshold [m] so that rounding never drops a voxel that a shape
 #: only just touches (a point on a voxel's corner is exactly half a diagonal away).
@@ -133,6 +142,49 @@ class VoxelGrid(BaseModel):
     def empty(self) -> np.ndarray:
         """An all-false mask of this grid's shape."""
         return np.zeros(self.cells, dtype=np.bool_)
+
+
+#: The voxel edge [m] of a voxel map sized from the arm's reach (the thesis's 10 mm).
+AUTO_CELL_SIZE = 0.01
+
+#: The most voxels of a map sized from the reach when the file gives no ``cell_size``:
+#: the thesis cube's 96³. A longer arm gets larger voxels rather than more of them, so
+#: the per-pose cost of mapping obstacles stays that of the thesis arm.
+AUTO_VOXEL_BUDGET = 96**3
+
+
+def fit_voxel_grid(
+    lower: ArrayLike,
+    upper: ArrayLike,
+    cell_size: float | None = None,
+    budget: int = AUTO_VOXEL_BUDGET,
+) -> VoxelGrid:
+    """The voxel box holding the points box ``[lower, upper]`` [m] with a voxel to spare.
+
+    With ``cell_size`` [m] the voxels have that edge; without, :data:`AUTO_CELL_SIZE`
+    grown (to a whole tenth of a millimetre) until the box has at most ``budget``
+    voxels. The voxels lie on the lattice of the frame's origin (corners at whole
+    multiples of the edge), so a fitted box cuts the thesis cube's voxels, never
+    shifts them: where the two overlap they mark the same obstacles.
+    """
+    lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+
+    def corners(h: float) -> tuple[np.ndarray, np.ndarray]:
+        first = np.floor(lo / h).astype(np.int64) - 1
+        last = np.maximum(np.ceil(hi / h).astype(np.int64) + 1, first + 2)
+        return first, last - first
+
+    h = float(cell_size) if cell_size is not None else AUTO_CELL_SIZE
+    if cell_size is None:
+        while math.prod(corners(h)[1].tolist()) > budget:
+            grow = (math.prod(corners(h)[1].tolist()) / budget) ** (1.0 / 3.0)
+            h = math.ceil(h * max(grow, 1.0001) * 1e4) / 1e4
+    first, cells = corners(h)
+    return VoxelGrid(
+        cells=tuple(int(n) for n in cells),
+        cell_size=h,
+        origin=tuple(float(i * h) for i in first),
+    )
 
 
 class _Placement:

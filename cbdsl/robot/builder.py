@@ -573,6 +573,11 @@ class _Builder:
                     ("resources", rname, "links"),
                     f"link capsules belong to {self.manip_name}, the whole arm",
                 )
+            if spec.voxels is not None:
+                raise self.file.error(
+                    ("resources", rname, "voxels"),
+                    f"the voxel map belongs to {self.manip_name}, the whole arm",
+                )
         idx = tuple(arm_idx[0] + manip_joints.index(j) for j in spec.joints)
         ee = spec.ee or (self.manip.ee if not is_main else None) or "ee"
         self._frame(model, ee, ("resources", rname, "ee"), what="end-effector frame")
@@ -610,6 +615,7 @@ class _Builder:
                 LinkSegment(start=link.from_, end=link.to, radius=link.radius)
                 for link in spec.links
             ),
+            voxels=spec.voxels if is_main else None,
         )
 
 

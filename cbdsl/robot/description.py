@@ -44,6 +44,9 @@ from cbdsl.robot.limits import (
     MAX_BASE_GRID_CELLS,
     MAX_CELLS_PER_DIMENSION,
     MAX_LENGTH,
+    MAX_VOXEL_CELLS,
+    MAX_VOXEL_SIZE,
+    MIN_VOXEL_SIZE,
     AngularAcceleration,
     AngularVelocity,
     JointValue,
@@ -71,6 +74,7 @@ __all__ = [
     "ResourceKind",
     "ResourceSpec",
     "RobotDescription",
+    "VoxelsSpec",
     "inside",
     "load_description",
     "resolve_model_path",
@@ -135,6 +139,48 @@ class GridCellsSpec(BaseModel):
                 if not lo < hi:
                     raise ValueError(f"dimension {d}: lower ({lo:g}) must be below upper ({hi:g})")
         return self
+
+
+class VoxelsSpec(BaseModel):
+    """The arm's voxel map, in its base frame: ``cell_size`` [m], and optionally its box.
+
+    ``lower`` and ``upper`` [m] are the box's corners (both or neither); without them
+    the box is the one that holds every link point the arm's grid reaches (and
+    ``cell_size`` is kept as given, 0.01 m by default).
+    """
+
+    model_config = _FROZEN
+
+    cell_size: Annotated[float, Field(ge=MIN_VOXEL_SIZE, le=MAX_VOXEL_SIZE)] = 0.01
+    lower: Vec3 | None = None
+    upper: Vec3 | None = None
+
+    @model_validator(mode="after")
+    def _box(self) -> VoxelsSpec:
+        if (self.lower is None) != (self.upper is None):
+            raise ValueError("give both lower and upper, or neither (the arm's reach is used)")
+        if self.lower is None or self.upper is None:
+            return self
+        for axis, lo, hi in zip("xyz", self.lower, self.upper, strict=True):
+            if not lo < hi:
+                raise ValueError(f"{axis}: lower ({lo:g}) must be below upper ({hi:g})")
+        cells = self.cells
+        if math.prod(cells) > MAX_VOXEL_CELLS:
+            raise ValueError(
+                f"the voxel map {' × '.join(map(str, cells))} has {math.prod(cells):,} voxels, "
+                f"over the budget of {MAX_VOXEL_CELLS:,}; use larger cells or a smaller box"
+            )
+        return self
+
+    @property
+    def cells(self) -> tuple[int, int, int]:
+        """Voxels per axis of the box (rounded up); only with ``lower`` and ``upper``."""
+        assert self.lower is not None and self.upper is not None
+        n = [
+            max(2, math.ceil((hi - lo) / self.cell_size - 1e-9))
+            for lo, hi in zip(self.lower, self.upper, strict=True)
+        ]
+        return n[0], n[1], n[2]
 
 
 class LinkSpec(BaseModel):
@@ -334,7 +380,7 @@ def _signed_area(points: tuple[tuple[float, float], ...]) -> float:
 _KIND_FIELDS: dict[ResourceKind, frozenset[str]] = {
     BASE: frozenset({"frame", "grid"}),
     ARM: frozenset(
-        {"joints", "ee", "base_frame", "neutral", "limits", "velocity", "grid", "links"}
+        {"joints", "ee", "base_frame", "neutral", "limits", "velocity", "grid", "links", "voxels"}
     ),
     GRIPPER: frozenset({"opening", "speed", "joint", "joint_positions"}),
 }
@@ -347,7 +393,8 @@ class ResourceSpec(BaseModel):
     * ``arm``: ``joints`` (URDF joint names, base to tip), ``ee`` (end-effector frame,
       default ``ee``), ``base_frame`` (the frame link positions are given in; default the
       first joint's parent link), ``neutral``, ``limits`` ([[lower, upper], …]) and
-      ``velocity`` overriding the URDF, ``grid``, ``[[links]]`` (capsules).
+      ``velocity`` overriding the URDF, ``grid``, ``[[links]]`` (capsules), ``voxels``
+      (the voxel map obstacles are seen in, :class:`VoxelsSpec`).
     * ``gripper``: ``opening`` ([closed, open] [m]; its neutral is open), ``speed`` [m/s];
       ``joint`` and ``joint_positions`` ([closed, open] in the joint's unit) when the
       opening drives a URDF joint (linearly).
@@ -371,6 +418,7 @@ class ResourceSpec(BaseModel):
     velocity: tuple[AngularVelocity, ...] | None = None
     grid: GridCellsSpec | None = None
     links: tuple[LinkSpec, ...] = ()
+    voxels: VoxelsSpec | None = None
     opening: (
         tuple[Annotated[float, Field(le=MAX_LENGTH)], Annotated[float, Field(le=MAX_LENGTH)]] | None
     ) = None
@@ -399,6 +447,7 @@ class ResourceSpec(BaseModel):
         "velocity",
         "grid",
         "links",
+        "voxels",
         "opening",
         "speed",
         "joint",

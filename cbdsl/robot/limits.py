@@ -31,6 +31,9 @@ __all__ = [
     "MAX_LINEAR_VELOCITY",
     "MAX_MASS",
     "MAX_OFFSET",
+    "MAX_VOXEL_CELLS",
+    "MAX_VOXEL_SIZE",
+    "MIN_VOXEL_SIZE",
     "Mass",
     "Offset",
 ]
@@ -57,6 +60,11 @@ MAX_CELLS_PER_DIMENSION = 65_536
 MAX_BASE_GRID_CELLS = 2048 * 2048
 #: The most cells of an arm grid: its lookup tables stay within 2 GiB.
 MAX_ARM_GRID_CELLS = 1 << 24
+#: The most voxels of an arm's voxel map (``resources.Manip.voxels``): 16 MiB per mask.
+MAX_VOXEL_CELLS = 1 << 24
+#: The smallest and largest voxel edge [m] of an arm's voxel map.
+MIN_VOXEL_SIZE = 0.002
+MAX_VOXEL_SIZE = 0.5
 
 Length = Annotated[float, Field(gt=0, le=MAX_LENGTH)]
 Offset = Annotated[float, Field(ge=-MAX_OFFSET, le=MAX_OFFSET)]

@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from cbdsl.errors import BindingError
 from cbdsl.fields.grid import GridSpec
-from cbdsl.robot.description import ARM, BASE, GRIPPER, ResourceKind
+from cbdsl.robot.description import ARM, BASE, GRIPPER, ResourceKind, VoxelsSpec
 
 __all__ = ["LinkSegment", "Resource"]
 
@@ -66,6 +66,7 @@ class Resource(BaseModel):
     grid_upper: tuple[float, ...] | None = None
     grid_indices: tuple[int, ...] = ()
     links: tuple[LinkSegment, ...] = ()
+    voxels: VoxelsSpec | None = None
 
     @property
     def names(self) -> tuple[str, ...]:
