@@ -143,7 +143,36 @@ def load_header(policy: Policy) -> tuple[Header, list[Diagnostic]]:
             world = load_world(_relative(world_decl.target, policy), span=world_decl.target.span)
         except CbdslError as exc:
             diags.extend(_at(exc, world_decl.target.span))
+    if robot is not None and world is not None:
+        try:
+            world = with_robot_postures(world, robot)
+        except CbdslError as exc:
+            diags.extend(_at(exc, robot_decl.target.span))  # type: ignore[union-attr]
     return Header(robot_name, robot, world), diags
+
+
+def with_robot_postures(world: World, robot: DescriptionFile) -> World:
+    """``world`` with the robot's SRDF group states as posture targets (the world's win).
+
+    A group state that gives every joint of the arm resource a value becomes a
+    posture of that name (:func:`cbdsl.robot.srdf.arm_postures`), placed at its
+    line in the SRDF.
+    """
+    from cbdsl.robot.description import ARM
+    from cbdsl.robot.srdf import arm_postures, robot_srdf
+    from cbdsl.world.targets import PostureTarget
+
+    srdf = robot_srdf(robot)
+    arm = robot.description.resource_named(ARM)
+    if srdf is None or arm is None:
+        return world
+    found = arm_postures(srdf, arm[1].joints)
+    return world.with_postures(
+        {
+            name: (PostureTarget(joints_deg=[math.degrees(v) for v in values]), srdf.span_of(name))
+            for name, values in found.items()
+        }
+    )
 
 
 def load_context(policy: Policy) -> tuple[BindingContext | None, list[Diagnostic]]:

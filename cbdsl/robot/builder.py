@@ -373,9 +373,41 @@ class _Builder:
             owner, joint = (jid, 0), (jm.idx_q, jm.idx_v, k, g.joint_positions[0] - closed * k)
         layout.add(_OPENING, "m", closed, opened, g.speed, opened, owner, joint=joint)
 
+    def _check_srdf(self, model: pin.Model, renamed: dict[str, str]) -> None:
+        """The SRDF's group states name the URDF's joints, its pairs its links (at its lines)."""
+        from cbdsl.robot.srdf import robot_srdf
+
+        try:
+            srdf = robot_srdf(self.file)
+        except ValueError as exc:
+            raise self.file.error(("model", "srdf"), str(exc)) from None
+        except CbdslIOError as exc:
+            raise self.file.error(("model", "srdf"), exc.diagnostics[0].message) from None
+        if srdf is None:
+            return
+        joints = set(model.names)
+        frames = {f.name for f in model.frames} | set(renamed)
+        for state in srdf.group_states.values():
+            for joint in state.values:
+                if joint not in joints:
+                    raise srdf.error(
+                        f"group state {state.name!r}: the URDF has no joint {joint!r}",
+                        state.line,
+                        state.column,
+                    )
+        for pair in srdf.disabled_collisions:
+            for link in (pair.link1, pair.link2):
+                if link not in frames:
+                    raise srdf.error(
+                        f"<disable_collisions>: the URDF has no link {link!r}",
+                        pair.line,
+                        pair.column,
+                    )
+
     def build(self) -> RobotModel:
         full, renamed = self._load()
         self._add_frames(full)
+        self._check_srdf(full, renamed)
         self._check_base_frame(full)
         model, locked = self._lock(full, self._controlled(full))
         arm_ids = self._check_chain_order(model)

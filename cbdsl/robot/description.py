@@ -78,6 +78,7 @@ __all__ = [
     "inside",
     "load_description",
     "resolve_model_path",
+    "resolve_srdf_path",
 ]
 
 ResourceKind = Literal["base", "arm", "gripper"]
@@ -230,6 +231,19 @@ def resolve_model_path(spec: ModelSpec, robot_file: Path) -> Path | None:
     return None if root is None or spec.erd is None else inside(root, spec.erd)
 
 
+def resolve_srdf_path(spec: ModelSpec, robot_file: Path) -> Path | None:
+    """The SRDF ``spec`` names: inside example-robot-data with ``erd``, else beside the file.
+
+    ``None`` when there is none (or example-robot-data is not installed).
+    """
+    if spec.srdf is None:
+        return None
+    if spec.erd is not None:
+        root = erd_dir()
+        return None if root is None else inside(root, spec.srdf)
+    return inside(robot_file.resolve().parent, spec.srdf)
+
+
 def inside(folder: Path, relative: str) -> Path:
     """``folder / relative`` resolved, refusing a path that leaves ``folder``.
 
@@ -254,6 +268,7 @@ class ModelSpec(BaseModel):
 
     urdf: str | None = Field(default=None, min_length=1)
     erd: str | None = Field(default=None, min_length=1)
+    srdf: str | None = Field(default=None, min_length=1)
     mount: MountSpec | None = None
     locked: dict[str, JointValue] = Field(default_factory=dict)
     frames: tuple[FrameSpec, ...] = ()
@@ -283,6 +298,23 @@ class ModelSpec(BaseModel):
             )
         if not inside(root, value).is_file():
             raise ValueError(f"example-robot-data has no {value!r} (looked in {root})")
+        return value
+
+    @field_validator("srdf")
+    @classmethod
+    def _srdf_exists(cls, value: str | None, info: ValidationInfo) -> str | None:
+        if value is None:
+            return value
+        if info.data.get("erd") is not None:
+            root = erd_dir()
+            if root is not None and not inside(root, value).is_file():
+                raise ValueError(f"example-robot-data has no {value!r} (looked in {root})")
+            return value
+        path = (info.context or {}).get("path")
+        if isinstance(path, Path):
+            target = inside(path.resolve().parent, value)
+            if not target.is_file():
+                raise ValueError(f"no such SRDF file: {target}")
         return value
 
     @model_validator(mode="after")

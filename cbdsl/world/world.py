@@ -184,6 +184,7 @@ class World(BaseModel):
 
     _source: Path | None = PrivateAttr(default=None)
     _index: dict | None = PrivateAttr(default=None)
+    _added: dict[str, Span | None] = PrivateAttr(default_factory=dict)
 
     @model_validator(mode="before")
     @classmethod
@@ -425,6 +426,8 @@ class World(BaseModel):
 
     def span_of(self, *loc: str | int) -> Span | None:
         """Where in the source file the key ``loc`` was written (``None`` without a file)."""
+        if len(loc) >= 2 and loc[0] == "targets" and loc[1] in self._added:
+            return self._added[str(loc[1])]
         if self._source is None:
             return None
         from cbdsl.datafile import key_index, locate, read_data_text
@@ -436,6 +439,29 @@ class World(BaseModel):
             except CbdslError:
                 return None
         return locate(self._index, loc, str(self._source))
+
+    def with_postures(self, postures: dict[str, tuple[PostureTarget, Span | None]]) -> World:
+        """This world with a robot's named postures (its SRDF's) as targets.
+
+        ``postures`` maps a name to the posture and where it is written. A name the
+        world already uses (a target, obstacle or object) keeps the world's meaning:
+        the world's own postures override the robot's. :meth:`span_of` places an added
+        posture at its own file's line. Returns ``self`` when nothing is added.
+        """
+        taken = set(self.names)
+        new = {n: pt for n, pt in postures.items() if n not in taken}
+        if not new:
+            return self
+        out = self.model_copy(
+            update={"targets": {**self.targets, **{n: t for n, (t, _) in new.items()}}}
+        )
+        out._source, out._index = self._source, self._index
+        out._added = {**self._added, **{n: span for n, (_, span) in new.items()}}
+        return out
+
+    def added_postures(self) -> tuple[str, ...]:
+        """The names :meth:`with_postures` added (the robot's, not the world file's)."""
+        return tuple(self._added)
 
     # -- lookups ---------------------------------------------------------------------
 
