@@ -20,7 +20,7 @@ from cbdsl.robot import load_robot
 from cbdsl.world.load import load_world
 
 DATA = Path(__file__).parent / "data"
-ROBOT = DATA / "panda_rover.toml"
+ROBOT = Path(__file__).parents[1] / "robots" / "panda_rover.toml"
 WORLD = DATA / "panda_shelf.toml"
 #: the base beside the shelf, facing along it (the shelf's near edge 0.4 m to the left)
 BESIDE = (3.0, 3.9, 0.0)

@@ -26,7 +26,7 @@ def test_replace_header_swaps_robot_and_world_in_place() -> None:
     assert out == '# top\nrobot "a/b.toml"  # the robot\nworld open\nmain = G^<Gripper>φ(open)\n'
 
 
-@pytest.mark.parametrize("robot", ["pioneer2_edubot", "so100_rover", "tiago"])
+@pytest.mark.parametrize("robot", ["pioneer2_edubot", "so100_rover", "tiago", "panda_rover"])
 def test_one_policy_runs_on_every_robot(robot: str, tmp_path, capsys) -> None:
     """The open world keys its postures per robot, and G aims inside each gripper's limits."""
     policy = tmp_path / "p.cb"
@@ -56,10 +56,10 @@ def test_run_rejects_an_unknown_robot_or_world_with_choices(tmp_path, capsys) ->
     assert main(["run", str(policy), "--robot", "nosuch"]) == 2
     err = capsys.readouterr().err
     assert "--robot: unknown robot 'nosuch'" in err
-    assert "pioneer2_edubot, so100_rover, tiago" in err
+    assert "panda_rover, pioneer2_edubot, so100_rover, tiago" in err
     assert main(["run", str(policy), "--world", "nosuch"]) == 2
     assert (
-        "experiment1, experiment1_disturbed, experiment1_obstacle, experiment2, open"
+        "experiment1, experiment1_disturbed, experiment1_obstacle, experiment2, kitchen, open"
         in capsys.readouterr().err
     )
 

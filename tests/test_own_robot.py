@@ -1,6 +1,6 @@
 """A robot of one's own: a Panda from example-robot-data on a differential base.
 
-``tests/data/panda_rover.toml`` is the robot of ``docs/tutorial-own-robot.md``;
+``robots/panda_rover.toml`` is the robot of ``docs/tutorial-own-robot.md``;
 ``tests/data/panda_shelf.toml`` a room with a wall shelf at the arm's elbow height.
 """
 
@@ -14,7 +14,7 @@ from cbdsl.cli.app import main
 from cbdsl.errors import BindingError, Severity
 
 DATA = Path(__file__).parent / "data"
-ROBOT = DATA / "panda_rover.toml"
+ROBOT = Path(__file__).parents[1] / "robots" / "panda_rover.toml"
 WORLD = DATA / "panda_shelf.toml"
 
 
@@ -56,8 +56,14 @@ def test_the_same_goal_binds_with_the_arm_free(tmp_path: Path) -> None:
     load_policy(str(policy(tmp_path, "H^<Base>φ(B)")))
 
 
-def test_kin_defaults_to_the_declared_end_effector(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = run(capsys, "kin", str(ROBOT))
+def test_kin_defaults_to_the_declared_end_effector(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    robot = tmp_path / "panda_tcp.toml"
+    text = ROBOT.read_text(encoding="utf-8")
+    assert 'ee = "ee"' in text
+    robot.write_text(text.replace('ee = "ee"', 'ee = "panda_hand_tcp"'), encoding="utf-8")
+    code, out, err = run(capsys, "kin", str(robot))
     assert code == 0, err
     assert out.splitlines()[0] == "panda_rover, frame panda_hand_tcp"
     header = next(line for line in out.splitlines() if line.split()[:1] == ["x"])

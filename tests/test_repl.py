@@ -171,7 +171,7 @@ def test_undo_and_drop(session) -> None:
 def test_a_bad_robot_is_refused_with_the_robots_there_are(session) -> None:
     reply = session.handle("robot nosuch")
     assert not reply.ok
-    assert "valid choices: pioneer2_edubot, so100_rover, tiago" in reply.text
+    assert "valid choices: panda_rover, pioneer2_edubot, so100_rover, tiago" in reply.text
     assert session.buffer.get("robot").text == "robot pioneer2_edubot"
 
 

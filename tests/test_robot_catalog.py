@@ -17,8 +17,8 @@ from cbdsl.robot.erd import erd_dir
 SHIPPED = sorted(p.stem for p in data_dir("robots").glob("*.toml"))
 
 
-def test_the_three_platforms_are_shipped() -> None:
-    assert robot_names() == ("pioneer2_edubot", "so100_rover", "tiago")
+def test_the_four_platforms_are_shipped() -> None:
+    assert robot_names() == ("panda_rover", "pioneer2_edubot", "so100_rover", "tiago")
     assert list(robot_names()) == SHIPPED
 
 
@@ -128,7 +128,12 @@ def test_unknown_names_offer_choices() -> None:
     assert "arm_7_link" in err.value.diagnostics[0].choices
     with pytest.raises(UsageError) as err2:
         robot_path("tiagoo")
-    assert err2.value.diagnostics[0].choices == ("pioneer2_edubot", "so100_rover", "tiago")
+    assert err2.value.diagnostics[0].choices == (
+        "panda_rover",
+        "pioneer2_edubot",
+        "so100_rover",
+        "tiago",
+    )
     with pytest.raises(CbdslIOError):
         robot_path("no/such/robot.toml")
 

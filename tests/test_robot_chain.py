@@ -7,7 +7,7 @@ import pytest
 
 from cbdsl.robot import RobotModel, load_robot
 
-ROBOTS = ["pioneer2_edubot", "tiago", "so100_rover"]
+ROBOTS = ["pioneer2_edubot", "tiago", "so100_rover", "panda_rover"]
 
 
 @pytest.fixture(scope="module", params=ROBOTS)

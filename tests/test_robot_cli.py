@@ -25,7 +25,7 @@ def test_robots_lists_every_robot(capsys: pytest.CaptureFixture[str]) -> None:
     lines = out.splitlines()
     assert lines[0].split()[:4] == ["name", "base", "resources", "DoF"]
     rows = {line.split()[0]: line for line in lines[1:]}
-    assert set(rows) == {"pioneer2_edubot", "tiago", "so100_rover"}
+    assert set(rows) == {"pioneer2_edubot", "tiago", "so100_rover", "panda_rover"}
     assert "differential" in rows["tiago"] and " 11 " in rows["tiago"]
     code, out, _ = run(capsys, "robots", "--json")
     data = {row["name"]: row for row in json.loads(out)}

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from cbdsl.robot import RobotModel, load_robot, manipulability, manipulability_gradient
 
-ROBOTS = ["pioneer2_edubot", "tiago", "so100_rover"]
+ROBOTS = ["pioneer2_edubot", "tiago", "so100_rover", "panda_rover"]
 H = 1e-6
 
 

@@ -17,9 +17,9 @@ from cbdsl.robot.description import load_description
 from cbdsl.robot.srdf import arm_postures, read_srdf, robot_srdf
 
 DATA = Path(__file__).parent / "data"
-PANDA = DATA / "panda_rover.toml"
-SHELF = DATA / "panda_shelf.toml"
 ROBOTS = Path(__file__).parents[1] / "robots"
+PANDA = ROBOTS / "panda_rover.toml"
+SHELF = DATA / "panda_shelf.toml"
 #: panda.srdf's ``default``: the arm's seven joints [rad]
 DEFAULT = (0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398)
 

@@ -29,7 +29,7 @@ def load(name: str):
 def test_every_shipped_policy_checks_without_a_diagnostic(path: Path) -> None:
     policy = parse_policy(path.read_text(encoding="utf-8"), file=str(path))
     assert check_policy(policy) == []
-    assert policy.robot.target.text == "pioneer2_edubot"
+    assert policy.robot.target.text in {"pioneer2_edubot", "panda_rover"}  # shipped robots
 
 
 @pytest.mark.parametrize("name", ["experiment1.cb", "experiment1_obstacle.cb"])

@@ -38,7 +38,10 @@ def test_every_shipped_world_loads_by_name_and_by_path(name: str) -> None:
     assert by_name.source == by_path.source == worlds_dir() / f"{name}.toml"
     assert by_name.model_dump() == by_path.model_dump()
     assert by_name.description
-    assert by_name.bounds.x == (0.0, 10.0) and by_name.bounds.y == (0.0, 10.0)
+    if name == "kitchen":  # the Panda's 6 m × 6 m kitchen
+        assert by_name.bounds.x == (0.0, 6.0) and by_name.bounds.y == (0.0, 6.0)
+    else:  # the thesis's 10 m × 10 m rooms
+        assert by_name.bounds.x == (0.0, 10.0) and by_name.bounds.y == (0.0, 10.0)
 
 
 def test_resolve_reads_paths_as_paths(tmp_path) -> None:

@@ -99,6 +99,10 @@ class ObjectSummary(_Model):
     """The last release, if there was one."""
     final_from_release_m: float | None
     final_from_release_xy_m: float | None
+    nearest_target: str | None = None
+    """The world's hand target (point, line, box, sphere) nearest its final centre."""
+    from_nearest_target_m: float | None = None
+    """How far [m] its final centre is from that target."""
 
 
 class BaseSummary(_Model):
@@ -199,7 +203,23 @@ def _contacts(log: RunLog) -> Contacts:
     )
 
 
-def _objects(log: RunLog) -> dict[str, ObjectSummary]:
+def _nearest_target(world, position: np.ndarray) -> tuple[str | None, float | None]:
+    """The world's hand target nearest ``position`` [m] and the distance [m] to it."""
+    from cbdsl.cspace.distance import goal_distance
+    from cbdsl.world.targets import BoxTarget, LineTarget, PointTarget, SphereTarget
+
+    if world is None:
+        return None, None
+    best: tuple[str | None, float | None] = (None, None)
+    for name, target in world.targets.items():
+        if isinstance(target, (PointTarget, LineTarget, BoxTarget, SphereTarget)):
+            d = float(goal_distance(target, position)[0])
+            if best[1] is None or d < best[1]:
+                best = (name, d)
+    return best
+
+
+def _objects(log: RunLog, world=None) -> dict[str, ObjectSummary]:
     if not log.ticks:
         return {}
     out = {}
@@ -221,6 +241,7 @@ def _objects(log: RunLog) -> dict[str, ObjectSummary]:
                 release = Release(time_s=round(e.time, 6), step=e.step, position=_rounded(held[-1]))
         pos = np.asarray(final.position, dtype=float)
         off = None if release is None else pos - np.asarray(release.position)
+        near, dist = _nearest_target(world, pos)
         out[name] = ObjectSummary(
             position=_rounded(pos),
             held=final.held,
@@ -228,6 +249,8 @@ def _objects(log: RunLog) -> dict[str, ObjectSummary]:
             release=release,
             final_from_release_m=None if off is None else float(np.linalg.norm(off)),
             final_from_release_xy_m=None if off is None else float(np.linalg.norm(off[:2])),
+            nearest_target=near,
+            from_nearest_target_m=dist,
         )
     return out
 
@@ -293,7 +316,7 @@ def summarize(
             for a in log.activations
         ],
         contacts=_contacts(log),
-        objects=_objects(log),
+        objects=_objects(log, bound.world_model if bound is not None else None),
         base=_base(bound, log),
         metrics=hand_errors(bound, log) if bound is not None else {},
         events=_event_counts(log),
@@ -371,6 +394,8 @@ def summary_lines(s: RunSummary) -> list[str]:
                 f"; released at {r.time_s:.2f} s at ({_xyz(r.position)}) m: "
                 f"{o.final_from_release_xy_m:.3f} m from there horizontally, {drop:.3f} m lower"
             )
+        if o.nearest_target is not None and o.from_nearest_target_m is not None:
+            line += f"; {o.from_nearest_target_m:.3f} m from target {o.nearest_target!r}"
         lines.append(line)
     if s.base is not None:
         lines.append(f"  base_path_length_m: {s.base.path_length_m:.4g}")
