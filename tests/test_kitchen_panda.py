@@ -8,6 +8,8 @@ subject-to mode, on the pymunk backend, with no contact at all.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -57,3 +59,17 @@ def test_the_base_stopped_in_front_of_the_table(kitchen) -> None:
     base = kitchen.summary.base
     assert base is not None
     assert np.hypot(base.final[0] - 4.6, base.final[1] - 1.5) < 0.25
+
+
+def test_the_shelf_is_in_the_arms_map_at_the_counter() -> None:
+    """At the counter the shelf (0.5 m above the arm's base) blocks arm cells."""
+    from cbdsl.cspace.arm import ArmLookup
+    from cbdsl.robot import load_robot
+    from cbdsl.world.load import load_world
+
+    world = load_world("kitchen")
+    lookup = ArmLookup.build(load_robot("panda_rover"))
+    pose = (*world.target("counter_front").position, math.pi / 2)
+    empty = world.model_copy(update={"obstacles": {"counter": world.obstacles["counter"]}})
+    shelf = lookup.world_obstacle_cells(world, pose) & ~lookup.world_obstacle_cells(empty, pose)
+    assert np.count_nonzero(shelf) > 0.01 * lookup.size
