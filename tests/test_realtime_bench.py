@@ -33,3 +33,16 @@ def test_the_eager_reference_re_maps_every_stale_mask() -> None:
     assert arms and all(not h.lazy and not h.skip_unchanged for h in arms)
     eager(timing.bound)  # idempotent
     assert all(not h.lazy for h in arms)
+
+
+def test_a_case_with_a_robot_named_records_the_behaviour_it_must_keep() -> None:
+    from cbdsl.bench.realtime import _behaviour
+
+    timing = timed_run("experiment1.cb", 3.0, robot="pioneer2_edubot")
+    assert timing.bound.robot_model.name == "pioneer2_edubot"
+    records = {r.name: r for r in _behaviour("realtime.x", timing)}
+    assert records["realtime.x.simulated"].value == timing.simulated_s == 2.95  # the last tick
+    assert records["realtime.x.converged"].value == 0.0  # 3 s is too short to converge
+    assert records["realtime.x.arm_contacts"].value == 0.0
+    assert "realtime.x.line.hand_error_max" in records
+    assert 0.0 <= records["realtime.x.line.within_tolerance"].value <= 1.0

@@ -125,14 +125,13 @@ def eager(bound) -> None:
 def _bind(policy: str, robot: str | None):
     from cbdsl.binding.binder import bind
     from cbdsl.paths import data_dir
+    from cbdsl.running.loading import replace_header
     from cbdsl.syntax import parse_policy
 
     path = data_dir("policies") / policy
     text = Path(path).read_text(encoding="utf-8")
     parsed = parse_policy(text, file=str(path))
     if robot is not None:
-        from cbdsl.cli.cmd_run import replace_header
-
         parsed = parse_policy(replace_header(text, parsed, robot=robot), file=str(path))
     return bind(parsed)
 
@@ -167,32 +166,32 @@ def timed_run(
     )
 
 
-def _goal_of(key: str) -> str:
-    """``"H^<Manip>φ(line): hand error …"`` → ``"line"``: the controller's goal, a name part."""
-    label = key.split(":", 1)[0]
+def _goal_of(label: str) -> str:
+    """``"H^<Manip>φ(line)"`` → ``"line"``: the controller's goal, as a record name's part."""
     inner = label[label.find("(") + 1 : label.rfind(")")] if "(" in label else label
     return "".join(c if c.isalnum() or c == "_" else "_" for c in inner) or "arm"
 
 
 def _behaviour(name: str, timing: Timing) -> list[BenchRecord]:
-    from cbdsl.cli.cmd_run import run_summary
+    """The figures the run must keep: hand errors, share within tolerance, retries, contacts."""
+    from cbdsl.running.settings import RunSettings
+    from cbdsl.running.summary import summarize
 
-    s = run_summary(timing.bound, timing.log, name)
+    s = summarize(timing.log, timing.bound, RunSettings())
     out = [BenchRecord.compare(f"{name}.simulated", timing.simulated_s, "s")]
-    for key, value in s.items():
-        goal = _goal_of(key)
-        if key.endswith("hand error max after reaching [m]"):
-            out.append(BenchRecord.compare(f"{name}.{goal}.hand_error_max", value * 1e3, "mm"))
-        elif key.endswith("share of ticks within tolerance after reaching"):
+    for label, figures in s.metrics.items():
+        goal = _goal_of(label)
+        if "hand_error_max_after_reaching_m" in figures:
+            value = figures["hand_error_max_after_reaching_m"] * 1e3
+            out.append(BenchRecord.compare(f"{name}.{goal}.hand_error_max", value, "mm"))
+        if "share_within_tolerance_after_reaching" in figures:
+            value = figures["share_within_tolerance_after_reaching"]
             out.append(BenchRecord.compare(f"{name}.{goal}.within_tolerance", value, "of ticks"))
-    events = s.get("events", {})
-    out.append(BenchRecord.compare(f"{name}.retries", float(events.get("retry", 0)), "retries"))
-    out.append(
-        BenchRecord.compare(
-            f"{name}.arm_contacts", float(events.get("arm_collision_begin", 0)), "events"
-        )
-    )
-    out.append(BenchRecord.compare(f"{name}.converged", float(s["outcome"] == "converged"), "bool"))
+    retries = float(s.events.get("retry", 0))
+    out.append(BenchRecord.compare(f"{name}.retries", retries, "retries"))
+    arm = float(s.contacts.arm.count)
+    out.append(BenchRecord.compare(f"{name}.arm_contacts", arm, "events"))
+    out.append(BenchRecord.compare(f"{name}.converged", float(s.outcome == "converged"), "bool"))
     return out
 
 
