@@ -79,7 +79,8 @@ def task_test(args: list[str]) -> int:
 
 def task_lint(args: list[str]) -> int:
     rc = run(str(PY), "-m", "ruff", "check", *args, "cbdsl", "tests", "tasks.py")
-    return rc or run(str(PY), "-m", "ruff", "format", "--check", "cbdsl", "tests", "tasks.py")
+    rc = rc or run(str(PY), "-m", "ruff", "format", "--check", "cbdsl", "tests", "tasks.py")
+    return rc or run(str(BIN / "lint-imports"))  # the layer contracts in pyproject.toml
 
 
 def task_bench(args: list[str]) -> int:

@@ -13,6 +13,7 @@ from cbdsl.cspace.arm_cache import table_folder
 from cbdsl.fields.grid import GridSpec
 from cbdsl.paths import data_dir
 from cbdsl.robot import RobotModel, load_robot
+from cbdsl.robot.builder import build_robot
 
 COARSE = GridSpec(cells=(8, 4, 4, 4, 2), lower=(0.0,) * 5, upper=(math.pi,) * 5)
 
@@ -38,7 +39,7 @@ def copied_robot(tmp_path: Path, edit_toml=None, edit_urdf=None) -> RobotModel:
     urdf = (src / "pioneer2_edubot.urdf").read_text(encoding="utf-8")
     (folder / "pioneer2_edubot.toml").write_text(edit_toml(toml) if edit_toml else toml)
     (folder / "pioneer2_edubot.urdf").write_text(edit_urdf(urdf) if edit_urdf else urdf)
-    return RobotModel.from_file(folder / "pioneer2_edubot.toml")
+    return build_robot(folder / "pioneer2_edubot.toml")
 
 
 def test_a_second_build_loads_the_first_from_disk(tmp_path: Path) -> None:

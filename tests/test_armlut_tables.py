@@ -18,6 +18,7 @@ from cbdsl.errors import ParameterError
 from cbdsl.fields.grid import GridSpec
 from cbdsl.paths import data_dir
 from cbdsl.robot import RobotModel, load_robot
+from cbdsl.robot.builder import build_robot
 from cbdsl.world import load_world
 
 COARSE = GridSpec(cells=(8, 4, 4, 4, 2), lower=(0.0,) * 5, upper=(math.pi,) * 5)
@@ -129,7 +130,7 @@ def test_an_end_effector_off_the_links_is_added_to_the_chain(tmp_path: Path, rng
     # the last link ends at joint5: the gripper tip is no link point any more
     text = text.replace('from = "joint5"\nto = "ee"', 'from = "joint4"\nto = "joint5"')
     (tmp_path / "short.toml").write_text(text, encoding="utf-8")
-    robot = RobotModel.from_file(tmp_path / "short.toml")
+    robot = build_robot(tmp_path / "short.toml")
     assert "ee" not in robot.chain.point_names
     chain, ee_point = arm_chain(robot)
     assert chain.point_names[ee_point] == "ee" and ee_point == robot.chain.n_points
@@ -148,7 +149,7 @@ def test_an_arm_without_link_capsules_meets_nothing(tmp_path: Path) -> None:
     cut = text.index("[[resources.Manip.links]]")
     text = text[:cut] + text[text.index("[resources.Gripper]") :]
     (tmp_path / "bare.toml").write_text(text, encoding="utf-8")
-    robot = RobotModel.from_file(tmp_path / "bare.toml")
+    robot = build_robot(tmp_path / "bare.toml")
     lookup = ArmLookup.build(robot, COARSE, cache=False)
     assert lookup.point_names == ("ee",) and len(lookup.link_pairs) == 0
     world = load_world("experiment2")

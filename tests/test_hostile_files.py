@@ -16,6 +16,7 @@ from cbdsl.datafile import MAX_DIGITS, MAX_FILE_BYTES, MAX_NESTING, read_data_te
 from cbdsl.errors import CbdslIOError, RobotFileError, WorldFileError
 from cbdsl.geometry.polygon import MAX_VERTICES, polygon_problem, segments_touch
 from cbdsl.paths import data_dir
+from cbdsl.robot.builder import build_robot
 from cbdsl.robot.description import load_description
 from cbdsl.robot.limits import MAX_BASE_GRID_CELLS
 from cbdsl.world import load_world
@@ -322,7 +323,6 @@ def test_a_symbolic_link_out_of_the_folder_is_refused(tmp_path: Path) -> None:
 
 
 def test_arm_cells_wider_than_half_a_turn_are_refused_at_the_grid(tmp_path: Path) -> None:
-    from cbdsl.robot import RobotModel
 
     text = ROBOT.replace("[32, 16, 16, 16, 8] }", "[32, 16, 16, 16, 2], upper = [3, 3, 3, 3, 7] }")
     text = text.replace(
@@ -335,5 +335,5 @@ def test_arm_cells_wider_than_half_a_turn_are_refused_at_the_grid(tmp_path: Path
         (data_dir("robots") / "pioneer2_edubot.urdf").read_bytes()
     )
     with pytest.raises(RobotFileError) as info:
-        RobotModel.from_file(path)
+        build_robot(path)
     assert "over 180°" in located(info.value, text, "cells = [32, 16, 16, 16, 2]")

@@ -11,6 +11,7 @@ import pytest
 from cbdsl.errors import CbdslIOError, RobotFileError
 from cbdsl.paths import data_dir
 from cbdsl.robot import RobotModel, robot_names
+from cbdsl.robot.builder import build_robot
 from cbdsl.robot.urdf_tree import check_tree, read_tree, resolve_mesh
 
 URDF = (data_dir("robots") / "pioneer2_edubot.urdf").read_text(encoding="utf-8")
@@ -20,7 +21,7 @@ ROBOT = (data_dir("robots") / "pioneer2_edubot.toml").read_text(encoding="utf-8"
 def build(tmp_path: Path, urdf: str) -> RobotModel:
     (tmp_path / "pioneer2_edubot.urdf").write_text(urdf, encoding="utf-8")
     (tmp_path / "r.toml").write_text(ROBOT, encoding="utf-8")
-    return RobotModel.from_file(tmp_path / "r.toml")
+    return build_robot(tmp_path / "r.toml")
 
 
 def refused(tmp_path: Path, urdf: str, fragment: str) -> str:
@@ -104,12 +105,12 @@ def test_a_urdf_that_is_no_regular_file_is_refused(tmp_path: Path) -> None:
     (tmp_path / "r.toml").write_text(ROBOT, encoding="utf-8")
     os.mkfifo(tmp_path / "pioneer2_edubot.urdf")
     with pytest.raises((RobotFileError, CbdslIOError)):
-        RobotModel.from_file(tmp_path / "r.toml")
+        build_robot(tmp_path / "r.toml")
 
 
 def test_the_shipped_urdfs_are_trees() -> None:
     for name in robot_names():
-        robot = RobotModel.from_file(data_dir("robots") / f"{name}.toml")
+        robot = build_robot(data_dir("robots") / f"{name}.toml")
         assert robot.nq > 0
     tree = read_tree(URDF, "pioneer2_edubot.urdf")
     check_tree(tree)

@@ -1,4 +1,5 @@
-"""The code base stays ruff-clean (lint and format), as configured in pyproject.toml."""
+"""The code base stays ruff-clean (lint and format) and keeps its layer contracts, as
+configured in pyproject.toml."""
 
 from __future__ import annotations
 
@@ -17,4 +18,11 @@ def test_ruff(args: list[str]) -> None:
     out = subprocess.run(
         [sys.executable, "-m", "ruff", *args, *TARGETS], cwd=ROOT, capture_output=True, text=True
     )
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_the_layer_contracts_hold() -> None:
+    """import-linter's contracts (docs/architecture.md's layer rule), imports in functions too."""
+    tool = Path(sys.executable).with_name("lint-imports")
+    out = subprocess.run([str(tool), "--no-cache"], cwd=ROOT, capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from cbdsl.errors import CbdslError, RobotFileError
 from cbdsl.paths import data_dir
-from cbdsl.robot import RobotModel
+from cbdsl.robot.builder import build_robot
 
 GOOD = """\
 name = "tester"
@@ -63,12 +63,12 @@ def line_of(text: str, fragment: str) -> int:
 def fails(tmp_path: Path, text: str) -> RobotFileError:
     path = write(tmp_path, text)
     with pytest.raises(RobotFileError) as err:
-        RobotModel.from_file(path)
+        build_robot(path)
     return err.value
 
 
 def test_the_template_is_good(tmp_path: Path) -> None:
-    robot = RobotModel.from_file(write(tmp_path, GOOD))
+    robot = build_robot(write(tmp_path, GOOD))
     assert robot.nq == 9 and robot.manip.ee == "ee"
 
 
@@ -88,7 +88,7 @@ def test_malformed_urdf_reports_urdfdoms_reason_without_leaking_stderr(
         "<parent link='a'/><child link='b'/></joint></robot>"
     )
     with pytest.raises(RobotFileError) as err:
-        RobotModel.from_file(path)
+        build_robot(path)
     assert "cannot read the URDF" in str(err.value)
     assert "does not specify limits" in str(err.value)
     assert err.value.span is not None and err.value.span.line == 4
@@ -248,7 +248,7 @@ def test_a_link_frame_that_moves_with_the_gripper(tmp_path: Path) -> None:
     path = tmp_path / "rover.toml"
     path.write_text(text, encoding="utf-8")
     with pytest.raises(RobotFileError) as err:
-        RobotModel.from_file(path)
+        build_robot(path)
     assert "does not move with the arm's joints only" in str(err.value)
     assert err.value.span is not None and err.value.span.line == line_of(text, 'to = "jaw"')
 
@@ -280,6 +280,6 @@ def test_mangled_files_fail_cleanly(tmp_path: Path, edits: list[tuple[int, str, 
             lines[i] = lines[i].split("=", 1)[0] + "= " + value
     path = write(tmp_path, "\n".join(lines) + "\n")
     try:
-        RobotModel.from_file(path)
+        build_robot(path)
     except CbdslError as err:
         assert err.render()

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from cbdsl.errors import RobotFileError
 from cbdsl.geometry.polygon import polygon_problem
 from cbdsl.paths import data_dir
-from cbdsl.robot import RobotModel
+from cbdsl.robot.builder import build_robot
 from cbdsl.robot.description import BaseSpec
 from cbdsl.robot.suggest import MAX_LISTED, choices_for
 
@@ -43,7 +43,7 @@ def write(tmp_path: Path, text: str) -> Path:
 
 
 def test_a_fixed_arm_with_a_subset_resource(tmp_path: Path) -> None:
-    robot = RobotModel.from_file(write(tmp_path, ARM_ONLY))
+    robot = build_robot(write(tmp_path, ARM_ONLY))
     assert robot.base is None and robot.base_resource is None and robot.gripper is None
     assert robot.coordinate_names == ("theta1", "theta2", "theta3", "theta4", "theta5")
     wrist = robot.resource("Wrist")
@@ -64,14 +64,14 @@ def test_a_fixed_arm_with_a_subset_resource(tmp_path: Path) -> None:
 def test_a_subset_resource_must_use_manip_joints(tmp_path: Path) -> None:
     text = ARM_ONLY.replace('joints = ["theta4", "theta5"]', 'joints = ["theta4", "ee_fixed"]')
     with pytest.raises(RobotFileError) as err:
-        RobotModel.from_file(write(tmp_path, text))
+        build_robot(write(tmp_path, text))
     assert "unknown joint 'ee_fixed'" in str(err.value)
 
 
 def test_an_unknown_resource_needs_a_kind(tmp_path: Path) -> None:
     text = ARM_ONLY.replace('kind = "arm"\n', "")
     with pytest.raises(RobotFileError) as err:
-        RobotModel.from_file(write(tmp_path, text))
+        build_robot(write(tmp_path, text))
     assert "resources.Wrist.kind: only the resources named Base" in str(err.value)
     assert err.value.span is not None and err.value.span.line == 10  # [resources.Wrist]
 
@@ -79,7 +79,7 @@ def test_an_unknown_resource_needs_a_kind(tmp_path: Path) -> None:
 def test_a_mount_needs_a_base(tmp_path: Path) -> None:
     text = ARM_ONLY.replace('urdf = "arm.urdf"', 'urdf = "arm.urdf"\nmount = { xyz = [0, 0, 0.1] }')
     with pytest.raises(RobotFileError) as err:
-        RobotModel.from_file(write(tmp_path, text))
+        build_robot(write(tmp_path, text))
     assert "declare the [base] table" in str(err.value)
 
 
@@ -89,7 +89,7 @@ def test_an_arm_mounted_on_a_declared_base(tmp_path: Path) -> None:
     text = text.replace('[resources.Base]\nframe = "base"', '[resources.Base]\nframe = "chassis"')
     path = tmp_path / "rover.toml"
     path.write_text(text, encoding="utf-8")
-    robot = RobotModel.from_file(path)
+    robot = build_robot(path)
     assert robot.renamed_frames == {}
     assert {"chassis", "base", "manip_base"} <= set(robot.frame_names)
     q = robot.configuration(base=[1.0, 0.0, math.pi / 2])

@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cbdsl.robot import RobotModel, load_robot, manipulability, manipulability_gradient
+from cbdsl.robot.builder import build_robot
 
 ROBOTS = ["pioneer2_edubot", "tiago", "so100_rover", "panda_rover"]
 H = 1e-6
@@ -227,7 +228,7 @@ def test_repeated_requests_at_one_configuration_share_one_pass_and_stay_exact(
     robot: RobotModel, rng: np.random.Generator
 ) -> None:
     """The per-configuration cache: any order of requests gives a fresh instance's answers."""
-    fresh = RobotModel.from_file(robot.path)
+    fresh = build_robot(robot.path)
     qs = [random_q(robot, rng) for _ in range(3)]
     for q in [qs[0], qs[1], qs[0], qs[2], qs[2], qs[1]]:
         fk = robot.frame_kinematics(q, "ee")

@@ -12,12 +12,8 @@ thesis's Pioneer 2 (0.215 m, 0.26 m).
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from cbdsl.world import World
-
-__all__ = ["DEFAULT_BASE_HEIGHT", "DEFAULT_FOOTPRINT", "register", "summary"]
+__all__ = ["DEFAULT_BASE_HEIGHT", "DEFAULT_FOOTPRINT", "register"]
 
 #: The thesis robot's base height [m] (Pioneer 2, section 5.1), for obstacle kinds.
 DEFAULT_BASE_HEIGHT = 0.215
@@ -124,7 +120,9 @@ def run_show(args: argparse.Namespace) -> int:
     if args.json:
         print(world.model_dump_json(indent=2))
         return 0
-    print(summary(world, _base_of(args)[0]))
+    from cbdsl.world.describe import describe_world
+
+    print(describe_world(world, _base_of(args)[0]))
     return 0
 
 
@@ -137,38 +135,3 @@ def run_plot(args: argparse.Namespace) -> int:
     out = plot_world(world, args.output, height, footprint)
     print(f"wrote {out}")
     return 0
-
-
-def summary(w: World, base_height: float) -> str:
-    """The text ``world show`` prints."""
-    from cbdsl.world.obstacles import obstacle_kind
-
-    lines = [f"world {w.name}" + (f" ({w.source})" if w.source else "")]
-    if w.description:
-        lines.append(f"  {w.description}")
-    lines.append(f"bounds: {w.bounds.describe()}")
-    lines.append(
-        f"obstacles: {len(w.obstacles)} (what they stop for a base {base_height:g} m high)"
-    )
-    width = max((len(n) for n in w.names), default=1)
-    for name, ob in w.obstacles.items():
-        x0, y0, x1, y1 = ob.footprint_bounds
-        shape = "box" if ob.box is not None else f"polygon of {len(ob.footprint)}"
-        lines.append(
-            f"  {name:<{width}}  {obstacle_kind(ob, base_height):<4}  {shape}, "
-            f"x {x0:g}–{x1:g} m, y {y0:g}–{y1:g} m, z {ob.z_min:g}–{ob.z_max:g} m"
-        )
-    lines.append(f"targets: {len(w.targets)}")
-    for name, t in w.targets.items():
-        tol = getattr(t, "tolerance", None)
-        extra = f", tolerance {tol:g} m" if tol else ""
-        lines.append(f"  {name:<{width}}  {t.describe()}{extra}")
-    lines.append(f"objects: {len(w.objects)}")
-    for name, obj in w.objects.items():
-        lines.append(f"  {name:<{width}}  {obj.describe()}")
-    lines.append(f"start: {w.start.describe()}")
-    faults = w.perturbations.describe()
-    if faults:
-        lines.append(f"perturbations: {len(w.perturbations.events)} timed")
-        lines.extend(f"  {line}" for line in faults)
-    return "\n".join(lines)

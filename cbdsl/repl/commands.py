@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 from cbdsl.errors import CbdslError, CbdslIOError, UsageError, words
 from cbdsl.repl.buffer import Buffer, Entry
-from cbdsl.repl.session import REPL_FILE, Reply, statement_key
+from cbdsl.repl.lines import REPL_FILE, Reply, statement_key
 
 if TYPE_CHECKING:
     from cbdsl.repl.session import ReplSession
@@ -143,12 +143,12 @@ def _resources(session: ReplSession, args: list[str]) -> Reply:
 
 
 def _targets(session: ReplSession, args: list[str]) -> Reply:
-    from cbdsl.cli.cmd_world import summary
+    from cbdsl.world.describe import describe_world
 
     _no_args("world", args)
     header = _header(session)
     base = header.robot.description.base
-    return Reply(summary(header.world, base.height if base else 0.0))
+    return Reply(describe_world(header.world, base.height if base else 0.0))
 
 
 def _robots(session: ReplSession, args: list[str]) -> Reply:
@@ -278,16 +278,19 @@ def _run_parser() -> argparse.ArgumentParser:
 
 def _run(session: ReplSession, args: list[str]) -> Reply:
     from cbdsl.binding.binder import bind
-    from cbdsl.cli.cmd_run import settings_from
     from cbdsl.composition.tree import Mode
     from cbdsl.running import run_bound, summary_lines
     from cbdsl.running.destinations import claim_out_dir, plot_destination
+    from cbdsl.running.settings import settings_from_options
 
     opts = _run_parser().parse_args(args)
-    opts.realtime = False
-    opts.impulse = opts.displace_joint = opts.move_object = opts.saturate = []
-    opts.noise = None
-    settings = settings_from(opts)
+    settings = settings_from_options(
+        backend=opts.backend,
+        seed=opts.seed,
+        max_time=opts.max_time,
+        period=opts.period,
+        realtime=False,
+    )
     folder = claim_out_dir(opts.out, force=opts.force) if opts.out is not None else None
     plot = plot_destination(opts.plot) if opts.plot is not None else None
     policy, _ = _main_of(session)

@@ -63,9 +63,9 @@ def _quietly(test) -> bool:
 
 @lru_cache(maxsize=16)
 def _load(path: str, mtime_ns: int) -> RobotModel:
-    from cbdsl.robot.model import RobotModel
+    from cbdsl.robot.builder import build_robot  # lazily: Pinocchio, only when a robot is built
 
-    return RobotModel.from_file(path)
+    return build_robot(path)
 
 
 def load_robot(name: str) -> RobotModel:

@@ -1,7 +1,7 @@
 """``RobotModel``: one robot as the rest of cbdsl sees it.
 
 A robot model is built from a description file by :mod:`cbdsl.robot.builder` (use
-:meth:`RobotModel.from_file` or :func:`cbdsl.robot.catalog.load_robot`). It holds the
+:func:`cbdsl.robot.builder.build_robot` or :func:`cbdsl.robot.catalog.load_robot`). It holds the
 reduced Pinocchio model (uncontrolled joints locked), the control coordinates
 (base pose, arm joints, gripper opening), the named resources a policy binds, the
 base's physical description for the simulator, and the arm's link capsules.
@@ -79,13 +79,6 @@ class RobotModel:
         self._base_frame_id = self._frame_ids[manip.base_frame] if manip.base_frame else 0
         self._dofs_cache: dict[object, np.ndarray] = {}
         self._all_dofs = np.arange(self.nq, dtype=np.int64)
-
-    @classmethod
-    def from_file(cls, path: str | Path) -> RobotModel:
-        """Load and build the robot described by a TOML file."""
-        from cbdsl.robot.builder import build_robot
-
-        return build_robot(path)
 
     # -- identity and resources ------------------------------------------------
 
