@@ -158,7 +158,9 @@ def test_converged_only_when_every_member_is_settled(seed: int, shape: list[int]
     res = evaluate_tree(tree, Observation(rng.normal(size=N)), Mode.PROJECTION, tolerance=1e-6)
     for m in res.members:
         if m.evaluation.status is not Status.CONVERGED:
-            assert m.at_equilibrium == (m.improvement <= 1e-6 and not m.stalled)
+            # its own step buys nothing, or the whole command does not improve it
+            net = float(-(m.evaluation.gradient @ res.command))
+            assert m.at_equilibrium == ((m.improvement <= 1e-6 or net <= 1e-6) and not m.stalled)
         assert not (m.stalled and m.dominants)
     assert (res.status is Status.CONVERGED) == all(m.at_equilibrium for m in res.members)
 
@@ -201,6 +203,35 @@ def test_a_blocked_subordinate_converges_but_a_stuck_dominant_stalls() -> None:
     sub = blocked.members[1]
     assert np.allclose(sub.step, 0.0) and sub.at_equilibrium and not sub.stalled
     assert blocked.status is Status.CONVERGED
+
+
+def test_concurrent_members_that_undo_each_other_are_at_equilibrium() -> None:
+    """``a ; b`` where b pulls coordinate 0 up and a, holding its goal, pulls it back as
+    hard: b's own step improves it, the command does not, so neither moves the robot and
+    the composite has reached the equilibrium its priorities define."""
+
+    class Pull(Controller):
+        label, outputs, seeks_goal = "pull", np.array([0]), False
+
+        def __init__(self, sign: float, status: Status) -> None:
+            self.sign, self.status = sign, status
+
+        def potential_at(self, q):
+            return -self.sign * float(q[0])
+
+        def evaluate(self, obs):
+            g = np.zeros(N)
+            g[0] = -self.sign
+            return Evaluation(self.potential_at(obs.q), g, -g, self.status)
+
+    tree = Concurrent((Leaf(Pull(-1.0, Status.CONVERGED)), Leaf(Pull(1.0, Status.RUNNING))))
+    res = evaluate_tree(tree, Observation(np.zeros(N)), Mode.PROJECTION, tolerance=1e-6)
+    b = res.members[1]
+    assert b.improvement == 1.0 and np.allclose(res.command, 0.0)
+    assert b.at_equilibrium and res.status is Status.CONVERGED
+    # alone, the same pull is not at equilibrium
+    alone = evaluate_tree(Leaf(Pull(1.0, Status.RUNNING)), Observation(np.zeros(N)))
+    assert not alone.members[0].at_equilibrium and alone.status is Status.RUNNING
 
 
 def test_holding_dominant_pins_its_task() -> None:

@@ -86,3 +86,20 @@ def test_every_subject_to_mode_holds_the_line(mode: str) -> None:
     d = _line_distance(bound, log)
     reached = int(np.flatnonzero(d <= 0.02)[0])
     assert np.all(d[reached:] <= 0.02 + 1e-9)
+
+
+def test_the_thesis_hierarchy_converges_with_its_concurrent_arm_pair() -> None:
+    """``policies/hierarchy.cb``: M^<Manip> runs concurrently with the arm's H, which holds
+    the line against it. The pair reaches a steady state the command no longer changes, so
+    the composite converges where the base stops, with the hand on the line throughout."""
+    from cbdsl.paths import data_dir
+
+    path = data_dir("policies") / "hierarchy.cb"
+    bound = bind(parse_policy(path.read_text(encoding="utf-8"), file=str(path)))
+    backend = KinematicBackend(spec_from(bound.robot_model, bound.world_model))
+    log = Scheduler(bound, backend, SchedulerSettings(max_time=60.0)).run(seed=0)
+    assert log.outcome == "converged", log.outcome
+    d = _line_distance(bound, log)
+    reached = int(np.flatnonzero(d <= 0.02)[0])
+    assert np.all(d[reached:] <= 0.02 + 1e-9)
+    assert log.q_history()[-1, 0] > 5.0  # the base drove most of the way to B first

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
@@ -423,6 +423,19 @@ def _visit(node: Node, doms: tuple[int, ...], tick: _Tick) -> tuple[int, ...]:
     return out
 
 
+def _held_by_the_rest(m: MemberResult, command: np.ndarray, tolerance: float) -> MemberResult:
+    """``m``, at its constrained equilibrium also when the *whole* command improves it by
+    no more than ``tolerance`` per second: its own step would, but the others' steps undo
+    it (a concurrent peer or a dominant that holds its goal against it). The composite's
+    configuration then no longer moves it, which is the equilibrium the priorities define.
+    """
+    if m.at_equilibrium or m.stalled or m.evaluation.status is not Status.RUNNING:
+        return m
+    if float(-(m.evaluation.gradient @ command)) > tolerance:
+        return m
+    return replace(m, at_equilibrium=True)
+
+
 def evaluate_tree(
     node: Node,
     obs: Observation,
@@ -464,9 +477,9 @@ def evaluate_tree(
         accept or SubjectToTolerance(),
     )
     _visit(node, (), tick)
-    members = tuple(tick.members)
-    columns = zip(*(np.asarray(m.step, dtype=float).tolist() for m in members), strict=True)
+    columns = zip(*(np.asarray(m.step, dtype=float).tolist() for m in tick.members), strict=True)
     command = np.array([math.fsum(col) for col in columns])
+    members = tuple(_held_by_the_rest(m, command, tolerance) for m in tick.members)
     failed = [m for m in members if m.evaluation.status is Status.FAILED]
     if failed:
         m = failed[0]
