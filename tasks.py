@@ -80,7 +80,8 @@ def task_test(args: list[str]) -> int:
 def task_lint(args: list[str]) -> int:
     rc = run(str(PY), "-m", "ruff", "check", *args, "cbdsl", "tests", "tasks.py")
     rc = rc or run(str(PY), "-m", "ruff", "format", "--check", "cbdsl", "tests", "tasks.py")
-    return rc or run(str(BIN / "lint-imports"))  # the layer contracts in pyproject.toml
+    rc = rc or run(str(BIN / "lint-imports"))  # the layer contracts in pyproject.toml
+    return rc or run(str(PY), "-m", "mypy")  # settings and not-yet-clean modules: pyproject.toml
 
 
 def task_bench(args: list[str]) -> int:

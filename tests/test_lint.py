@@ -26,3 +26,11 @@ def test_the_layer_contracts_hold() -> None:
     tool = Path(sys.executable).with_name("lint-imports")
     out = subprocess.run([str(tool), "--no-cache"], cwd=ROOT, capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_mypy_is_clean_where_it_is_enforced() -> None:
+    """mypy with pyproject.toml's settings: clean on cbdsl/ outside the modules listed there."""
+    out = subprocess.run(
+        [sys.executable, "-m", "mypy", "--no-incremental"], cwd=ROOT, capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stdout + out.stderr

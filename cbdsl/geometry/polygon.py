@@ -80,7 +80,7 @@ def normalise(vertices: ArrayLike) -> np.ndarray:
     return v[::-1].copy() if signed_area(v) < 0 else v
 
 
-def _orient(a: ArrayLike, b: ArrayLike, c: ArrayLike) -> float:
+def _orient(a: Sequence[float], b: Sequence[float], c: Sequence[float]) -> float:
     return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
 
 
@@ -195,7 +195,8 @@ def _crossing_sweep(v: np.ndarray) -> tuple[int, int] | None:
         return _touch(pts[e], pts[(e + 1) % n], pts[f], pts[(f + 1) % n])
 
     def neighbours(active: list[int], at: int, step: int, e: int) -> list[int]:
-        out, k = [], at
+        out: list[int] = []
+        k = at
         while 0 <= k < len(active) and len(out) < 2:
             if not adjacent(active[k], e) and active[k] != e:
                 out.append(active[k])

@@ -109,7 +109,10 @@ def _obstacles(world: World) -> tuple[ObstacleSpec, ...]:
 def _objects(world: World) -> tuple[ObjectSpec, ...]:
     out = []
     for name, ob in world.objects.items():
-        size = tuple(ob.size) if ob.size is not None else (2 * ob.radius,) * 2 + (ob.height,)
+        size = (float(ob.size[0]), float(ob.size[1]), float(ob.size[2])) if ob.size else None
+        if size is None:
+            assert ob.radius is not None and ob.height is not None  # a cylinder (validated)
+            size = (2 * ob.radius, 2 * ob.radius, ob.height)
         x, y, z = ob.at
         out.append(
             ObjectSpec(name=name, size=size, mass=ob.mass, position=(x, y, z + 0.5 * size[2]))

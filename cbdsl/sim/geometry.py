@@ -60,7 +60,8 @@ class PackedPolygons(NamedTuple):
     """``(n, 4)`` (x_min, y_min, x_max, y_max) [m]."""
 
     @property
-    def count(self) -> int:
+    def size(self) -> int:
+        """How many polygons."""
         return len(self.offsets) - 1
 
 
@@ -286,7 +287,7 @@ class PrismSet:
 
     @property
     def count(self) -> int:
-        return self.packed.count
+        return self.packed.size
 
     def capsule_contacts(
         self,
@@ -455,7 +456,7 @@ class FootprintWorld:
         self.radius = float(radius)
         self.footprint = np.ascontiguousarray(footprint, dtype=np.float64).reshape(-1, 2)
         self.packed = pack_polygons(polygons)
-        self.table = np.zeros((self.packed.count, 3))
+        self.table = np.zeros((self.packed.size, 3))
 
     @classmethod
     def of(cls, base: object, polygons: Sequence[Sequence[tuple[float, float]]]) -> FootprintWorld:
@@ -467,7 +468,7 @@ class FootprintWorld:
 
     def clearances(self, pose: Sequence[float]) -> float:
         """Fill :attr:`table` for the footprint at ``pose`` (x, y, θ); return the least value."""
-        if not self.packed.count:
+        if not self.packed.size:
             return math.inf
         p = self.packed
         return _footprint_clearances(

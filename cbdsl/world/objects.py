@@ -58,7 +58,10 @@ class GraspObject(BaseModel):
     @property
     def vertical_extent(self) -> float:
         """Height of the object [m]."""
-        return self.size[2] if self.size is not None else float(self.height)
+        if self.size is not None:
+            return self.size[2]
+        assert self.height is not None  # a cylinder has a height (validated)
+        return float(self.height)
 
     @property
     def centre(self) -> np.ndarray:
@@ -71,6 +74,7 @@ class GraspObject(BaseModel):
         """Radius of the smallest vertical cylinder around the object [m]."""
         if self.size is not None:
             return 0.5 * math.hypot(self.size[0], self.size[1])
+        assert self.radius is not None  # a cylinder has a radius (validated)
         return float(self.radius)
 
     def describe(self) -> str:

@@ -125,6 +125,7 @@ class Obstacle(BaseModel):
             (x0, y0), (x1, y1) = self.box
             v = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=float)
         else:
+            assert self.polygon is not None  # one of box and polygon (validated)
             v = polygon.normalise(self.polygon)
         v.flags.writeable = False
         return v
