@@ -30,7 +30,7 @@ from cbdsl.cspace.base import BaseMap, connected_cells, map_base
 from cbdsl.world.targets import BaseTarget
 from cbdsl.world.world import World
 
-__all__ = ["SCALES", "BaseResolution", "choose_base_map", "corridor_cells", "resolves"]
+__all__ = ["BaseResolution", "SCALES", "choose_base_map", "corridor_cells", "resolves"]
 
 #: Multiples of the robot's base cells per axis tried, coarsest first.
 SCALES = (1.0, 1.5, 2.0, 3.0)
