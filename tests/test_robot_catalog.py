@@ -69,8 +69,8 @@ def test_tiago_locks_what_no_resource_controls() -> None:
     for joint in ("wheel_left_joint", "head_1_joint", "head_2_joint", "hand_index_joint"):
         assert joint in robot.locked
     assert robot.resource("Manip").joints == tuple(f"arm_{i}_joint" for i in range(1, 8))
-    assert robot.resource("Manip").grid_cells == (10,) * 7
-    assert robot.resource("Manip").grid_spec().size == 10**7
+    assert robot.resource("Manip").grid_cells == (16, 10, 20, 12, 3, 5, 2)
+    assert robot.resource("Manip").grid_spec().size == 1_152_000
     # only the planar root and the seven arm joints are left
     assert robot.pinocchio_model.nv == 3 + 7
 
