@@ -1,22 +1,20 @@
 """Subject-to restrictions: projection, search and null-space, as a theory.
 
+The projections are the NumPy oracles of ``constraint_oracles.py`` (what the
+compiled restriction is compared with); the search is the product's own.
+
 Random quadratic potentials Φ_d(q) = ½ (q − c)ᵀ A (q − c) stand in for dominants.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from constraint_oracles import nnls, project_to_cone, project_to_nullspace, project_to_polyhedron
 from hypothesis import given
 from hypothesis import strategies as st
 from scipy.optimize import nnls as scipy_nnls
 
-from cbdsl.composition.constraints import (
-    first_admissible,
-    nnls,
-    project_to_cone,
-    project_to_nullspace,
-    project_to_polyhedron,
-)
+from cbdsl.composition.constraints import first_admissible
 
 seeds = st.integers(0, 2**32 - 1)
 

@@ -1,7 +1,7 @@
 """The compiled restriction equals its NumPy reference on random small problems.
 
 :func:`cbdsl.composition.kernels.restrict_step` is what every tick runs;
-:func:`cbdsl.composition.constraints.project_to_feasible` (and its NNLS) is the
+:func:`constraint_oracles.project_to_feasible` (and its NNLS, test oracles) is the
 reference it must agree with, including the degenerate shapes: no equalities, no
 inequalities, rank-deficient equalities, a null space of dimension zero, bounds of 0.
 """
@@ -9,12 +9,12 @@ inequalities, rank-deficient equalities, a null space of dimension zero, bounds 
 from __future__ import annotations
 
 import numpy as np
+from constraint_oracles import nnls, project_to_feasible
 from hypothesis import given
 from hypothesis import strategies as st
 from scipy.optimize import nnls as scipy_nnls
 
 from cbdsl.composition import kernels
-from cbdsl.composition.constraints import nnls, project_to_feasible
 
 seeds = st.integers(0, 2**32 - 1)
 

@@ -21,11 +21,14 @@ Figures (medians over repeated calls on one process; the machine is shared):
 * (full run only) a 7-joint grid at 10 cells per joint, 10⁷ cells.
 
 Times include setting the masks (classification) and the relaxation, as an H
-controller pays them; the references' times include their setup.
+controller pays them; the references' times include their setup. scipy and
+pyamg are the ``bench`` extra (``pip install 'cbdsl[bench]'``); without them the
+figures are measured alone and say so in their ``note``.
 """
 
 from __future__ import annotations
 
+import importlib
 import statistics
 import time
 
@@ -37,9 +40,35 @@ from cbdsl.fields.field import HarmonicField
 from cbdsl.fields.scenarios import Scenario, arm_boxes, base_boxes, spiral_maze, tiago_boxes
 from cbdsl.fields.settings import RelaxSettings
 
-__all__ = ["dirichlet_system", "peak_rss_delta", "run"]
+__all__ = [
+    "REFERENCE_PACKAGES",
+    "compared_records",
+    "dirichlet_system",
+    "missing_references",
+    "peak_rss_delta",
+    "reference_times",
+    "run",
+]
 
 _MIB = 1024**2
+
+#: The reference solvers' packages: the ``bench`` extra, not a dependency of cbdsl.
+REFERENCE_PACKAGES = ("scipy", "pyamg")
+
+
+def missing_references() -> str | None:
+    """Why the reference solvers cannot run here (a note for the records), or ``None``."""
+    missing = []
+    for name in REFERENCE_PACKAGES:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            missing.append(name)
+    if not missing:
+        return None
+    return (
+        f"no same-run reference: {' and '.join(missing)} not installed (pip install 'cbdsl[bench]')"
+    )
 
 
 def dirichlet_system(field: HarmonicField):  # -> (scipy.sparse.csr_matrix, np.ndarray)
@@ -148,10 +177,15 @@ def _cold(scenario: Scenario, settings: RelaxSettings | None = None, until: str 
     return field, go
 
 
-def _references(
+def reference_times(
     field: HarmonicField, tol: float, repeats: int, amg: bool = True
 ) -> dict[str, float]:
-    """Median seconds of scipy CG and pyamg (setup + solve) on the field's system."""
+    """Median seconds of scipy CG and pyamg (setup + solve) on the field's system.
+
+    Empty when they are not installed (:func:`missing_references`).
+    """
+    if missing_references() is not None:
+        return {}
     import pyamg
     import scipy.sparse.linalg as spla
 
@@ -173,9 +207,11 @@ def _references(
     return out
 
 
-def _compared(name: str, seconds: float, target: float | None, refs: dict[str, float]):
+def compared_records(name: str, seconds: float, target: float | None, refs: dict[str, float]):
+    """The figure, and one record a reference; without references, a note says why."""
     ms = seconds * 1e3
-    recs = [BenchRecord.compare(name, ms, "ms", target=target)]
+    note = None if refs else missing_references()
+    recs = [BenchRecord.compare(name, ms, "ms", target=target, note=note)]
     for ref, t in refs.items():
         recs.append(
             BenchRecord.compare(
@@ -233,8 +269,8 @@ def run(quick: bool) -> list[BenchRecord]:
     base = base_boxes()
     field, go = _cold(base)
     t = median_time(go, repeats * 5)
-    refs = _references(field, 1e-8, repeats * 3)
-    records += _compared("fields.base_49x49.cold_until_complete", t, 2.0, refs)
+    refs = reference_times(field, 1e-8, repeats * 3)
+    records += compared_records("fields.base_49x49.cold_until_complete", t, 2.0, refs)
     records.append(
         BenchRecord.compare("fields.base_49x49.sweeps", field.relax(False).sweeps, "sweeps")
     )
@@ -252,8 +288,8 @@ def run(quick: bool) -> list[BenchRecord]:
     times = time_calls(go, repeats)
     t = statistics.median(times)
     report = field.relax(warm=False)
-    refs = _references(field, 1e-8, 1 if quick else 3, amg=not quick)
-    records += _compared("fields.arm_5d.cold_until_complete", t, 150.0, refs)
+    refs = reference_times(field, 1e-8, 1 if quick else 3, amg=not quick)
+    records += compared_records("fields.arm_5d.cold_until_complete", t, 150.0, refs)
     records.append(BenchRecord.compare("fields.arm_5d.sweeps", report.sweeps, "sweeps"))
     per_sweep, floor = _sweep_time(field, arm, repeats)
     records.append(

@@ -25,6 +25,6 @@ def markdown_report(records: Sequence[BenchRecord], machine: Mapping[str, object
         met = {True: "yes", False: "**no**", None: ""}[r.meets_target]
         lines.append(
             f"| {r.name} | {_num(r.value)} | {r.unit} | {_num(r.target)} | {met} | "
-            f"{r.reference or ''} | {_num(r.reference_value)} | {_num(r.ratio)} |"
+            f"{r.reference or r.note or ''} | {_num(r.reference_value)} | {_num(r.ratio)} |"
         )
     return "\n".join(lines) + "\n"

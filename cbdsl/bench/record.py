@@ -19,7 +19,8 @@ class BenchRecord(BaseModel):
     """A measured figure against its target and an optional same-run reference.
 
     ``ratio`` is ``value / reference_value``: below 1 means cbdsl is faster
-    (or smaller) than the reference.
+    (or smaller) than the reference. ``note`` says what the figure lacks and why
+    (a reference that could not run here).
     """
 
     model_config = ConfigDict(frozen=True)
@@ -31,6 +32,7 @@ class BenchRecord(BaseModel):
     reference: str | None = None
     reference_value: float | None = None
     ratio: float | None = None
+    note: str | None = None
 
     @classmethod
     def compare(
@@ -42,6 +44,7 @@ class BenchRecord(BaseModel):
         target: float | None = None,
         reference: str | None = None,
         reference_value: float | None = None,
+        note: str | None = None,
     ) -> BenchRecord:
         ratio = value / reference_value if reference_value else None
         return cls(
@@ -52,6 +55,7 @@ class BenchRecord(BaseModel):
             reference=reference,
             reference_value=reference_value,
             ratio=ratio,
+            note=note,
         )
 
     @property

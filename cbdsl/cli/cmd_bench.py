@@ -1,4 +1,9 @@
-"""``cbdsl bench [--quick] [--json] [--only SUITE …]``: run the benchmark suites."""
+"""``cbdsl bench [--quick] [--json] [--only SUITE …] [--list]``: run the benchmark suites.
+
+Every suite runs on a plain install; a figure whose same-run reference needs the
+``bench`` extra (scipy, pyamg) is measured alone and carries a note saying so.
+``--list`` names the suites (importing each, so a suite that cannot load says so).
+"""
 
 from __future__ import annotations
 
@@ -16,6 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--markdown", action="store_true", help="print a Markdown table with the machine"
     )
     p.add_argument("--only", nargs="+", default=(), metavar="SUITE", help="run only these suites")
+    p.add_argument("--list", action="store_true", help="name the suites and exit")
     p.set_defaults(handler=run)
 
 
@@ -27,6 +33,13 @@ def run(args: argparse.Namespace) -> int:
     unknown = [s for s in args.only if s not in known]
     if unknown:
         raise UsageError(f"unknown benchmark suite {unknown[0]!r}", choices=known)
+    if args.list:
+        import importlib
+
+        for name, short in zip(SUITES, known, strict=True):
+            doc = (importlib.import_module(name).__doc__ or "").strip().splitlines()
+            print(f"{short:<12} {doc[0] if doc else ''}")
+        return 0
     records = run_suites(quick=args.quick, only=args.only)
     if args.json:
         print(json.dumps([r.model_dump() for r in records], indent=2))
@@ -43,5 +56,6 @@ def run(args: argparse.Namespace) -> int:
         if r.reference is not None and r.ratio is not None:
             ref = f"  vs {r.reference}: {r.reference_value:.4g} {r.unit} (ratio {r.ratio:.3g})"
         flag = {True: "ok  ", False: "MISS", None: "    "}[r.meets_target]
-        print(f"{flag} {r.name:<48} {r.value:>12.4g} {r.unit}{target}{ref}")
+        note = f"  ({r.note})" if r.note else ""
+        print(f"{flag} {r.name:<48} {r.value:>12.4g} {r.unit}{target}{ref}{note}")
     return 0

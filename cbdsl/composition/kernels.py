@@ -3,11 +3,10 @@
 :func:`restrict_step` is the step nearest ``u`` with ``E u = 0`` and ``G u ≤ h``
 (``h ≥ 0``): the null space of ``E`` by a singular value decomposition, then
 Lawson and Hanson's least-distance programming in it, by the active-set NNLS of
-:func:`nnls`. It computes exactly what
-:func:`cbdsl.composition.constraints.project_to_feasible` and
-:func:`cbdsl.composition.constraints.nnls` do with NumPy (the reference; the tests
-compare the two on random problems), without NumPy's per-call overhead, which
-dominates on the composition's 9-coordinate problems.
+:func:`nnls`. The tests compare it on random problems with plain NumPy
+references of the same algorithms (``tests/constraint_oracles.py``); compiled,
+it avoids NumPy's per-call overhead, which dominates on the composition's
+9-coordinate problems.
 
 :func:`limit_rows` builds the position limits' rows ``A u ≤ b`` (what
 :meth:`cbdsl.composition.tree.PositionLimits.rows` returns) in one call too.
@@ -32,7 +31,7 @@ _INFEASIBLE = 1e-14
 
 @numba.njit(cache=True, nogil=True)
 def nnls(A, b):  # pragma: no cover - compiled
-    """``argmin_{x ≥ 0} ‖A x − b‖₂``, Lawson–Hanson, as :func:`constraints.nnls`."""
+    """``argmin_{x ≥ 0} ‖A x − b‖₂`` by the Lawson–Hanson active-set method."""
     m, n = A.shape
     x = np.zeros(n)
     passive = np.zeros(n, dtype=np.bool_)
@@ -77,7 +76,7 @@ def nnls(A, b):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, nogil=True)
 def _polyhedron(u, A, b):  # pragma: no cover - compiled
-    """The point nearest ``u`` with ``A · step ≤ b`` (``b ≥ 0``), as ``project_to_polyhedron``."""
+    """The point nearest ``u`` with ``A · step ≤ b`` (``b ≥ 0``), by least-distance programming."""
     n, k = u.shape[0], A.shape[0]
     Au = A @ u
     if k == 0 or np.all(Au <= b):
