@@ -1,15 +1,15 @@
-"""The registry of controller type names and σ/τ symbols."""
+"""The registry of controller types and σ/τ symbols."""
 
 from __future__ import annotations
 
 import pytest
 
-from cbdsl.syntax import parse_expression, register_controller_type, register_symbol
+from cbdsl.binding import ControllerType
+from cbdsl.syntax import parse_expression, register_controller, register_symbol
 from cbdsl.syntax.registry import (
     _CONTROLLER_TYPES,
     _SPELLINGS,
     _SYMBOLS,
-    ControllerType,
     controller_type,
     controller_type_names,
     resolve_symbol,
@@ -43,20 +43,27 @@ def test_builtins() -> None:
     assert symbol("θg").ascii == "theta_g" and symbol("nope") is None
 
 
+def _unbuildable(atom, env):
+    raise AssertionError("not built in these tests")
+
+
 def test_registering_a_type_makes_it_known_to_the_checker(restore_registry) -> None:
     from cbdsl.syntax import check_expression
 
     expr = parse_expression("F^<Base,Manip>φ")
     assert [d.message for d in check_expression(expr)] == ["unknown controller type 'F'"]
-    info = register_controller_type("F", "force control", min_resources=2, max_resources=2)
-    assert isinstance(info, ControllerType) and controller_type("F") is info
+    info = ControllerType("F", "force control", _unbuildable, min_resources=2, max_resources=2)
+    register_controller(info)
+    assert controller_type("F") is info and "F" in controller_type_names()
     assert check_expression(expr) == []
     assert [d.message for d in check_expression(parse_expression("F^<Base>φ"))] == [
         "F binds exactly two resources, not 1"
     ]
     with pytest.raises(ValueError):
-        register_controller_type("F", "again")
-    register_controller_type("F", "replaced", replace=True)
+        register_controller(ControllerType("F", "again", _unbuildable))
+    with pytest.raises(ValueError, match="already registered"):
+        register_controller(ControllerType("H", "not the built-in", _unbuildable))
+    register_controller(ControllerType("F", "replaced", _unbuildable), replace=True)
     assert controller_type("F").description == "replaced"
 
 
@@ -66,11 +73,12 @@ def test_registering_a_type_makes_it_known_to_the_checker(restore_registry) -> N
         {"name": "2bad", "description": "x"},
         {"name": "ok", "description": "x", "min_resources": 0},
         {"name": "ok", "description": "x", "min_resources": 3, "max_resources": 2},
+        {"name": "ok", "description": "x", "keywords": {"not a name": lambda k, s: None}},
     ],
 )
-def test_bad_registrations_are_refused(restore_registry, kwargs) -> None:
+def test_bad_types_are_refused(kwargs) -> None:
     with pytest.raises(ValueError):
-        register_controller_type(**kwargs)
+        ControllerType(build=_unbuildable, **kwargs)
 
 
 def test_registering_a_symbol(restore_registry) -> None:

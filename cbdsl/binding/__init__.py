@@ -1,5 +1,32 @@
-"""Binding: a checked policy + robot + world → bound controllers and composition trees."""
+"""Binding: a checked policy + robot + world → bound controllers and composition trees.
+
+A controller type is one :class:`ControllerType` (name, arity, keywords, static
+checks, build); :func:`register_controller` adds one (``docs/controllers.md``).
+"""
 
 from cbdsl.binding.bound import Actuation, BoundPolicy, BoundStep
+from cbdsl.binding.controller_type import (
+    AtomSite,
+    ControllerType,
+    Task,
+    name_keyword,
+    number_keyword,
+)
+from cbdsl.binding.factories import BindEnv, keyword, label_of, resource_names
+from cbdsl.syntax.registry import register_controller
 
-__all__ = ["Actuation", "BoundPolicy", "BoundStep"]
+__all__ = [
+    "Actuation",
+    "AtomSite",
+    "BindEnv",
+    "BoundPolicy",
+    "BoundStep",
+    "ControllerType",
+    "Task",
+    "keyword",
+    "label_of",
+    "name_keyword",
+    "number_keyword",
+    "register_controller",
+    "resource_names",
+]

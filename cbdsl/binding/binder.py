@@ -8,8 +8,8 @@ Cartesian goal no arm configuration reaches, a goal cut off by obstacles),
 reported at the atom's span before the first tick.
 
 Each top-level step of ``main`` becomes a composition tree of controller
-instances; every atom is built by the factory its type names
-(:mod:`cbdsl.binding.factories`), knowing the atoms that dominate it (so that
+instances; every atom is built by the type it names
+(:mod:`cbdsl.binding.controller_type`), knowing the atoms that dominate it (so that
 ``hold=ee`` can find the goal manifold it holds). Atoms that are written the
 same way in several steps share their expensive parts (fields, lookup tables)
 through the environment's cache.
@@ -23,7 +23,8 @@ import numpy as np
 
 from cbdsl.binding.bound import Actuation, BoundPolicy, BoundStep
 from cbdsl.binding.checks import check_context, top_level_steps
-from cbdsl.binding.factories import BindEnv, factory_for
+from cbdsl.binding.controller_type import build_atom
+from cbdsl.binding.factories import BindEnv
 from cbdsl.composition.sequence import Link
 from cbdsl.composition.tree import (
     Concurrent,
@@ -73,7 +74,7 @@ def _atoms(expr: ast.Expr) -> list[ast.Controller]:
 def _node(expr: ast.Expr, env: BindEnv, dominants: tuple[ast.Controller, ...]) -> Node:
     if isinstance(expr, ast.Controller):
         local = BindEnv(env.robot, env.world, env.options, dominants, env.cache, env.notes)
-        return Leaf(factory_for(expr)(expr, local))
+        return Leaf(build_atom(expr, local))
     if isinstance(expr, ast.SubjectTo):
         dom = _node(expr.dominant, env, dominants)
         sub = _node(expr.subordinate, env, dominants + tuple(_atoms(expr.dominant)))

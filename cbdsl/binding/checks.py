@@ -21,7 +21,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from cbdsl.composition.tree import Mode
+from cbdsl.binding.controller_type import AtomSite, Task, at_span, type_of
+from cbdsl.binding.options import PolicyOptions, policy_options
 from cbdsl.errors import CbdslError, Diagnostic, Severity
 from cbdsl.robot.description import DEFAULT_SYMBOLS, DescriptionFile, ResourceSpec
 from cbdsl.source import Span
@@ -31,29 +32,25 @@ from cbdsl.syntax.ast import (
     Controller,
     Definition,
     Expr,
-    Keyword,
     Name,
-    Number,
-    OptionDecl,
     Policy,
     RobotDecl,
     Sequence,
     String,
     SubjectTo,
-    Value,
     WorldDecl,
 )
 from cbdsl.syntax.checker import check_policy, errors_only
 from cbdsl.syntax.expand import expand
+from cbdsl.world.targets import PostureTarget
 from cbdsl.world.world import World
 
 __all__ = [
     "BindingContext",
     "Header",
-    "OPTIONS",
-    "PolicyOptions",
     "binding_diagnostics",
     "check_context",
+    "check_posture",
     "check_with_binding",
     "definition_diagnostics",
     "definitions_diagnostics",
@@ -63,24 +60,10 @@ __all__ = [
     "top_level_steps",
 ]
 
-#: Options a policy may set, with what each takes.
-OPTIONS = {
-    "subject_to": "projection, search or nullspace",
-    "timeout": "a positive number of seconds per step",
-    "retries": "a whole number ≥ 0 of retries per ⇌ link",
-}
-
 #: Default memory budget for one controller's grid arrays [bytes] (2 GiB).
 GRID_BUDGET = 2 * 1024**3
 #: Bytes per grid cell: the relaxed field (float64), its previous sweep and masks.
 BYTES_PER_CELL = 8 + 8 + 2
-
-
-@dataclass(frozen=True)
-class PolicyOptions:
-    mode: Mode = Mode.PROJECTION
-    timeout: float | None = None
-    retries: int = 3
 
 
 @dataclass(frozen=True)
@@ -137,12 +120,12 @@ def load_header(policy: Policy) -> tuple[Header, list[Diagnostic]]:
             robot = load_description(robot_path(ref))
             robot_name = Path(robot.path).stem
         except CbdslError as exc:
-            diags.extend(_at(exc, robot_decl.target.span))
+            diags.extend(at_span(exc, robot_decl.target.span))
     if world_decl is not None:
         try:
             world = load_world(_relative(world_decl.target, policy), span=world_decl.target.span)
         except CbdslError as exc:
-            diags.extend(_at(exc, world_decl.target.span))
+            diags.extend(at_span(exc, world_decl.target.span))
     return Header(robot_name, robot, world), diags
 
 
@@ -153,7 +136,7 @@ def load_context(policy: Policy) -> tuple[BindingContext | None, list[Diagnostic
     to bind (the header and options are still checked).
     """
     header, diags = load_header(policy)
-    options, option_diags = _options(policy)
+    options, option_diags = policy_options(policy)
     diags.extend(option_diags)
     if header.robot is None or header.world is None or diags or not policy.mains:
         return None, diags
@@ -161,44 +144,6 @@ def load_context(policy: Policy) -> tuple[BindingContext | None, list[Diagnostic
         policy, header.robot_name, header.robot, header.world, expand(policy), options
     )
     return context, diags
-
-
-def _at(exc: CbdslError, span: Span) -> list[Diagnostic]:
-    """The error's diagnostics; those without a position are placed at ``span``."""
-    return [
-        d if d.span is not None else d.model_copy(update={"span": span}) for d in exc.diagnostics
-    ]
-
-
-def _options(policy: Policy) -> tuple[PolicyOptions, list[Diagnostic]]:
-    values: dict[str, object] = {}
-    diags = []
-    for s in policy.statements:
-        if not isinstance(s, OptionDecl):
-            continue
-        key, v = s.key.text, s.value
-        if key not in OPTIONS:
-            diags.append(_diag(f"unknown option {key!r}", s.key.span, choices=tuple(OPTIONS)))
-            continue
-        if key == "subject_to":
-            modes = tuple(m.value for m in Mode)
-            if not isinstance(v, Name) or v.text not in modes:
-                diags.append(
-                    _diag("subject_to takes projection, search or nullspace", v.span, choices=modes)
-                )
-                continue
-            values["mode"] = Mode(v.text)
-        elif key == "timeout":
-            if not isinstance(v, Number) or not v.value > 0:
-                diags.append(_diag(f"timeout takes {OPTIONS['timeout']}", v.span))
-                continue
-            values["timeout"] = float(v.value)
-        elif key == "retries":
-            if not isinstance(v, Number) or not isinstance(v.value, int) or v.value < 0:
-                diags.append(_diag(f"retries takes {OPTIONS['retries']}", v.span))
-                continue
-            values["retries"] = int(v.value)
-    return PolicyOptions(**values), diags
 
 
 # --------------------------------------------------------------------------- the tree
@@ -280,19 +225,15 @@ class _Atom:
     node: Controller
     resources: tuple[str, ...]
     outputs: frozenset[str]
-    task_dims: int
-    task_coords: frozenset[str]
-
-
-def _value_text(v: Value) -> str:
-    return v.text if isinstance(v, Name) else repr(v.value)
-
-
-def _kwargs(atom: Controller) -> dict[str, Keyword]:
-    return {k.name.text: k for k in atom.kwargs}
+    task: Task
 
 
 def _check_atom(atom: Controller, ctx: BindingContext, diags: list[Diagnostic]) -> _Atom | None:
+    """The atom's resources against the robot file, then its type's checks and its σ/τ.
+
+    An atom whose type is unknown, or whose resource count its type refuses, is
+    left to the language's checker, which reports it.
+    """
     table = _resource_table(ctx.robot)
     canonical = tuple(ctx.robot.description.resources)
     names: list[str] = []
@@ -309,203 +250,41 @@ def _check_atom(atom: Controller, ctx: BindingContext, diags: list[Diagnostic]) 
             )
             return None
         names.append(hit[0])
-    specs = [ctx.robot.description.resources[n] for n in names]
-    kinds = [s.kind for s in specs]
-    kind_of = dict(zip(names, kinds, strict=True))
-    typ = atom.type.text
-    label = f"{typ}^<{','.join(r.text for r in atom.resources)}>"
-    outputs = frozenset().union(*(resource_coordinates(ctx.robot, n) for n in names))
-    task_dims, task_coords = 1, outputs
-    if typ == "H":
-        if len(names) != 1:
-            diags.append(
-                _diag(
-                    f"{label}: a harmonic controller binds one resource with a "
-                    f"C-space grid, not {len(names)}",
-                    atom.span,
-                )
-            )
-            return None
-        spec = specs[0]
-        if spec.kind == "gripper":
-            diags.append(
-                _diag(
-                    f"{label}: the gripper has no C-space grid",
-                    atom.resources[0].span,
-                    hint="bind H to Base or Manip; the gripper takes G",
-                )
-            )
-            return None
-        task_dims, task_coords = _check_h_goal(atom, label, spec.kind, outputs, ctx, diags)
-        kw = _kwargs(atom)
-        for key, k in kw.items():
-            if key == "hold":
-                if spec.kind != "base":
-                    diags.append(
-                        _diag(
-                            f"{label}: hold= redirects a base controller's output "
-                            "through the arm; it applies to H^<Base>",
-                            k.span,
-                        )
-                    )
-                elif not isinstance(k.value, Name):
-                    diags.append(_diag("hold= takes a frame name, e.g. hold=ee", k.value.span))
-            elif key == "tolerance":
-                if not isinstance(k.value, Number) or not k.value.value > 0:
-                    diags.append(_diag("tolerance= takes a positive distance [m]", k.value.span))
-            else:
-                diags.append(
-                    _diag(
-                        f"{label}: unknown keyword {key!r}",
-                        k.name.span,
-                        choices=("hold", "tolerance"),
-                    )
-                )
-    elif typ == "M":
-        if "arm" not in kinds:
-            what = "the base alone" if kinds == ["base"] else "it"
-            diags.append(
-                _diag(
-                    f"{label}: {what} has no articulated Jacobian; M needs an arm "
-                    "resource (e.g. M^<Manip>φ or M^<Base,Manip>φ)",
-                    atom.span,
-                )
-            )
-            return None
-        if "gripper" in kinds:
-            diags.append(_diag(f"{label}: the gripper has no Jacobian to condition", atom.span))
-            return None
-        for v in atom.args:
-            diags.append(_diag(f"{label}: M takes no goal", v.span))
-        for key, k in _kwargs(atom).items():
-            if key != "frame" or not isinstance(k.value, Name):
-                diags.append(
-                    _diag(f"{label}: unknown keyword {key!r}", k.name.span, choices=("frame",))
-                )
-    elif typ == "G":
-        if kinds != ["gripper"]:
-            diags.append(
-                _diag(
-                    f"{label}: a gripper controller binds the gripper",
-                    atom.span,
-                    choices=tuple(n for n, k in kind_of.items() if k == "gripper"),
-                )
-            )
-            return None
-        actions = ("open", "close")
-        if (
-            len(atom.args) != 1
-            or not isinstance(atom.args[0], Name)
-            or (atom.args[0].text not in actions)
-        ):
-            where = atom.args[0].span if atom.args else atom.span
-            diags.append(
-                _diag(f"{label}: G takes one action, open or close", where, choices=actions)
-            )
-        for key, k in _kwargs(atom).items():
-            if key == "width":
-                lo, hi = specs[0].opening or (0.0, math.inf)
-                if not isinstance(k.value, Number) or not lo <= k.value.value <= hi:
-                    diags.append(
-                        _diag(f"width= takes an opening within [{lo:g}, {hi:g}] m", k.value.span)
-                    )
-            elif key == "expect":
-                if not isinstance(k.value, Name) or k.value.text not in ("object", "none"):
-                    diags.append(
-                        _diag(
-                            "expect= takes object or none", k.value.span, choices=("object", "none")
-                        )
-                    )
-            else:
-                diags.append(
-                    _diag(
-                        f"{label}: unknown keyword {key!r}",
-                        k.name.span,
-                        choices=("width", "expect"),
-                    )
-                )
-    _check_signature(atom, specs, label, diags)
-    return _Atom(atom, tuple(names), outputs, task_dims, task_coords)
-
-
-def _check_h_goal(atom, label, kind, outputs, ctx: BindingContext, diags):
-    """The goal argument of an H atom; returns the task's (dimension, coordinates)."""
-    from cbdsl.world.targets import BaseTarget, LineTarget, PointTarget, PostureTarget
-
-    if len(atom.args) > 1:
-        diags.append(_diag(f"{label}: H takes at most one goal", atom.args[1].span))
-    if not atom.args:
-        return len(outputs), outputs  # no goal: keeps clear of obstacles in its own space
-    goal = atom.args[0]
-    if not isinstance(goal, Name):
-        diags.append(
-            _diag(
-                f"{label}: the goal is a target named in the world, not {_value_text(goal)}",
-                goal.span,
-                choices=ctx.world.names,
-            )
-        )
-        return 1, outputs
     try:
-        target = ctx.world.target(goal.text, span=goal.span)
-    except CbdslError as exc:
-        diags.extend(_at(exc, goal.span))
-        return 1, outputs
-    base_names = tuple(
-        n for n in ctx.world.names if isinstance(_target_or_none(ctx, n), BaseTarget)
+        kind = type_of(atom)
+    except CbdslError:
+        return None
+    if not kind.binds(len(names)):
+        return None
+    specs = tuple(ctx.robot.description.resources[n] for n in names)
+    site = AtomSite(
+        atom=atom,
+        label=f"{atom.type.text}^<{','.join(r.text for r in atom.resources)}>",
+        robot=ctx.robot,
+        robot_name=ctx.robot_name,
+        world=ctx.world,
+        resources=tuple(names),
+        specs=specs,
+        outputs=frozenset().union(*(resource_coordinates(ctx.robot, n) for n in names)),
+        diagnostics=diags,
     )
-    arm_names = tuple(
-        n
-        for n in ctx.world.names
-        if not isinstance(_target_or_none(ctx, n), (BaseTarget, type(None)))
-    )
-    if kind == "base":
-        if not isinstance(target, BaseTarget):
-            diags.append(
-                _diag(
-                    f"{label}: target {goal.text!r} is not a base position; H^<Base> needs one",
-                    goal.span,
-                    choices=base_names,
-                )
-            )
-        return 2, frozenset({"x", "y"})
-    if isinstance(target, BaseTarget):
-        diags.append(
-            _diag(
-                f"{label}: target {goal.text!r} is a base position; an arm "
-                "controller needs an end-effector target or a posture",
-                goal.span,
-                choices=arm_names,
-            )
-        )
-        return 1, outputs
-    if isinstance(target, PostureTarget):
-        _check_posture(goal.text, target, _spec_of(atom, ctx), ctx, diags, goal.span)
-        return len(outputs), outputs
-    coords = outputs | {"x", "y", "theta"}
-    if isinstance(target, LineTarget):
-        return 2, coords
-    if isinstance(target, PointTarget):
-        return 3, coords
-    return 0, coords  # a region holds nothing until the hand leaves it
-
-
-def _spec_of(atom: Controller, ctx: BindingContext) -> ResourceSpec | None:
-    """The spec of the (one) resource an H atom binds, or ``None``."""
-    table = _resource_table(ctx.robot)
-    hit = table.get(atom.resources[0].text) if atom.resources else None
-    return hit[1] if hit else None
+    task = kind.check_atom(site)
+    if task is None:
+        return None
+    _check_signature(atom, specs, site.label, diags)
+    return _Atom(atom, site.resources, site.outputs, task)
 
 
 def _posture_key(target, robot: str) -> tuple[str, ...]:
     return ("joints_deg", robot) if robot in target.robots else ("joints_deg",)
 
 
-def _check_posture(
+def check_posture(
     name: str,
-    target,
+    target: PostureTarget,
     spec: ResourceSpec | None,
-    ctx: BindingContext,
+    robot_name: str,
+    world: World,
     diags: list[Diagnostic],
     use: Span | None,
     where: tuple[str | int, ...] | None = None,
@@ -514,20 +293,20 @@ def _check_posture(
     if spec is None or not spec.joints:
         return
     try:
-        values = target.joints(ctx.robot_name, name=name)
+        values = target.joints(robot_name, name=name)
     except CbdslError as exc:
-        where_key = use or ctx.world.span_of(*(where or ("targets", name, "joints_deg")))
-        diags.extend(_at(exc, where_key) if where_key else exc.diagnostics)
+        where_key = use or world.span_of(*(where or ("targets", name, "joints_deg")))
+        diags.extend(at_span(exc, where_key) if where_key else exc.diagnostics)
         return
     if len(values) == len(spec.joints):
         return
-    loc = where or ("targets", name, *_posture_key(target, ctx.robot_name))
-    span = ctx.world.span_of(*loc)
+    loc = where or ("targets", name, *_posture_key(target, robot_name))
+    span = world.span_of(*loc)
     at_use = f" (used at line {use.line})" if use is not None and span is not None else ""
     diags.append(
         _diag(
             f"{'.'.join(map(str, loc))}: posture {name!r} has {len(values)} joint values, but "
-            f"robot {ctx.robot_name}'s arm has {len(spec.joints)} joints "
+            f"robot {robot_name}'s arm has {len(spec.joints)} joints "
             f"({', '.join(spec.joints)}){at_use}",
             span or use,
             expected=(f"{len(spec.joints)} joint angles [deg]",),
@@ -537,8 +316,6 @@ def _check_posture(
 
 def _start_diagnostics(ctx: BindingContext) -> list[Diagnostic]:
     """The world's start posture (by name or joint values) fits the robot's arm."""
-    from cbdsl.world.targets import PostureTarget
-
     out: list[Diagnostic] = []
     manip = ctx.robot.description.resource_named("arm")
     if manip is None or not manip[1].joints:
@@ -557,15 +334,8 @@ def _start_diagnostics(ctx: BindingContext) -> list[Diagnostic]:
     posture = ctx.world.targets.get(start.posture or "")
     if isinstance(posture, PostureTarget):
         use = ctx.world.span_of("start", "posture")
-        _check_posture(start.posture or "", posture, spec, ctx, out, use)
+        check_posture(start.posture or "", posture, spec, ctx.robot_name, ctx.world, out, use)
     return out
-
-
-def _target_or_none(ctx: BindingContext, name: str):
-    try:
-        return ctx.world.target(name)
-    except CbdslError:
-        return None
 
 
 def _check_signature(atom: Controller, specs, label: str, diags: list[Diagnostic]) -> None:
@@ -624,7 +394,7 @@ def _structure_warnings(
         dom = _structure_warnings(expr.dominant, atoms, diags)
         sub = _structure_warnings(expr.subordinate, atoms, diags)
         for s in sub:
-            used = sum(d.task_dims for d in dom if d.task_coords & s.outputs)
+            used = sum(d.task.dims for d in dom if d.task.coords & s.outputs)
             if used >= len(s.outputs):
                 diags.append(
                     _diag(
@@ -641,9 +411,9 @@ def _structure_warnings(
 
 def _grid_warnings(ctx: BindingContext, atoms: list[_Atom], diags: list[Diagnostic]) -> None:
     for a in atoms:
-        if a.node.type.text != "H":
+        if a.task.grid is None:
             continue
-        spec = ctx.robot.description.resources[a.resources[0]]
+        spec = ctx.robot.description.resources[a.task.grid]
         if spec.grid is None:
             continue
         cells = math.prod(spec.grid.cells)
@@ -651,7 +421,7 @@ def _grid_warnings(ctx: BindingContext, atoms: list[_Atom], diags: list[Diagnost
         if need > GRID_BUDGET:
             diags.append(
                 _diag(
-                    f"the {a.resources[0]} grid {'×'.join(map(str, spec.grid.cells))} needs about "
+                    f"the {a.task.grid} grid {'×'.join(map(str, spec.grid.cells))} needs about "
                     f"{need / 2**20:,.0f} MiB, over the {GRID_BUDGET / 2**20:,.0f} MiB budget",
                     a.node.span,
                     Severity.WARNING,
@@ -716,7 +486,7 @@ def definitions_diagnostics(
     """:func:`definition_diagnostics` of several definitions (default: all), the header
     loaded once."""
     header, diags = load_header(policy)
-    options, option_diags = _options(policy)
+    options, option_diags = policy_options(policy)
     if header.robot is None or header.world is None or diags or option_diags:
         return []
     out: list[Diagnostic] = []

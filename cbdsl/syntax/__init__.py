@@ -16,7 +16,8 @@ The API, light to import (lark and pydantic only):
   and warnings), extensible with passes;
 * :func:`expand`: the main composition with its definitions inlined;
 * :func:`same_shape` / :func:`shape`: compare trees while ignoring spans;
-* :func:`register_controller_type` / :func:`register_symbol`: the known names.
+* :func:`register_controller` / :func:`register_symbol`: the known names (a
+  controller type is a :class:`cbdsl.binding.ControllerType`).
 
 See ``docs/language.md`` for the notation and the grammar.
 """
@@ -66,11 +67,11 @@ from cbdsl.syntax.formatter import format_expression, format_policy
 from cbdsl.syntax.outline import outline_expression, outline_policy
 from cbdsl.syntax.parser import parse_expression, parse_policy
 from cbdsl.syntax.registry import (
-    ControllerType,
+    ControllerSignature,
     SymbolInfo,
     controller_type,
     controller_type_names,
-    register_controller_type,
+    register_controller,
     register_symbol,
     symbol_names,
 )
@@ -82,7 +83,7 @@ __all__ = [
     "Comment",
     "Concurrent",
     "Controller",
-    "ControllerType",
+    "ControllerSignature",
     "DEFAULT_PASSES",
     "Definition",
     "Expr",
@@ -121,7 +122,7 @@ __all__ = [
     "parse_expression",
     "parse_policy",
     "raise_for_errors",
-    "register_controller_type",
+    "register_controller",
     "register_symbol",
     "same_shape",
     "shape",

@@ -30,7 +30,7 @@ import math
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
-from cbdsl.errors import CheckError, Diagnostic, Severity, words
+from cbdsl.errors import CbdslError, CheckError, Diagnostic, Severity, words
 from cbdsl.source import Span
 from cbdsl.syntax.ast import (
     AnnotatedStep,
@@ -280,7 +280,7 @@ def reference_diagnostics(
                 )
             elif name in defs:
                 yield from _check_call(call, defs[name], file)
-            elif controller_type(name) is not None:
+            elif _is_type(name):
                 yield _error(
                     f"{name!r} is a controller type; a controller is written {name}^<Resource>φ",
                     call.name.span,
@@ -294,6 +294,14 @@ def reference_diagnostics(
                     choices=sorted(defs),
                     hint=_did_you_mean(name, defs),
                 )
+
+
+def _is_type(name: str) -> bool:
+    """Whether ``name`` names a controller type (one that fails to load counts)."""
+    try:
+        return controller_type(name) is not None
+    except CbdslError:
+        return True
 
 
 def check_references(policy: Policy) -> Iterator[Diagnostic]:
@@ -414,8 +422,13 @@ def _controller_diagnostics(exprs: Iterable[Expr], file: str | None) -> Iterator
         for node in iter_expressions(expr):
             if not isinstance(node, Controller):
                 continue
-            kind = controller_type(node.type.text)
             n = len(node.resources)
+            try:
+                kind = controller_type(node.type.text)
+            except CbdslError as exc:  # an installed type that cannot be loaded
+                for d in exc.diagnostics:
+                    yield _error(d.message, node.type.span, file, hint=d.hint)
+                continue
             if kind is None:
                 yield _error(
                     f"unknown controller type {node.type.text!r}",

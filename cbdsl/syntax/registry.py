@@ -1,16 +1,26 @@
-"""The names the language knows before any robot is loaded: controller types and σ/τ symbols.
+"""The names the language knows: controller types and σ/τ symbols.
 
 A controller atom ``TYPE^<R…>φ[σ/τ]`` names its *type* (an element of the
-control basis: ``H``, ``M``, ``G``) and, optionally, the symbols of its input
-(σ) and output (τ) resources in the thesis's notation (θ, Θ, x, X, θg).
+control basis: ``H``, ``M``, ``G``, or one a package adds) and, optionally, the
+symbols of its input (σ) and output (τ) resources in the thesis's notation
+(θ, Θ, x, X, θg).
 
-Both tables are plain name → info dictionaries with no heavy imports, so that
-``cbdsl check`` stays light. The checker reports unknown names against them with
-the valid choices. The controllers stage (``cbdsl/controllers/``) registers its
-classes under the same type names; it may call :func:`register_controller_type`
-with ``replace=True`` to refine a builtin's description or resource counts.
+**Controller types.** A type is one object
+(:class:`cbdsl.binding.controller_type.ControllerType`) that owns its name,
+arity, keywords, static checks and build; the language needs only its
+:class:`ControllerSignature` (name, description, how many resources an atom
+binds). This table finds a type by name, importing what defines it only when a
+name is first looked up, so that ``cbdsl fmt`` loads none and ``cbdsl check``
+only what a policy uses:
 
-Symbols have a Unicode name (canonical, what the AST holds) and one ASCII
+1. types registered in this process (:func:`register_controller`);
+2. the built-in H, M and G (:data:`BUILTIN_MODULE` registers them when imported);
+3. installed packages' entry points in the group :data:`ENTRY_POINT_GROUP`
+   (``cbdsl.controllers``): the entry point's name is the type's name, its
+   object the :class:`~cbdsl.binding.controller_type.ControllerType`. They are
+   listed (not imported) the first time a name is not found in 1 or 2.
+
+**Symbols** have a Unicode name (canonical, what the AST holds) and one ASCII
 spelling. The parser maps either to the canonical name, so the two notations
 give identical trees; an optional subscript (``θ_i``, ``x_j``, ``theta_2``) is
 kept apart in :attr:`cbdsl.syntax.ast.Symbol.index`.
@@ -18,16 +28,24 @@ kept apart in :attr:`cbdsl.syntax.ast.Symbol.index`.
 
 from __future__ import annotations
 
+import importlib
 import re
+from importlib.metadata import EntryPoint, entry_points
+from typing import Protocol
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, model_validator
+
+from cbdsl.errors import CbdslError
 
 __all__ = [
-    "ControllerType",
+    "BUILTIN_MODULE",
+    "ControllerSignature",
+    "ENTRY_POINT_GROUP",
     "SymbolInfo",
     "controller_type",
     "controller_type_names",
-    "register_controller_type",
+    "is_name",
+    "register_controller",
     "register_symbol",
     "resolve_symbol",
     "symbol",
@@ -39,33 +57,29 @@ __all__ = [
 _NAME = re.compile(r"[^\W\d]\w*")
 
 
-class ControllerType(BaseModel):
-    """A controller type name and how many resources one of its atoms binds."""
+class ControllerSignature(Protocol):
+    """What the language needs of a controller type: its name, and the resources an atom binds."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    @property
+    def name(self) -> str: ...
 
-    name: str
-    description: str
-    min_resources: int = Field(default=1, ge=1)
-    max_resources: int | None = Field(default=None, ge=1)
+    @property
+    def description(self) -> str: ...
 
-    @model_validator(mode="after")
-    def _valid(self) -> ControllerType:
-        if not _NAME.fullmatch(self.name):
-            raise ValueError(f"controller type {self.name!r} is not a name the grammar accepts")
-        if self.max_resources is not None and self.max_resources < self.min_resources:
-            raise ValueError("max_resources must be at least min_resources")
-        return self
+    @property
+    def min_resources(self) -> int: ...
+
+    @property
+    def max_resources(self) -> int | None: ...
 
     def resource_count(self) -> str:
         """``"exactly one resource"``, ``"one or more resources"``, … for messages."""
-        lo, hi = self.min_resources, self.max_resources
-        count = {1: "one", 2: "two", 3: "three"}
-        if hi == lo:
-            return f"exactly {count.get(lo, str(lo))} resource{'s' if lo > 1 else ''}"
-        if hi is None:
-            return f"{count.get(lo, str(lo))} or more resources"
-        return f"{lo} to {hi} resources"
+        ...
+
+
+def is_name(text: str) -> bool:
+    """Whether ``text`` is a name the grammar accepts (a type's or a symbol's spelling)."""
+    return _NAME.fullmatch(text) is not None
 
 
 class SymbolInfo(BaseModel):
@@ -81,14 +95,21 @@ class SymbolInfo(BaseModel):
     @model_validator(mode="after")
     def _valid(self) -> SymbolInfo:
         for spelling in (self.name, self.ascii, *self.aliases):
-            if not _NAME.fullmatch(spelling):
+            if not is_name(spelling):
                 raise ValueError(f"symbol spelling {spelling!r} is not a name the grammar accepts")
         if not self.ascii.isascii():
             raise ValueError(f"the ASCII spelling of {self.name!r} must be ASCII")
         return self
 
 
-_CONTROLLER_TYPES: dict[str, ControllerType] = {}
+#: the module that defines (and registers) the built-in types H, M and G
+BUILTIN_MODULE = "cbdsl.binding.builtin"
+#: the entry-point group through which an installed package provides controller types
+ENTRY_POINT_GROUP = "cbdsl.controllers"
+
+_CONTROLLER_TYPES: dict[str, ControllerSignature] = {}
+_ENTRY_POINTS: dict[str, EntryPoint] | None = None
+_builtins_loaded = False
 _SYMBOLS: dict[str, SymbolInfo] = {}
 #: every accepted spelling (Unicode, ASCII, aliases) → canonical name
 _SPELLINGS: dict[str, str] = {}
@@ -97,39 +118,72 @@ _SUBSCRIPTS = "₀₁₂₃₄₅₆₇₈₉ᵢⱼₖₘₙ"
 _FROM_SUBSCRIPT = str.maketrans(_SUBSCRIPTS, "0123456789ijkmn")
 
 
-def register_controller_type(
-    name: str,
-    description: str,
-    *,
-    min_resources: int = 1,
-    max_resources: int | None = None,
-    replace: bool = False,
-) -> ControllerType:
-    """Make ``name`` a known controller type; returns its record.
+def register_controller(kind: ControllerSignature, *, replace: bool = False) -> None:
+    """Make ``kind`` a known controller type, under ``kind.name``.
 
-    Registering a name twice is a programming error (``ValueError``) unless
-    ``replace`` is true.
+    Registering a name twice (a built-in's included) is a programming error
+    (``ValueError``) unless ``replace`` is true.
     """
-    info = ControllerType(
-        name=name,
-        description=description,
-        min_resources=min_resources,
-        max_resources=max_resources,
-    )
-    if name in _CONTROLLER_TYPES and not replace:
-        raise ValueError(f"controller type {name!r} is already registered")
-    _CONTROLLER_TYPES[name] = info
-    return info
+    _load_builtins()
+    if not is_name(kind.name):
+        raise ValueError(f"controller type {kind.name!r} is not a name the grammar accepts")
+    if kind.name in _CONTROLLER_TYPES and not replace:
+        raise ValueError(f"controller type {kind.name!r} is already registered")
+    _CONTROLLER_TYPES[kind.name] = kind
 
 
-def controller_type(name: str) -> ControllerType | None:
-    """The registered type called ``name``, or ``None``."""
-    return _CONTROLLER_TYPES.get(name)
+def controller_type(name: str) -> ControllerSignature | None:
+    """The type called ``name`` (registered, built in, or an installed entry point), or ``None``.
+
+    A :class:`~cbdsl.errors.CbdslError` says why an installed entry point of that
+    name could not be loaded.
+    """
+    _load_builtins()
+    hit = _CONTROLLER_TYPES.get(name)
+    if hit is not None:
+        return hit
+    point = _entry_points().get(name)
+    return None if point is None else _load_entry_point(point)
 
 
 def controller_type_names() -> tuple[str, ...]:
-    """The registered type names, sorted."""
-    return tuple(sorted(_CONTROLLER_TYPES))
+    """Every known type name, sorted (installed entry points listed, not loaded)."""
+    _load_builtins()
+    return tuple(sorted({*_CONTROLLER_TYPES, *_entry_points()}))
+
+
+def _load_builtins() -> None:
+    global _builtins_loaded
+    if not _builtins_loaded:
+        _builtins_loaded = True
+        importlib.import_module(BUILTIN_MODULE)
+
+
+def _entry_points() -> dict[str, EntryPoint]:
+    """The installed ``cbdsl.controllers`` entry points by name, listed once a process."""
+    global _ENTRY_POINTS
+    if _ENTRY_POINTS is None:
+        _ENTRY_POINTS = {p.name: p for p in entry_points(group=ENTRY_POINT_GROUP)}
+    return _ENTRY_POINTS
+
+
+def _load_entry_point(point: EntryPoint) -> ControllerSignature:
+    """Import an entry point's controller type and register it (once)."""
+    where = f"entry point {point.name} = {point.value} ({ENTRY_POINT_GROUP})"
+    try:
+        kind = point.load()
+    except Exception as exc:  # a third party's import failed: said, never a traceback
+        raise CbdslError(
+            f"controller type {point.name!r} could not be loaded: {type(exc).__name__}: {exc}",
+            hint=f"from the {where}",
+        ) from None
+    if getattr(kind, "name", None) != point.name or not callable(getattr(kind, "build", None)):
+        raise CbdslError(
+            f"the {where} is not a controller type named {point.name!r}",
+            hint="it must name a cbdsl.binding.ControllerType whose name is the entry point's",
+        )
+    _CONTROLLER_TYPES[point.name] = kind
+    return kind
 
 
 def register_symbol(
@@ -191,25 +245,6 @@ def symbol_spelling(name: str, index: str | None, *, ascii: bool = False) -> str
     base = info.ascii if (ascii and info is not None) else name
     return base if index is None else f"{base}_{index}"
 
-
-register_controller_type(
-    "H",
-    "harmonic-function motion control: descend a Laplace potential relaxed on the "
-    "resource's configuration-space grid (goals 0, obstacles 1)",
-    min_resources=1,
-    max_resources=1,
-)
-register_controller_type(
-    "M",
-    "kinematic conditioning: ascend the manipulability w = sqrt(det(J J^T)) of the bound resources",
-    min_resources=1,
-)
-register_controller_type(
-    "G",
-    "gripper control: open or close the gripper's jaws",
-    min_resources=1,
-    max_resources=1,
-)
 
 register_symbol("θ", "theta", "the manipulator's joint angles (a sensor input)")
 register_symbol("Θ", "Theta", "the manipulator's joint actuators")
