@@ -174,3 +174,28 @@ def test_an_entry_point_that_cannot_load_is_a_located_error(site: Path, tmp_path
         out.stderr
     )
     assert "cbdsl_no_such_module:TYPE" in out.stderr
+
+
+def _blocks(text: str) -> list[str]:
+    """The fenced code blocks of a Markdown text, without their fences."""
+    parts = text.split("```")
+    return [p.split("\n", 1)[1] for p in parts[1::2]]
+
+
+def test_the_worked_example_in_the_docs_runs_as_written(site: Path, tmp_path: Path) -> None:
+    """docs/controllers.md: its policy, its check's output and its run's printed line."""
+    blocks = _blocks((ROOT / "docs" / "controllers.md").read_text(encoding="utf-8"))
+    policy = next(b for b in blocks if b.startswith("robot pioneer2_edubot"))
+    shown = next(b for b in blocks if b.startswith("$ cbdsl check keepout.cb"))
+    script = next(b for b in blocks if "cbdsl.run(" in b)
+    (tmp_path / "keepout.toml").write_text(WORLD.read_text(encoding="utf-8"), encoding="utf-8")
+    (tmp_path / "keepout.cb").write_text(
+        policy.replace("distance=1.0", "radius=1.0"), encoding="utf-8"
+    )
+    out = _python(site, "-m", "cbdsl", "check", "keepout.cb", cwd=tmp_path)
+    assert out.returncode == 1 and out.stderr == shown.split("\n", 1)[1]
+    (tmp_path / "keepout.cb").write_text(policy, encoding="utf-8")
+    out = _python(site, "-c", script, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    expected = next(line for line in script.splitlines() if line.startswith("# converged"))
+    assert out.stdout.strip() == expected.removeprefix("# ")
