@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import pytest
 
 from cbdsl.binding import ControllerType
@@ -99,3 +102,43 @@ def test_resolution_prefers_the_longest_known_spelling() -> None:
     assert resolve_symbol("θ_gg") == ("θ", "gg")
     assert resolve_symbol("x__j") == ("x__j", None)
     assert resolve_symbol("thetax") == ("thetax", None)
+
+
+def test_entry_points_are_listed_only_for_a_name_not_otherwise_known(monkeypatch) -> None:
+    """Policies using only built-in types never read the installed packages' metadata."""
+    from cbdsl.binding.checks import check_with_binding
+    from cbdsl.source import read_source
+    from cbdsl.syntax import parse_policy, registry
+
+    listed = []
+
+    def entry_points(*, group: str):
+        listed.append(group)
+        return ()
+
+    monkeypatch.setattr(registry, "entry_points", entry_points)
+    monkeypatch.setattr(registry, "_ENTRY_POINTS", None)
+    path = Path(__file__).resolve().parents[1] / "policies" / "fetch.cb"
+    found = check_with_binding(parse_policy(read_source(path), file=str(path)))
+    assert [d.message for d in found if d.severity == "error"] == [] and listed == []
+    assert controller_type("Q") is None and listed == ["cbdsl.controllers"]
+    assert controller_type("Z") is None and listed == ["cbdsl.controllers"]  # listed once
+
+
+def test_formatting_imports_no_controller_type() -> None:
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    script = (
+        "import sys\n"
+        "from cbdsl.cli.app import main\n"
+        "assert main(['fmt', '--check', 'policies/fetch.cb']) == 0\n"
+        "print(sorted(m for m in sys.modules if m.startswith('cbdsl.binding')))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, cwd=root,
+        env={**os.environ, "PYTHONPATH": str(root)},
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
