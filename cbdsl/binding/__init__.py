@@ -12,7 +12,15 @@ from cbdsl.binding.controller_type import (
     name_keyword,
     number_keyword,
 )
-from cbdsl.binding.factories import BindEnv, keyword, label_of, resource_names
+from cbdsl.binding.factories import (
+    BindEnv,
+    keyword,
+    keyword_name,
+    keyword_number,
+    label_of,
+    name_argument,
+    resource_names,
+)
 from cbdsl.syntax.registry import register_controller
 
 __all__ = [
@@ -24,7 +32,10 @@ __all__ = [
     "ControllerType",
     "Task",
     "keyword",
+    "keyword_name",
+    "keyword_number",
     "label_of",
+    "name_argument",
     "name_keyword",
     "number_keyword",
     "register_controller",

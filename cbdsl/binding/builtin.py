@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+from cbdsl.binding.binder import limit_margins
 from cbdsl.binding.checks import check_posture
 from cbdsl.binding.controller_type import (
     AtomSite,
@@ -20,7 +21,14 @@ from cbdsl.binding.controller_type import (
     name_keyword,
     number_keyword,
 )
-from cbdsl.binding.factories import BindEnv, keyword, label_of, resource_names
+from cbdsl.binding.factories import (
+    BindEnv,
+    keyword_name,
+    keyword_number,
+    label_of,
+    name_argument,
+    resource_names,
+)
 from cbdsl.controllers.controller import Controller
 from cbdsl.errors import CbdslError
 from cbdsl.syntax import ast
@@ -166,12 +174,12 @@ def _check_m(site: AtomSite) -> Task | None:
 def build_m(atom: ast.Controller, env: BindEnv) -> Controller:
     from cbdsl.controllers.manipulability import ManipulabilityController  # Pinocchio
 
-    frame = keyword(atom, "frame")
+    frame = keyword_name(atom, "frame")
     return ManipulabilityController(
         env.robot,
         resource_names(atom, env),
         label_of(atom),
-        frame=frame.value.text if frame is not None else env.robot.manip.ee,
+        frame=frame if frame is not None else env.robot.manip.ee,
     )
 
 
@@ -220,18 +228,16 @@ def _check_width(k: ast.Keyword, site: AtomSite) -> None:
 
 
 def build_g(atom: ast.Controller, env: BindEnv) -> Controller:
-    from cbdsl.binding.binder import limit_margins
     from cbdsl.controllers.gripper import GripperController  # Pinocchio
 
-    width = keyword(atom, "width")
-    expect = keyword(atom, "expect")
+    expect = keyword_name(atom, "expect")
     g = env.robot.gripper
     return GripperController(
         env.robot,
-        atom.args[0].text,
+        "open" if name_argument(atom, 0) == "open" else "close",
         label_of(atom),
-        width=float(width.value.value) if width is not None else None,
-        expect_grasp=None if expect is None else expect.value.text == "object",
+        width=keyword_number(atom, "width"),
+        expect_grasp=None if expect is None else expect == "object",
         inset=float(limit_margins(g.lower, g.upper)[0]) if g is not None else 0.0,
     )
 

@@ -11,14 +11,24 @@ file-level checks could not see.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 from cbdsl.binding.options import PolicyOptions
-from cbdsl.errors import Diagnostic
+from cbdsl.errors import BindingError, Diagnostic
 from cbdsl.syntax import ast
 from cbdsl.syntax.formatter import format_expression
 
-__all__ = ["BindEnv", "keyword", "label_of", "resource_names"]
+__all__ = [
+    "BindEnv",
+    "keyword",
+    "keyword_name",
+    "keyword_number",
+    "label_of",
+    "name_argument",
+    "resource_names",
+]
+
+_V = TypeVar("_V", ast.Name, ast.Number, ast.String)
 
 
 @dataclass
@@ -47,3 +57,31 @@ def resource_names(atom: ast.Controller, env: BindEnv) -> tuple[str, ...]:
 def keyword(atom: ast.Controller, name: str) -> ast.Keyword | None:
     """The atom's keyword argument ``name``, or ``None``."""
     return next((k for k in atom.kwargs if k.name.text == name), None)
+
+
+def _checked(value: ast.Value, kind: type[_V], what: str) -> _V:
+    """``value`` if it is of ``kind`` (what the type's checks let through), else a located error."""
+    if not isinstance(value, kind):
+        raise BindingError(f"expected {what} here", span=value.span)
+    return value
+
+
+def name_argument(atom: ast.Controller, index: int) -> str:
+    """The name written as the atom's argument ``index`` (its type's checks ensured one)."""
+    if index >= len(atom.args):
+        raise BindingError(f"{label_of(atom)}: expected an argument here", span=atom.span)
+    return _checked(atom.args[index], ast.Name, "a name").text
+
+
+def keyword_name(atom: ast.Controller, name: str) -> str | None:
+    """The name a keyword argument gives (``frame=ee`` → ``"ee"``), or ``None`` without it."""
+    k = keyword(atom, name)
+    return None if k is None else _checked(k.value, ast.Name, f"a name after {name}=").text
+
+
+def keyword_number(atom: ast.Controller, name: str) -> float | None:
+    """The number a keyword argument gives, or ``None`` without it."""
+    k = keyword(atom, name)
+    return (
+        None if k is None else float(_checked(k.value, ast.Number, f"a number after {name}=").value)
+    )

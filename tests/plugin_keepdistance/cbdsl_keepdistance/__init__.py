@@ -17,7 +17,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from cbdsl.binding import AtomSite, BindEnv, ControllerType, Task, keyword, label_of, number_keyword
+from cbdsl.binding import (
+    AtomSite,
+    BindEnv,
+    ControllerType,
+    Task,
+    keyword_number,
+    label_of,
+    name_argument,
+    number_keyword,
+)
 from cbdsl.controllers import Controller, Evaluation, Observation, Status
 from cbdsl.errors import CbdslError
 from cbdsl.syntax import ast
@@ -107,14 +116,14 @@ def build(atom: ast.Controller, env: BindEnv) -> Controller:
     """The controller: the point from the world, the speed from the robot's base."""
     robot = env.robot
     x, y, _theta = (int(i) for i in robot.base_resource.indices)
-    distance = keyword(atom, "distance")
+    distance = keyword_number(atom, "distance")
     return KeepDistanceController(
         label_of(atom),
         robot.nq,
         x,
         y,
-        env.world.target(atom.args[0].text).position,
-        float(distance.value.value) if distance is not None else DEFAULT_DISTANCE,
+        env.world.target(name_argument(atom, 0)).position,
+        DEFAULT_DISTANCE if distance is None else distance,
         gain=2.0,
         speed=robot.base.max_linear_velocity,
     )
