@@ -9,6 +9,7 @@ import pytest
 
 from cbdsl.cspace.frames import manip_in_world, thesis_mount
 from cbdsl.errors import BindingError, CbdslIOError, WorldFileError
+from cbdsl.geometry.polygon import segment_meets
 from cbdsl.world import (
     BaseTarget,
     LineTarget,
@@ -20,7 +21,6 @@ from cbdsl.world import (
     shipped_worlds,
 )
 from cbdsl.world.load import worlds_dir
-from cbdsl.world.polygon import segment_meets
 
 THESIS_BASE_HEIGHT = 0.215  # [m] Pioneer 2
 THESIS_REACH = 0.45  # [m] from the arm's base, the design figure of the brief
@@ -38,7 +38,10 @@ def test_every_shipped_world_loads_by_name_and_by_path(name: str) -> None:
     assert by_name.source == by_path.source == worlds_dir() / f"{name}.toml"
     assert by_name.model_dump() == by_path.model_dump()
     assert by_name.description
-    assert by_name.bounds.x == (0.0, 10.0) and by_name.bounds.y == (0.0, 10.0)
+    if name == "kitchen":  # the Panda's 6 m × 6 m kitchen
+        assert by_name.bounds.x == (0.0, 6.0) and by_name.bounds.y == (0.0, 6.0)
+    else:  # the thesis's 10 m × 10 m rooms
+        assert by_name.bounds.x == (0.0, 10.0) and by_name.bounds.y == (0.0, 10.0)
 
 
 def test_resolve_reads_paths_as_paths(tmp_path) -> None:
