@@ -174,6 +174,19 @@ def test_an_entry_point_that_cannot_load_is_a_located_error(site: Path, tmp_path
         out.stderr
     )
     assert "cbdsl_no_such_module:TYPE" in out.stderr
+    listed = _python(env_site, "-c", _LIST)
+    assert listed.returncode == 0, listed.stderr
+    assert "  X  (controller type 'X' could not be loaded: ModuleNotFoundError" in listed.stdout
+    assert "  K  keep the base at least a distance [m]" in listed.stdout
+
+
+_LIST = textwrap.dedent(
+    """
+    from cbdsl.repl.session import ReplSession
+
+    print(ReplSession().handle(":controllers").text)
+    """
+)
 
 
 def _blocks(text: str) -> list[str]:

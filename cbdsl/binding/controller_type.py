@@ -133,9 +133,12 @@ def _any_atom(site: AtomSite) -> Task:
     return Task(1, site.outputs)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ControllerType:
-    """One controller type: name, arity, keywords, static checks and build (see module)."""
+    """One controller type: name, arity, keywords, static checks and build (see module).
+
+    Two types are equal only when they are the same object (``eq=False``).
+    """
 
     name: str
     description: str

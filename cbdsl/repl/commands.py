@@ -171,8 +171,13 @@ def _controllers(session: ReplSession, args: list[str]) -> Reply:
     _no_args("controllers", args)
     lines = []
     for name in controller_type_names():
-        t = controller_type(name)
-        lines.append(f"  {name}  {t.description} ({t.resource_count()})")
+        try:
+            t = controller_type(name)
+        except CbdslError as exc:  # an installed type that cannot be loaded
+            lines.append(f"  {name}  ({exc.diagnostics[0].message})")
+            continue
+        if t is not None:
+            lines.append(f"  {name}  {t.description} ({t.resource_count()})")
     return Reply("controller types:\n" + "\n".join(lines))
 
 
