@@ -24,6 +24,7 @@ from cbdsl.syntax.registry import (
 
 @pytest.fixture
 def restore_registry():
+    controller_type_names()  # the built-in types loaded, so that they are saved too
     saved = (dict(_CONTROLLER_TYPES), dict(_SYMBOLS), dict(_SPELLINGS))
     yield
     for table, old in zip((_CONTROLLER_TYPES, _SYMBOLS, _SPELLINGS), saved, strict=True):
