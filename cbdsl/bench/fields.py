@@ -186,7 +186,7 @@ def reference_times(
     """
     if missing_references() is not None:
         return {}
-    import pyamg
+    import pyamg  # optional: the bench extra
     import scipy.sparse.linalg as spla
 
     a, b = dirichlet_system(field)

@@ -8,6 +8,7 @@ Every suite runs on a plain install; a figure whose same-run reference needs the
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 
 __all__ = ["register"]
@@ -34,8 +35,6 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         raise UsageError(f"unknown benchmark suite {unknown[0]!r}", choices=known)
     if args.list:
-        import importlib
-
         for name, short in zip(SUITES, known, strict=True):
             doc = (importlib.import_module(name).__doc__ or "").strip().splitlines()
             print(f"{short:<12} {doc[0] if doc else ''}")
