@@ -6,10 +6,13 @@ The pipeline runs one way, one folder a stage::
 
 This top-level module imports only light names (errors, spans). The running
 API — :func:`load_policy`, :func:`run` and what they return (``docs/api.md``) —
-is exported lazily: ``import cbdsl`` loads none of it, and the heavy stages
-(pinocchio, numba, pymunk) load only when a policy is bound or run.
+and what adds a controller type — :class:`ControllerType`,
+:func:`register_controller` (``docs/controllers.md``) — are exported lazily:
+``import cbdsl`` loads none of it, and the heavy stages (pinocchio, numba,
+pymunk) load only when a policy is bound or run.
 """
 
+import importlib
 from typing import Any
 
 from cbdsl.errors import (
@@ -53,6 +56,7 @@ __all__ = [
     "CbdslIOError",
     "CbdslSyntaxError",
     "CheckError",
+    "ControllerType",
     "DataFileError",
     "Diagnostic",
     "LoadedPolicy",
@@ -66,18 +70,24 @@ __all__ = [
     "UsageError",
     "WorldFileError",
     "load_policy",
+    "register_controller",
     "run",
 ]
 
-#: Names served lazily from :mod:`cbdsl.running`.
-_LAZY = frozenset({"LoadedPolicy", "Run", "RunSettings", "RunSummary", "load_policy", "run"})
+#: Names served lazily, and the module each comes from: running a policy, adding a
+#: controller type (``docs/controllers.md``).
+_LAZY = {
+    **dict.fromkeys(
+        ("LoadedPolicy", "Run", "RunSettings", "RunSummary", "load_policy", "run"),
+        "cbdsl.running",
+    ),
+    **dict.fromkeys(("ControllerType", "register_controller"), "cbdsl.binding"),
+}
 
 
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
-        import cbdsl.running
-
-        value = getattr(cbdsl.running, name)
+        value = getattr(importlib.import_module(_LAZY[name]), name)
         globals()[name] = value
         return value
     raise AttributeError(f"module 'cbdsl' has no attribute {name!r}")

@@ -137,12 +137,13 @@ def test_k_dominant_keeps_h_away_from_the_post(site: Path) -> None:
 _REGISTER = textwrap.dedent(
     """
     import dataclasses
-    from cbdsl.binding import register_controller
+    import cbdsl
     from cbdsl.binding.checks import check_with_binding
     from cbdsl.syntax import parse_policy
     from cbdsl_keepdistance import KEEP_DISTANCE
 
-    register_controller(dataclasses.replace(KEEP_DISTANCE, name="D"))
+    assert isinstance(KEEP_DISTANCE, cbdsl.ControllerType)
+    cbdsl.register_controller(dataclasses.replace(KEEP_DISTANCE, name="D"))
     text = open(__import__("sys").argv[1], encoding="utf-8").read()
     print([d.message for d in check_with_binding(parse_policy(text))])
     """
