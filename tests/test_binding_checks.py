@@ -100,6 +100,32 @@ def test_atom_errors(main: str, needle: str) -> None:
     assert needle in d.message
 
 
+@pytest.mark.parametrize(
+    ("main", "spanned_text", "message", "choices"),
+    [
+        ("M^<Manip>φ(frame=3)", "3", "frame= takes a frame name, e.g. frame=ee", ()),
+        ("M^<Manip>φ(gain=3)", "gain", "M^<Manip>: unknown keyword 'gain'", ("frame",)),
+        ("H^<Base>φ(pickup, tolerance=0)", "0", "tolerance= takes a positive distance [m]", ()),
+        (
+            "G^<Gripper>φ(close, expect=maybe)",
+            "maybe",
+            "expect= takes object or none",
+            ("object", "none"),
+        ),
+        (
+            "G^<Gripper>φ(close, widht=0.01)",
+            "widht",
+            "G^<Gripper>: unknown keyword 'widht'",
+            ("width", "expect"),
+        ),
+    ],
+)
+def test_each_type_checks_its_own_keywords(main, spanned_text, message, choices) -> None:
+    """A type's keywords are its own: an unknown one lists them, a bad value is at the value."""
+    d, text = only_error(main)
+    assert (d.message, spanned(d, text), d.choices) == (message, spanned_text, choices)
+
+
 def test_options_are_validated() -> None:
     d, text = only_error("H^<Base>φ(pickup)", extra="option subject_to = magic\n")
     assert d.choices == ("projection", "search", "nullspace") and spanned(d, text) == "magic"
