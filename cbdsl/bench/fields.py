@@ -31,6 +31,7 @@ from __future__ import annotations
 import importlib
 import statistics
 import time
+from typing import Literal
 
 import numba as nb
 import numpy as np
@@ -164,7 +165,11 @@ def peak_rss_delta(scenario: str) -> float | None:
     return float(hwm - before)
 
 
-def _cold(scenario: Scenario, settings: RelaxSettings | None = None, until: str = "converged"):
+def _cold(
+    scenario: Scenario,
+    settings: RelaxSettings | None = None,
+    until: Literal["converged", "complete"] = "converged",
+):
     """The field and a timed call: set the masks and relax cold ``until`` (complete always)."""
     field = HarmonicField(scenario.grid, settings)
 
@@ -237,8 +242,10 @@ def _warm(scenario: Scenario, repeats: int) -> dict[str, float]:
     field.relax(warm=False)
     states = [moved, scenario]
     out: dict[str, list[float]] = {}
-    for until in ("complete", "converged"):
-        times, sweeps = [], []
+    untils: tuple[Literal["complete", "converged"], ...] = ("complete", "converged")
+    for until in untils:
+        times: list[float] = []
+        sweeps: list[float] = []
         for i in range(repeats + 1):
             s = states[i % 2]
             t0 = time.perf_counter()

@@ -20,6 +20,7 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 from cbdsl.binding.controller_type import AtomSite, Task, at_span, type_of
 from cbdsl.binding.options import PolicyOptions, policy_options
@@ -91,7 +92,10 @@ def _relative(ref: Name | String, policy: Policy) -> str:
     return str(path)
 
 
-def _decl(policy: Policy, kind: type) -> RobotDecl | WorldDecl | None:
+_Decl = TypeVar("_Decl", RobotDecl, WorldDecl)
+
+
+def _decl(policy: Policy, kind: type[_Decl]) -> _Decl | None:
     return next((s for s in policy.statements if isinstance(s, kind)), None)
 
 
@@ -146,8 +150,8 @@ def with_robot_postures(world: World, robot: DescriptionFile) -> World:
 
     srdf = robot_srdf(robot)
     arm = robot.description.resource_named(ARM)
-    if srdf is None or arm is None:
-        return world
+    if srdf is None or arm is None or not arm[1].joints:
+        return world  # (an arm resource without joints has no postures to cover)
     found = arm_postures(srdf, arm[1].joints)
     return world.with_postures(
         {
@@ -346,17 +350,18 @@ def _start_diagnostics(ctx: BindingContext) -> list[Diagnostic]:
     """The world's start posture (by name or joint values) fits the robot's arm."""
     out: list[Diagnostic] = []
     manip = ctx.robot.description.resource_named("arm")
-    if manip is None or not manip[1].joints:
+    joints = manip[1].joints if manip is not None else None
+    if manip is None or not joints:
         return out
     spec = manip[1]
     start = ctx.world.start
-    if start.joints_deg is not None and len(start.joints_deg) != len(spec.joints):
+    if start.joints_deg is not None and len(start.joints_deg) != len(joints):
         out.append(
             _diag(
                 f"start.joints_deg: {len(start.joints_deg)} joint values, but robot "
-                f"{ctx.robot_name}'s arm has {len(spec.joints)} joints ({', '.join(spec.joints)})",
+                f"{ctx.robot_name}'s arm has {len(joints)} joints ({', '.join(joints)})",
                 ctx.world.span_of("start", "joints_deg"),
-                expected=(f"{len(spec.joints)} joint angles [deg]",),
+                expected=(f"{len(joints)} joint angles [deg]",),
             )
         )
     posture = ctx.world.targets.get(start.posture or "")
