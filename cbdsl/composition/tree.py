@@ -19,7 +19,8 @@ of its dominants, and sums the allowed steps into one command:
   guarantee (a positive scale does not change the sign of ``∇Φ·u``).
 
 How a subordinate's step is restricted depends on the :class:`Mode`; see
-:mod:`cbdsl.composition.constraints` and docs/semantics.md.
+docs/semantics.md (the tests check the compiled restriction against NumPy references in
+``tests/constraint_oracles.py``).
 """
 
 from __future__ import annotations
@@ -312,8 +313,8 @@ def _project(
 ) -> np.ndarray:
     """The step nearest ``u`` with ``E u = 0`` and ``G u ≤ h`` (``h ≥ 0``).
 
-    One compiled call (:func:`cbdsl.composition.kernels.restrict_step`);
-    :func:`cbdsl.composition.constraints.project_to_feasible` is its NumPy reference.
+    One compiled call (:func:`cbdsl.composition.kernels.restrict_step`); the tests check it
+    against a NumPy reference (``tests/constraint_oracles.py``).
     """
     n = len(u)
     return _kernels().restrict_step(
