@@ -213,3 +213,21 @@ def test_a_definition_used_twice_reports_its_warning_once() -> None:
     ds, _ = diags_for("H^<Manip>φ(grasp) ◁ H^<Manip>φ(stow) → H^<Manip>φ(grasp) ◁ H^<Manip>φ(stow)")
     warns = [d for d in ds if d.severity is Severity.WARNING]
     assert [d.span.column for d in warns] == [8, 47]  # two places: two warnings
+
+
+def test_search_mode_warns_where_a_base_without_hold_cannot_move_the_held_hand() -> None:
+    from cbdsl.binding.binder import bind
+    from cbdsl.composition.tree import Mode
+    from cbdsl.errors import Severity
+    from cbdsl.syntax import parse_policy
+
+    text = "robot pioneer2_edubot\nworld experiment1\nmain = H^<Base>φ(B) ◁ H^<Manip>φ(line)\n"
+    policy = parse_policy(text, file="w.cb")
+    warned = [d for d in bind(policy, mode=Mode.SEARCH).notes if d.severity is Severity.WARNING]
+    assert len(warned) == 1 and "search mode" in warned[0].message
+    assert (warned[0].span.line, warned[0].span.column) == (3, 8) and "'line'" in warned[0].message
+    assert "hold=ee" in warned[0].hint
+    # projection, or the same base carrying the hand with hold=ee: nothing to warn of
+    assert not [d for d in bind(policy).notes if d.severity is Severity.WARNING]
+    held = parse_policy(text.replace("φ(B)", "φ(B, hold=ee)"), file="w.cb")
+    assert not [d for d in bind(held, mode=Mode.SEARCH).notes if d.severity is Severity.WARNING]

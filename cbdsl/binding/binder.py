@@ -17,6 +17,7 @@ through the environment's cache.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -220,7 +221,8 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
         raise BindingError.from_diagnostics(
             [d if d.span else d.model_copy(update={"span": decl.span}) for d in exc.diagnostics]
         ) from None
-    options = ctx.options
+    # the mode the run will use (a command line's --subject-to over the policy's option)
+    options = dataclasses.replace(ctx.options, mode=mode or ctx.options.mode)
     env = BindEnv(robot, ctx.world, options)
     steps = []
     for expr, settings in zip(top_level_steps(ctx.main), _step_settings(ctx.main), strict=True):
@@ -242,7 +244,7 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
     return BoundPolicy(
         steps=tuple(steps),
         links=tuple(links),
-        mode=mode or options.mode,
+        mode=options.mode,
         retries=options.retries,
         actuation=actuation_of(robot),
         robot=robot.name,

@@ -285,12 +285,38 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
     return bmap, None
 
 
+def _warn_search_without_hold(atom: ast.Controller, env: BindEnv) -> None:
+    """In ``search`` mode a base subject to an arm's Cartesian goal, without ``hold=``, tries
+    only its grid's neighbour moves, and each of them moves the held hand: a located warning
+    that the base may never move (docs/semantics.md, *What a mode cannot guarantee*)."""
+    from cbdsl.composition.tree import Mode
+
+    if env.options.mode is not Mode.SEARCH or keyword(atom, "hold") is not None:
+        return
+    found = _held_cartesian(env)
+    if found is None:
+        return
+    env.notes.append(
+        Diagnostic(
+            severity=Severity.WARNING,
+            message=(
+                f"{label_of(atom)}: in search mode the base tries only its grid's neighbour "
+                f"moves, and each moves the hand that holds {found[0]!r}; the base may not "
+                "move at all while the hand holds it"
+            ),
+            span=atom.span,
+            hint="add hold=ee to carry the hand with the base, or use subject_to = projection",
+        )
+    )
+
+
 def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
     robot = env.robot
     if not isinstance(target, BaseTarget):
         raise BindingError("H^<Base> needs a base position as its goal", span=atom.span)
     plain = _base_map(env)
     _check_carried_goal(atom, env, plain, target)
+    _warn_search_without_hold(atom, env)
     bmap, goals = _holding(atom, env, _carrying(env, plain), target, _tolerance(atom))
     cspace = BaseCSpace(robot, bmap, target, _tolerance(atom), goals=goals)
     field = HarmonicField(cspace.grid)
