@@ -18,6 +18,7 @@ through the environment's cache.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -146,10 +147,15 @@ def _step_settings(main: ast.Expr) -> list[dict[str, float | int]]:
     return [step_settings(s) if isinstance(s, ast.AnnotatedStep) else {} for s in steps]
 
 
-def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
+def bind(
+    policy: ast.Policy, mode: Mode | None = None, *, cache: dict[object, Any] | None = None
+) -> BoundPolicy:
     """Bind a parsed policy; :class:`CheckError` with every diagnostic if a check fails.
 
-    ``mode`` overrides the policy's ``option subject_to``.
+    ``mode`` overrides the policy's ``option subject_to``. ``cache`` is the binding's
+    cache of what depends only on the robot and the world (the base's map, the arm's
+    lookup tables, the arm's workspace); a caller that binds again for the same robot
+    and world may pass the same dict to reuse them (a fresh one by default).
     """
     from cbdsl.robot.catalog import load_robot
 
@@ -166,7 +172,7 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
             [d if d.span else d.model_copy(update={"span": decl.span}) for d in exc.diagnostics]
         ) from None
     options = ctx.options
-    env = BindEnv(robot, ctx.world, options)
+    env = BindEnv(robot, ctx.world, options, cache={} if cache is None else cache)
     steps = []
     for expr, settings in zip(top_level_steps(ctx.main), _step_settings(ctx.main), strict=True):
         steps.append(

@@ -127,13 +127,15 @@ def _source(path_or_text: str | Path) -> tuple[str, str | None]:
     return read_source(path_or_text), str(path_or_text)
 
 
-def _bind_text(text: str, file: str | None, mode: Mode | None) -> LoadedPolicy:
+def _bind_text(
+    text: str, file: str | None, mode: Mode | None, cache: dict | None = None
+) -> LoadedPolicy:
     from cbdsl.binding.binder import bind
     from cbdsl.syntax import parse_policy
 
     began = time.perf_counter()
     policy = parse_policy(text, file=file)
-    bound = bind(policy, mode=mode)
+    bound = bind(policy, mode=mode, cache=cache)
     return LoadedPolicy(bound, policy, text, file, mode, time.perf_counter() - began)
 
 
@@ -143,6 +145,7 @@ def load_policy(
     robot: str | None = None,
     world: str | None = None,
     mode: str | Mode | None = None,
+    cache: dict | None = None,
 ) -> LoadedPolicy:
     """Read (or take), parse, check and bind a policy; every problem is a ``CbdslError``.
 
@@ -150,6 +153,8 @@ def load_policy(
     the policy's text (a string holding a line break or ``=``). ``robot`` and
     ``world`` (a shipped name or a file path) replace the header's; ``mode``
     (``projection``, ``search`` or ``nullspace``) overrides ``option subject_to``.
+    ``cache`` is passed to the binder: the same dict for the same robot and world
+    reuses their maps and lookup tables (``cbdsl sweep`` keeps one per worker).
     """
     from cbdsl.composition.tree import Mode
     from cbdsl.syntax import parse_policy
@@ -162,7 +167,7 @@ def load_policy(
     if robot is not None or world is not None:
         check_header_options(robot, world, prefix="")
         text = replace_header(text, parse_policy(text, file=file), robot=robot, world=world)
-    loaded = _bind_text(text, file, Mode(str(mode)) if mode is not None else None)
+    loaded = _bind_text(text, file, Mode(str(mode)) if mode is not None else None, cache)
     return LoadedPolicy(
         loaded.bound,
         loaded.policy,
