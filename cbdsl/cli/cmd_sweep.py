@@ -153,8 +153,7 @@ def _lines(stats: dict) -> list[str]:
             extra.append(f"knocks recovered {g['knocks_recovered']} of {g['knocks_hit']}")
         if g["runs_with_retries"]:
             extra.append(
-                f"runs with ⇌ retries {g['runs_with_retries']} "
-                f"({g['retried_successes']} succeeded)"
+                f"runs with ⇌ retries {g['runs_with_retries']} ({g['retried_successes']} succeeded)"
             )
         hand = g["hand_error_max_m"]
         if hand:

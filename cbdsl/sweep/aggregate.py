@@ -37,7 +37,9 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     denom = 1.0 + z2 / n
     centre = (p + z2 / (2 * n)) / denom
     half = z * math.sqrt(p * (1.0 - p) / n + z2 / (4.0 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # exactly, low ≤ p ≤ high, with high = 1 at n successes and low = 0 at none;
+    # rounding must not move the bounds across the estimate
+    return (max(0.0, min(p, centre - half)), min(1.0, max(p, centre + half)))
 
 
 def percentiles(values: Iterable[float | None]) -> dict[str, float] | None:

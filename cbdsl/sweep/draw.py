@@ -87,12 +87,11 @@ def size_columns(spec: PerturbSpec) -> list[tuple[str, str]]:
         for i, m in enumerate(spec.object_move)
     ]
     out += [
-        (f"saturate{i + 1}_factor", f"saturation {i + 1} factor")
-        for i in range(len(spec.saturate))
+        (f"saturate{i + 1}_factor", f"saturation {i + 1} factor") for i in range(len(spec.saturate))
     ]
     noisy = [
-        (f"noise_{n}", f"noise {n}")
-        for n, field in (("base_xy_m", "base_xy"), ("joints_rad", "joints"))
+        (f"noise_{n}", f"noise {field} [{unit}] (std)")
+        for n, field, unit in (("base_xy_m", "base_xy", "m"), ("joints_rad", "joints", "rad"))
         if getattr(spec.noise, field)[1] > 0
     ]
     return out + noisy

@@ -115,7 +115,9 @@ def overview_html(
     """The page's HTML; ``out`` is the sweep's folder (to find the runs' reports)."""
     title = html.escape(f"sweep of {stats.get('policy') or 'a policy'}")
     perturb = html.escape(str(stats.get("perturbations") or "no perturbations"))
-    figure = f'<p><img src="{html.escape(plot, quote=True)}" alt="sweep figure"></p>' if plot else ""
+    figure = ""
+    if plot:
+        figure = f'<p><img src="{html.escape(plot, quote=True)}" alt="sweep figure"></p>'
     done = f"{stats.get('runs_done')} of {stats.get('runs_planned')} runs complete"
     return (
         f"<!doctype html>\n<html><head><meta charset='utf-8'><title>{title}</title>"

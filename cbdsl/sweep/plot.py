@@ -63,7 +63,12 @@ def _size_panel(ax, rows: Sequence[dict[str, Any]], column: str, label: str) -> 
     rates = binned_rates(sizes, ok)
     centres = [r[0] for r in rates]
     rate = np.array([r[2] / r[1] for r in rates])
-    err = np.array([[p - r[3] for p, r in zip(rate, rates)], [r[4] - p for p, r in zip(rate, rates)]])
+    err = np.array(
+        [
+            [p - r[3] for p, r in zip(rate, rates, strict=True)],
+            [r[4] - p for p, r in zip(rate, rates, strict=True)],
+        ]
+    )
     ax.errorbar(centres, rate, yerr=err, fmt="o-", color="black", capsize=3, label="rate, 95 %")
     ax.set_ylabel("success")
 
@@ -74,8 +79,13 @@ def _duration_panel(ax, rows: Sequence[dict[str, Any]]) -> None:
     ok = [v for v in ok if v is not None]
     bad = [v for v in bad if v is not None]
     if ok or bad:
-        ax.hist([ok, bad], bins=15, stacked=True, color=["tab:green", "tab:red"],
-                label=["success", "other"])
+        ax.hist(
+            [ok, bad],
+            bins=15,
+            stacked=True,
+            color=["tab:green", "tab:red"],
+            label=["success", "other"],
+        )
         ax.legend(fontsize="small")
     ax.set_xlabel("simulated duration [s]")
     ax.set_ylabel("runs")
@@ -98,7 +108,7 @@ def plot_sweep(rows: Sequence[dict[str, Any]], spec: PerturbSpec, path: Path) ->
     rows_n = (n + cols - 1) // cols
     fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 3.2 * rows_n), squeeze=False)
     flat = list(axes.flat)
-    for ax, (column, label) in zip(flat, panels):
+    for ax, (column, label) in zip(flat, panels, strict=False):  # flat has one more
         _size_panel(ax, rows, column, label)
     _duration_panel(flat[len(panels)], rows)
     for ax in flat[n:]:

@@ -125,8 +125,10 @@ class _Ranges(BaseModel):
     def _ordered(self):
         for name in type(self).model_fields:
             value = getattr(self, name)
-            if isinstance(value, tuple) and len(value) == 2 and all(
-                isinstance(v, float) for v in value
+            if (
+                isinstance(value, tuple)
+                and len(value) == 2
+                and all(isinstance(v, float) for v in value)
             ):
                 _check_range(name, value)
         return self

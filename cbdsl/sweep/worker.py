@@ -257,7 +257,8 @@ def execute(task: RunTask) -> dict[str, Any]:
             if task.report:
                 from cbdsl.report.html import write_report
 
-                write_report([(run.label, run.bound, run.log, run.summary.to_json())], tmp / "report.html")
+                entry = (run.label, run.bound, run.log, run.summary.to_json())
+                write_report([entry], tmp / "report.html")
         _finish(tmp, final, row)
         return row
     finally:
