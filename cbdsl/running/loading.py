@@ -146,6 +146,7 @@ def load_policy(
     world: str | None = None,
     mode: str | Mode | None = None,
     cache: dict | None = None,
+    file: str | None = None,
 ) -> LoadedPolicy:
     """Read (or take), parse, check and bind a policy; every problem is a ``CbdslError``.
 
@@ -155,6 +156,7 @@ def load_policy(
     (``projection``, ``search`` or ``nullspace``) overrides ``option subject_to``.
     ``cache`` is passed to the binder: the same dict for the same robot and world
     reuses their maps and lookup tables (``cbdsl sweep`` keeps one per worker).
+    ``file`` names a policy given as text in diagnostics (a file given is named itself).
     """
     from cbdsl.composition.tree import Mode
     from cbdsl.syntax import parse_policy
@@ -163,7 +165,8 @@ def load_policy(
     modes = tuple(m.value for m in Mode)
     if mode is not None and str(mode) not in modes:
         raise UsageError(f"unknown subject-to mode {mode!r}", choices=modes)
-    text, file = _source(path_or_text)
+    text, named = _source(path_or_text)
+    file = named if named is not None else file
     if robot is not None or world is not None:
         check_header_options(robot, world, prefix="")
         text = replace_header(text, parse_policy(text, file=file), robot=robot, world=world)

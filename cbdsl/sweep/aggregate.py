@@ -81,7 +81,9 @@ def group_stats(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "knock_recovery_s": percentiles(r.get("knock_recovery_max_s") for r in rows),
         "runs_with_retries": len(retried),
         "retried_successes": sum(1 for r in retried if r.get("success")),
-        "delivered": _count(rows, "delivered") if any("delivered" in r for r in rows) else None,
+        "delivered": (
+            _count(rows, "delivered") if any(r.get("delivered") is not None for r in rows) else None
+        ),
         "wall_time_s": percentiles(r.get("wall_time_s") for r in rows),
     }
 

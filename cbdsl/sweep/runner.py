@@ -141,6 +141,15 @@ def _write_figures(out: Path, plan: SweepPlan, rows: list[dict[str, Any]], stats
     )
 
 
+def _raise_pending() -> None:
+    """Raise the signal noted while ``sweep.csv`` was being written, if one was."""
+    from cbdsl.running.interrupt import RunInterrupted, pending
+
+    signum = pending()
+    if signum is not None:
+        raise RunInterrupted(signum)
+
+
 def run_sweep(
     plan: SweepPlan,
     out: str | Path,
@@ -174,6 +183,7 @@ def run_sweep(
                 ran += 1
                 with deferred():
                     write_csv(out / CSV_FILE, [rows[k] for k in sorted(rows)], plan.tasks[0].spec)
+                _raise_pending()
                 if on_row is not None:
                     on_row(row)
             engine.close()

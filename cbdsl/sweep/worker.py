@@ -229,6 +229,7 @@ def execute(task: RunTask) -> dict[str, Any]:
                 world=task.world_arg,
                 mode=task.mode_arg,
                 cache=cache,
+                file=task.policy_name,
             )
             faults = draw_faults(task.spec, task.seed, task.draw_key, _context(loaded.bound))
             write_json(faults.model_dump(mode="json"), tmp / FAULTS_FILE)
