@@ -22,10 +22,14 @@ def policy(tmp_path: Path) -> Path:
 
 
 def test_the_plan_is_the_cross_product(policy: Path, tmp_path: Path) -> None:
-    robots, worlds, modes = ["pioneer2_edubot", "so100_rover"], ["open", "experiment1"], [
-        "projection",
-        "search",
-    ]
+    robots, worlds, modes = (
+        ["pioneer2_edubot", "so100_rover"],
+        ["open", "experiment1"],
+        [
+            "projection",
+            "search",
+        ],
+    )
     plan = plan_sweep(
         policy, seeds=3, robots=robots, worlds=worlds, modes=modes, out=tmp_path / "out"
     )
@@ -70,9 +74,7 @@ def test_the_identity_follows_the_policy_and_spec(policy: Path, tmp_path: Path) 
     other = PerturbSpec.model_validate({"noise": {"base_xy": 0.001}})
     assert plan_sweep(policy, seeds=1, spec=other, out=tmp_path).identity != a
     policy.write_text(OPEN.replace("open)", "close)"), encoding="utf-8")
-    assert plan_sweep(policy, seeds=1, out=tmp_path).identity["policy_sha256"] != a[
-        "policy_sha256"
-    ]
+    assert plan_sweep(policy, seeds=1, out=tmp_path).identity["policy_sha256"] != a["policy_sha256"]
 
 
 def test_labels_are_names_or_file_stems() -> None:

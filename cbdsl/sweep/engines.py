@@ -85,7 +85,8 @@ class LocalEngine:
 class DaskEngine:
     """Dask distributed: a ``LocalCluster`` on the loopback, or the cluster at ``scheduler``."""
 
-    def __init__(self, jobs: int, scheduler: str | None = None) -> None:
+    def __init__(self, jobs: int, scheduler: str | None = None, *, timeout: float = 30.0) -> None:
+        """``timeout`` [s]: how long to try reaching ``scheduler``."""
         try:
             import distributed
         except ImportError:
@@ -108,7 +109,7 @@ class DaskEngine:
             self._client = distributed.Client(self._cluster)
         else:
             try:
-                self._client = distributed.Client(scheduler, timeout=30)
+                self._client = distributed.Client(scheduler, timeout=timeout)
             except (OSError, TimeoutError, ValueError) as exc:
                 from cbdsl.errors import CbdslIOError
 
