@@ -107,3 +107,21 @@ def test_a_policy_that_fails_its_checks_is_reported_at_its_place(tmp_path: Path)
     with pytest.raises(CbdslError) as info:
         plan_sweep(bad, seeds=1, out=tmp_path / "out")
     assert "bad.cb:3:" in info.value.render()
+
+
+def test_a_world_file_named_relative_to_the_policy_binds_in_the_worker(tmp_path: Path) -> None:
+    from cbdsl.paths import data_dir
+    from cbdsl.sweep.worker import execute
+
+    here = tmp_path / "lab"
+    here.mkdir()
+    world = (data_dir("policies") / "worlds" / "open.toml").read_text(encoding="utf-8")
+    (here / "mine.toml").write_text(world, encoding="utf-8")
+    policy = here / "p.cb"
+    policy.write_text('robot pioneer2_edubot\nworld "mine.toml"\nmain = G^<Gripper>φ(open)\n')
+    plan = plan_sweep(policy, seeds=1, max_time=2.0, out=tmp_path / "out")
+    (task,) = plan.tasks
+    assert task.id == "pioneer2_edubot.mine.policy.s0000"
+    (tmp_path / "out" / "runs").mkdir(parents=True)
+    row = execute(task)
+    assert row["outcome"] == "converged", row.get("reason")
