@@ -49,7 +49,8 @@ class SweepProgress:
             console=Console(file=stream if stream is not None else sys.stdout),
             transient=True,
         )
-        self._task = self._bar.add_task("sweep", total=total, completed=done, ok="", eta="…")
+        ok = f"{successes} of {done} succeeded" if done else ""
+        self._task = self._bar.add_task("sweep", total=total, completed=done, ok=ok, eta="…")
 
     def __enter__(self) -> SweepProgress:
         self._bar.start()
