@@ -121,7 +121,7 @@ def test_sweep_json_matches_the_rows(one_job: Path) -> None:
 def test_the_overview_links_each_run(one_job: Path) -> None:
     page = (one_job / "index.html").read_text(encoding="utf-8")
     for r in _rows(one_job):
-        assert r["id"] in page
+        assert f'href="runs/{r["id"]}/summary.json"' in page  # no reports: the summary
     assert "sweep.png" in page
 
 
@@ -223,3 +223,16 @@ def test_a_worker_builds_the_heavy_set_up_once_per_robot_and_world(files, tmp_pa
     execute(plan.tasks[1])
     assert binding_caches() == {(None, None): cache}
     assert all(cache[k] is v for k, v in built.items())  # reused, not rebuilt
+
+
+def test_with_reports_the_overview_links_each_runs_report(files, tmp_path: Path) -> None:
+    policy, spec = files
+    out = tmp_path / "reported"
+    plan = plan_sweep(
+        policy, seeds=1, spec=load_perturb_spec(spec), max_time=1.0, out=out, report=True
+    )
+    run_sweep(plan, out, _Counting)
+    (task,) = plan.tasks
+    assert (out / "runs" / task.id / "report.html").stat().st_size > 0
+    page = (out / "index.html").read_text(encoding="utf-8")
+    assert f'href="runs/{task.id}/report.html"' in page

@@ -20,6 +20,7 @@ import math
 import os
 import secrets
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -32,9 +33,17 @@ from cbdsl.sweep.table import ROW_FILE
 
 if TYPE_CHECKING:
     from cbdsl.binding.bound import BoundPolicy
+    from cbdsl.report.series import HandError
     from cbdsl.running import Run
 
-__all__ = ["FAULTS_FILE", "TEMP_PREFIX", "binding_caches", "execute", "run_folder"]
+__all__ = [
+    "FAULTS_FILE",
+    "TEMP_PREFIX",
+    "binding_caches",
+    "execute",
+    "knock_recovery",
+    "run_folder",
+]
 
 #: The file in each run's folder with the faults it drew.
 FAULTS_FILE = "faults.json"
@@ -75,12 +84,53 @@ def _jittered(bound: BoundPolicy, offset: tuple[float, float, float]) -> BoundPo
     return dataclasses.replace(bound, world_model=world.model_copy(update={"start": start}))
 
 
-def _knock_recovery(run: Run, faults: DrawnFaults) -> tuple[int, int, float | None]:
+def knock_recovery(
+    times: np.ndarray, series: Sequence[HandError], knocks: Sequence[float], period: float
+) -> tuple[int, int, float | None]:
     """(knocks that struck a held Cartesian goal, those the hand came back from, slowest [s]).
 
-    After a knock at t, the hand leaves its goal's tolerance (or never does: 0 s);
-    it is back at the first later tick within tolerance, in the same step.
+    ``times`` [s] are the ticks', ``series`` the hand errors (NaN outside their
+    step) and ``knocks`` the knocks' times [s]. A knock at t strikes a held goal
+    when that goal's step is running at t and the hand was within tolerance at
+    some tick of the step before t. The hand is back at the first later tick of
+    the same step within tolerance; a knock that leaves the hand within
+    tolerance, or that it leaves only more than 1 s later, is recovered in 0 s.
+    A knock the hand never comes back from in its step counts as struck, not
+    recovered.
     """
+    hit = back = 0
+    slowest: float | None = None
+    for t in knocks:
+        for h in series:
+            finite = np.isfinite(h.error)
+            at = np.flatnonzero((times >= t) & finite)
+            if not len(at) or times[at[0]] - t > period * 1.5:
+                continue  # the goal's step was not running at the knock
+            k = at[0]
+            first = k
+            while first > 0 and finite[first - 1]:
+                first -= 1
+            last = k
+            while last + 1 < len(finite) and finite[last + 1]:
+                last += 1
+            if not np.any(h.error[first:k] <= h.tolerance):
+                continue  # not yet reached: the knock struck no held goal
+            hit += 1
+            err = h.error[k : last + 1]
+            out = np.flatnonzero(err > h.tolerance)
+            if not len(out) or times[k + out[0]] - t > 1.0:
+                recovery = 0.0
+            else:
+                inside = np.flatnonzero(err[out[0] :] <= h.tolerance)
+                if not len(inside):
+                    continue  # never back within tolerance in this step
+                recovery = float(times[k + out[0] + inside[0]] - t)
+            back += 1
+            slowest = recovery if slowest is None else max(slowest, recovery)
+    return hit, back, None if slowest is None else round(slowest, 6)
+
+
+def _knock_recovery(run: Run, faults: DrawnFaults) -> tuple[int, int, float | None]:
     from cbdsl.report.series import hand_errors
     from cbdsl.world.perturbations import JointDisplacement
 
@@ -88,34 +138,7 @@ def _knock_recovery(run: Run, faults: DrawnFaults) -> tuple[int, int, float | No
     if not knocks or run.bound is None or not run.log.ticks:
         return 0, 0, None
     times = run.log.times().astype(float)
-    series = hand_errors(run.bound, run.log)
-    hit = back = 0
-    slowest: float | None = None
-    for t in knocks:
-        after = times >= t
-        for h in series:
-            window = after & np.isfinite(h.error)
-            idx = np.flatnonzero(window)
-            if not len(idx) or times[idx[0]] - t > run.settings.period * 1.5:
-                continue  # the knock did not strike while this goal was held
-            # the window ends where the step does (the first non-finite tick after it)
-            gaps = np.flatnonzero(np.diff(idx) != 1)
-            idx = idx[: gaps[0] + 1] if len(gaps) else idx
-            err = h.error[idx]
-            if not np.any(err <= h.tolerance):
-                continue  # the goal was never reached in this step after the knock
-            hit += 1
-            out = np.flatnonzero(err > h.tolerance)
-            if not len(out) or times[idx[out[0]]] - t > 1.0:
-                recovery = 0.0
-            else:
-                inside = np.flatnonzero(err[out[0] :] <= h.tolerance)
-                if not len(inside):
-                    continue
-                recovery = float(times[idx[out[0] + inside[0]]] - t)
-            back += 1
-            slowest = recovery if slowest is None else max(slowest, recovery)
-    return hit, back, None if slowest is None else round(slowest, 6)
+    return knock_recovery(times, hand_errors(run.bound, run.log), knocks, run.settings.period)
 
 
 def _delivered(task: RunTask, run: Run) -> tuple[bool | None, float | None]:
