@@ -89,18 +89,25 @@ def _complete(out: Path) -> list[Path]:
     return [p for p in runs.iterdir() if (p / "row.json").exists()] if runs.is_dir() else []
 
 
-def test_ctrl_c_keeps_finished_rows_and_says_how_to_resume(inputs, tmp_path: Path) -> None:
+@pytest.mark.parametrize(("engine", "jobs"), [("local", "1"), ("dask", "2")])
+def test_ctrl_c_keeps_finished_rows_and_says_how_to_resume(
+    inputs, tmp_path: Path, engine: str, jobs: str
+) -> None:
+    if engine == "dask":
+        pytest.importorskip("distributed")
     out = tmp_path / "out"
     args = [
         inputs[0],
         "--seeds",
-        "8",
+        "12",
         "--perturb",
         inputs[1],
         "--max-time",
         "3",
+        "--engine",
+        engine,
         "--jobs",
-        "1",
+        jobs,
         "--out",
         str(out),
     ]
@@ -123,7 +130,7 @@ def test_ctrl_c_keeps_finished_rows_and_says_how_to_resume(inputs, tmp_path: Pat
     assert proc.returncode == 130, err
     assert "sweep interrupted" in err and "Traceback" not in err
     done = {p.name for p in _complete(out)}
-    assert 2 <= len(done) < 8
+    assert 2 <= len(done) < 12
     with (out / "sweep.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     assert {r["id"] for r in rows} == done  # every finished run kept, nothing half-written
@@ -133,14 +140,16 @@ def test_ctrl_c_keeps_finished_rows_and_says_how_to_resume(inputs, tmp_path: Pat
     (line,) = [ln for ln in err.splitlines() if "resume with:" in ln]
     words = shlex.split(line.split("resume with:", 1)[1])
     assert words[:2] == ["cbdsl", "sweep"] and words[-1] == "--resume"
+    assert words[words.index("--engine") + 1] == engine
+    words[words.index("--engine") + 1] = "local"  # a sweep resumes on any engine
     again = subprocess.run(
         _command(*words[2:]), cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=300
     )
     assert again.returncode == 0, again.stderr
-    assert f"resuming: {len(done)} of 8 runs complete" in again.stderr
+    assert f"resuming: {len(done)} of 12 runs complete" in again.stderr
     with (out / "sweep.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
-    assert [int(r["seed"]) for r in rows] == list(range(8))
+    assert [int(r["seed"]) for r in rows] == list(range(12))
     assert json.loads((out / "sweep.json").read_text(encoding="utf-8"))["complete"] is True
 
 

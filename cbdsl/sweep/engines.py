@@ -10,7 +10,8 @@ the number of workers (apart from wall times).
   them and ends the pool).
 * :class:`DaskEngine`: a ``distributed.Client``. Without ``scheduler`` it
   starts a ``LocalCluster`` of ``jobs`` single-threaded worker processes
-  listening on 127.0.0.1 only, without a dashboard; with
+  listening on 127.0.0.1 only, without a dashboard, whose workers ignore
+  SIGINT (:mod:`cbdsl.sweep.dask_workers`); with
   ``scheduler="tcp://HOST:PORT"`` it uses that cluster, whose workers need
   cbdsl installed and the sweep's folder mounted at the same path. Dask is
   the optional extra ``cbdsl[dask]``.
@@ -107,6 +108,9 @@ class DaskEngine:
                 silence_logs=logging.ERROR,
             )
             self._client = distributed.Client(self._cluster)
+            from cbdsl.sweep.dask_workers import IgnoreInterrupts
+
+            self._client.register_plugin(IgnoreInterrupts())
         else:
             try:
                 self._client = distributed.Client(scheduler, timeout=timeout)

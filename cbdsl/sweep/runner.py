@@ -194,7 +194,8 @@ def run_sweep(
                 with contextlib.suppress(Exception):
                     engine.stop()
                 engine = None
-            completed_rows(out, plan)  # removes what the stopped workers left half-written
+            # what the stopped workers left half-written goes; what they finished stays
+            rows.update(completed_rows(out, plan))
             _write_results(out, plan, rows)
         raise SweepInterrupted(getattr(exc, "signum", None), len(rows), len(plan.tasks)) from None
     finally:
