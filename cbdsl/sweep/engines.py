@@ -27,7 +27,14 @@ from typing import Any, Protocol
 from cbdsl.errors import UsageError
 from cbdsl.sweep.plan import RunTask
 
-__all__ = ["ENGINES", "DaskEngine", "Engine", "LocalEngine", "default_jobs", "make_engine"]
+__all__ = [
+    "DaskEngine",
+    "ENGINES",
+    "Engine",
+    "LocalEngine",
+    "default_jobs",
+    "make_engine",
+]
 
 #: The engines ``--engine`` accepts.
 ENGINES = ("local", "dask")

@@ -64,8 +64,8 @@ from cbdsl.errors import DataFileError
 from cbdsl.world.limits import MAX_COORDINATE, MAX_IMPULSE, MAX_NOISE, MAX_TIME
 
 __all__ = [
-    "MAX_FAULTS",
     "Knock",
+    "MAX_FAULTS",
     "Noise",
     "ObjectShift",
     "PerturbSpec",
