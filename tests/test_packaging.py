@@ -45,6 +45,8 @@ def test_wheel_holds_the_data_folders(wheel: Path) -> None:
         "cbdsl/_data/robots/pioneer2_edubot.urdf",
         "cbdsl/_data/policies/experiment1.cb",
         "cbdsl/_data/policies/worlds/experiment1.toml",
+        "cbdsl/_data/policies/perturb/experiment1.toml",
+        "cbdsl/_data/policies/perturb/experiment2.toml",
         "cbdsl/report/glue.js",
     ):
         assert needed in names, needed

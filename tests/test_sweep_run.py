@@ -236,3 +236,19 @@ def test_with_reports_the_overview_links_each_runs_report(files, tmp_path: Path)
     assert (out / "runs" / task.id / "report.html").stat().st_size > 0
     page = (out / "index.html").read_text(encoding="utf-8")
     assert f'href="runs/{task.id}/report.html"' in page
+
+
+def test_a_row_counts_the_runs_retries(tmp_path: Path) -> None:
+    """Closing on nothing fails; ⇌ re-runs the opening, up to `option retries` times."""
+    policy = tmp_path / "retry.cb"
+    policy.write_text(
+        "robot pioneer2_edubot\nworld open\noption retries = 2\n"
+        "main = G^<Gripper>φ(open) ⇌ G^<Gripper>φ(close)\n",
+        encoding="utf-8",
+    )
+    plan = plan_sweep(policy, seeds=1, max_time=20.0, out=tmp_path / "out")
+    (tmp_path / "out" / "runs").mkdir(parents=True)
+    row = execute(plan.tasks[0])
+    assert (row["outcome"], row["success"]) == ("failed", False)
+    assert row["retries"] == 2 and row["retried_steps"] >= 1
+    assert "gave up" in row["reason"]

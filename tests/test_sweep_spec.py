@@ -86,3 +86,21 @@ def test_cli_reports_a_bad_spec_with_exit_1(tmp_path: Path, capsys) -> None:
     assert code == 1
     assert "bad.toml:1:" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_dask_is_an_optional_extra_and_the_tests_install_it() -> None:
+    import re
+    import tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    extras = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))["project"][
+        "optional-dependencies"
+    ]
+
+    def names(reqs: list[str]) -> set[str]:
+        return {re.split(r"[<>=!~; ]", r, maxsplit=1)[0] for r in reqs}
+
+    assert names(extras["dask"]) == {"dask[distributed]"}
+    assert "dask[distributed]" in names(extras["test"])
+    project = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    assert not any(d.startswith(("dask", "distributed")) for d in project["dependencies"])
