@@ -252,3 +252,16 @@ def test_a_row_counts_the_runs_retries(tmp_path: Path) -> None:
     assert (row["outcome"], row["success"]) == ("failed", False)
     assert row["retries"] == 2 and row["retried_steps"] >= 1
     assert "gave up" in row["reason"]
+
+
+def test_a_fault_naming_a_joint_the_arm_lacks_is_an_error_row(files, tmp_path: Path) -> None:
+    from cbdsl.sweep.spec import PerturbSpec
+
+    spec = PerturbSpec.model_validate({"knock": [{"time": 1.0, "joints": ["elbow"], "delta": 0.1}]})
+    out = tmp_path / "bad"
+    plan = plan_sweep(files[0], seeds=2, spec=spec, max_time=1.0, out=out)
+    result = run_sweep(plan, out, _Counting)
+    assert [r["outcome"] for r in result.rows] == ["error", "error"]
+    reason = result.rows[0]["reason"]
+    assert "'elbow'" in reason and "theta2" in reason and "\n" not in reason
+    assert result.stats["all"]["successes"] == 0 and result.stats["complete"]

@@ -218,7 +218,10 @@ def _identity(task: RunTask) -> dict[str, Any]:
 
 
 def _error_row(task: RunTask, exc: CbdslError) -> dict[str, Any]:
-    return {**_identity(task), "outcome": "error", "success": False, "reason": str(exc)}
+    """The row of a run whose input was bad; its reason is the error on one line, with choices."""
+    lines = [ln.strip() for ln in exc.render().splitlines() if ln.strip()]
+    reason = "; ".join(lines).removeprefix("error: ")
+    return {**_identity(task), "outcome": "error", "success": False, "reason": reason}
 
 
 def _finish(tmp: Path, final: Path, row: dict[str, Any]) -> None:
