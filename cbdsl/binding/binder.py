@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -202,10 +203,15 @@ def _unseen_notes(env: BindEnv) -> list[Diagnostic]:
     return notes
 
 
-def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
+def bind(
+    policy: ast.Policy, mode: Mode | None = None, *, cache: dict[object, Any] | None = None
+) -> BoundPolicy:
     """Bind a parsed policy; :class:`CheckError` with every diagnostic if a check fails.
 
-    ``mode`` overrides the policy's ``option subject_to``.
+    ``mode`` overrides the policy's ``option subject_to``. ``cache`` is the binding's
+    cache of what depends only on the robot and the world (the base's map, the arm's
+    lookup tables, the arm's workspace); a caller that binds again for the same robot
+    and world may pass the same dict to reuse them (a fresh one by default).
     """
     from cbdsl.robot.catalog import load_robot
 
@@ -223,7 +229,7 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
         ) from None
     # the mode the run will use (a command line's --subject-to over the policy's option)
     options = dataclasses.replace(ctx.options, mode=mode or ctx.options.mode)
-    env = BindEnv(robot, ctx.world, options)
+    env = BindEnv(robot, ctx.world, options, cache={} if cache is None else cache)
     steps = []
     for expr, settings in zip(top_level_steps(ctx.main), _step_settings(ctx.main), strict=True):
         steps.append(

@@ -30,6 +30,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "cbdsl.cli.cmd_cache",
     "cbdsl.cli.cmd_fields",
     "cbdsl.cli.cmd_run",
+    "cbdsl.cli.cmd_sweep",
     "cbdsl.cli.cmd_repl",
     "cbdsl.cli.cmd_bench",
 )
