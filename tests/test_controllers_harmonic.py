@@ -197,6 +197,9 @@ class _ShiftingMap:
         moved = self.scenario.shifted(axis=0, by=self.shift)
         return moved.obstacles, moved.goals
 
+    def sense(self, objects) -> None:
+        pass  # its goal follows nothing
+
     def stale(self, q: np.ndarray) -> bool:
         return int(q[0]) != self.shift
 

@@ -35,6 +35,9 @@ class _Map:
         moved = self.scenario.shifted(axis=0, by=self.shift if self.moves_masks else 0)
         return moved.obstacles, moved.goals
 
+    def sense(self, objects) -> None:
+        pass  # its goal follows nothing
+
     def stale(self, q: np.ndarray) -> bool:
         return int(q[0]) != self.shift
 

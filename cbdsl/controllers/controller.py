@@ -36,13 +36,15 @@ class Observation:
 
     ``q`` is in control coordinates; ``time`` [s]; ``holding`` names the object
     between the fingers (contact sensing), ``closed_on_nothing`` says the gripper
-    closed fully on nothing.
+    closed fully on nothing; ``objects`` maps each object's name to its sensed
+    centre ``(x, y, z)`` [m, world frame] (what a target that ``follows`` it reads).
     """
 
     q: np.ndarray
     time: float = 0.0
     holding: str | None = None
     closed_on_nothing: bool = False
+    objects: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)

@@ -133,7 +133,11 @@ class CSpaceMap(Protocol):
         """Obstacle and goal cells at configuration ``q``."""
 
     def stale(self, q: np.ndarray) -> bool:
-        """Whether the masks last given no longer hold at ``q`` (the base has moved)."""
+        """Whether the masks last given no longer hold at ``q`` (the base has moved, or
+        the goal with the object it follows)."""
+
+    def sense(self, objects: dict[str, tuple[float, float, float]]) -> None:
+        """Take in the objects' sensed centres [m] (a goal that follows one moves with it)."""
 
     def terminal(self, q: np.ndarray) -> Terminal | None:
         """The exact goal residual, or ``None`` for a goal-free controller."""
@@ -303,6 +307,7 @@ class HarmonicController(Controller):
     def activate(self, obs: Observation) -> None:
         self._turning = False
         self._last_direction = self._discrete_cell = None
+        self.cspace.sense(obs.objects)
         self.refresh(np.asarray(obs.q, dtype=float))
 
     # ------------------------------------------------------------- potential
@@ -481,6 +486,7 @@ class HarmonicController(Controller):
         # the far regime's direction of the last tick (None after any other regime)
         previous, self._last_direction = self._last_direction, None
         q = np.asarray(obs.q, dtype=float)
+        self.cspace.sense(obs.objects)
         self.refresh(q)
         term = self.cspace.terminal(q)
         if term is not None and _norm(term.r) <= term.zone:

@@ -25,7 +25,7 @@ from cbdsl.cspace.base import BaseMap
 from cbdsl.cspace.distance import closest_point_fn
 from cbdsl.fields.safe import safe_region
 from cbdsl.robot.model import RobotModel
-from cbdsl.world.targets import BaseTarget, LineTarget, PostureTarget
+from cbdsl.world.targets import BaseTarget, LineTarget, PointTarget, PostureTarget
 from cbdsl.world.world import World
 
 __all__ = [
@@ -45,6 +45,8 @@ POSTURE_TOLERANCE = math.radians(2.0)
 #: The arm's masks are re-mapped when the base has moved this far [m] or turned this much [rad].
 REMAP_DISTANCE = 0.05
 REMAP_ANGLE = math.radians(3.0)
+#: re-map an arm goal that follows an object once it has moved this far [m] since the map
+FOLLOW_REMAP = 0.01
 #: A goal-free arm field's safe region: cells at least this many cells from any obstacle.
 SAFE_CLEARANCE = 2
 
@@ -135,6 +137,9 @@ class BaseCSpace:
 
     def stale(self, q: np.ndarray) -> bool:
         return False
+
+    def sense(self, objects: dict[str, tuple[float, float, float]]) -> None:
+        """A base goal follows nothing."""
 
     def terminal(self, q: np.ndarray) -> Terminal:
         """The base origin's offset from its goal point.
@@ -242,6 +247,14 @@ class ArmCSpace:
                 line_projector(target)(None) if isinstance(target, LineTarget) else np.eye(3)
             )
             self._closest = closest_point_fn(target)
+        #: the world file's target, and where a followed object started [m]
+        self.nominal = target
+        self._origin: np.ndarray | None = None
+        follows = getattr(target, "follows", None)
+        if follows:
+            self._origin = np.asarray(world.objects[follows].centre, dtype=float)
+        #: the goal point the masks were last made for [m] (a followed target moves)
+        self._mapped_point: np.ndarray | None = None
         self._flat_cell = _FlatCell(self.grid)
         #: the last configuration asked for and its residual (a tick asks twice: H's
         #: refresh, then its evaluation)
@@ -256,12 +269,37 @@ class ArmCSpace:
         pose = self.base_pose(q)
         m = arm_masks(self.lookup, self.world, pose, self.target)
         self._pose = pose.copy()
+        if isinstance(self.target, PointTarget):
+            self._mapped_point = np.asarray(self.target.point, dtype=float)
         goals = m.goals
         if self.target is None:
             goals = safe_region(m.obstacles, SAFE_CLEARANCE)
         return m.obstacles, goals
 
+    def sense(self, objects: dict[str, tuple[float, float, float]]) -> None:
+        """Move a goal that follows an object by the object's sensed displacement."""
+        if self._origin is None:
+            return
+        follows = self.nominal.follows
+        if follows not in objects:
+            return
+        offset = np.asarray(objects[follows], dtype=float) - self._origin
+        target = self.nominal.displaced(offset)
+        if target.point == self.target.point:
+            return
+        self.target = target
+        self._closest = closest_point_fn(target)
+        self._last_terminal = None
+
+    def _goal_moved(self) -> bool:
+        if self._mapped_point is None or not isinstance(self.target, PointTarget):
+            return False
+        moved = np.asarray(self.target.point, dtype=float) - self._mapped_point
+        return float(np.linalg.norm(moved)) > FOLLOW_REMAP
+
     def stale(self, q: np.ndarray) -> bool:
+        if self._goal_moved():
+            return True
         if self._pose is None or self.base is None:
             return self._pose is None
         pose = self.base_pose(q)

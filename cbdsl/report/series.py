@@ -66,6 +66,17 @@ def _target_name(world: Any, target: Any) -> str:
     return "target"
 
 
+def _displacements(log: RunLog, world: Any, name: str) -> np.ndarray:
+    """Object ``name``'s displacement [m] from its place in the world file, per tick."""
+    origin = np.asarray(world.objects[name].centre, dtype=float)
+    out = np.zeros((len(log.ticks), 3))
+    for k, tick in enumerate(log.ticks):
+        pose = next((o for o in tick.objects if o.name == name), None)
+        if pose is not None:
+            out[k] = np.asarray(pose.position, dtype=float) - origin
+    return out
+
+
 def hand_errors(bound: Any, log: RunLog) -> list[HandError]:
     """Distance of the hand from each arm controller's Cartesian target, while its step runs."""
     from cbdsl.controllers.harmonic import HarmonicController
@@ -81,14 +92,20 @@ def hand_errors(bound: Any, log: RunLog) -> list[HandError]:
             inner = getattr(c, "inner", c)
             if not isinstance(inner, HarmonicController) or not isinstance(inner.cspace, ArmCSpace):
                 continue
-            target = inner.cspace.target
+            target = inner.cspace.nominal
             if target is None or isinstance(target, PostureTarget):
                 continue
             rows = (steps == i) & np.isfinite(ee).all(axis=1)
             if not rows.any():
                 continue
             err = np.full(len(steps), np.nan)
-            err[rows], _ = goal_distance(target, ee[rows])
+            follows = getattr(target, "follows", None)
+            if follows:  # the point moved with its object: each tick's own point
+                shift = _displacements(log, bound.world_model, follows)
+                points = np.asarray(target.point) + shift[rows]
+                err[rows] = np.linalg.norm(ee[rows] - points, axis=1)
+            else:
+                err[rows], _ = goal_distance(target, ee[rows])
             out.append(
                 HandError(
                     label=f"{inner.label} (step {i + 1})",

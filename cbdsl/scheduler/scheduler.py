@@ -184,6 +184,7 @@ class Scheduler:
             time=state.time,
             holding=state.holding,
             closed_on_nothing=state.closed_on_nothing,
+            objects={o.name: o.position for o in state.objects},
         )
 
     def _switch(

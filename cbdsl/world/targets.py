@@ -96,12 +96,20 @@ class BaseTarget(BaseModel):
 
 
 class PointTarget(BaseModel):
-    """An end-effector point ``point = [x, y, z]`` [m, world frame]."""
+    """An end-effector point ``point = [x, y, z]`` [m, world frame].
+
+    With ``follows = "cup"`` the point moves with that object as the robot senses it:
+    at run time it is ``point`` plus the object's displacement from where the world
+    file puts it, so a hand sent to grasp a cup that was knocked aside goes to where
+    the cup is. Checks and the first maps use ``point``.
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     point: Point3
     tolerance: Tolerance = None
+    #: the object whose sensed displacement the point follows (a name in ``objects``)
+    follows: str | None = None
 
     @property
     def kind(self) -> TargetKind:
@@ -114,7 +122,13 @@ class PointTarget(BaseModel):
         return p, p.copy()
 
     def describe(self) -> str:
-        return f"point {_fmt3(self.point)}"
+        follows = f", following {self.follows!r}" if self.follows else ""
+        return f"point {_fmt3(self.point)}{follows}"
+
+    def displaced(self, offset: np.ndarray) -> PointTarget:
+        """The same target with its point moved by ``offset`` [m]."""
+        point = tuple(float(v) for v in np.asarray(self.point, dtype=float) + offset)
+        return self.model_copy(update={"point": point})
 
 
 class LineTarget(BaseModel):

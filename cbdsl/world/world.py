@@ -321,6 +321,16 @@ class World(BaseModel):
                         (loc, f"{label} ({t.describe()}) passes through obstacle {hit!r}", {})
                     )
                 continue
+            if isinstance(t, PointTarget) and t.follows and t.follows not in self.objects:
+                choices = ", ".join(self.objects) or "none: the world has no objects"
+                out.append(
+                    (
+                        ("targets", name, "follows"),
+                        f"{label} follows {t.follows!r}, which is not an object of this "
+                        f"world; its objects: {choices}",
+                        {},
+                    )
+                )
             inner = t.centre if isinstance(t, BoxTarget | SphereTarget) else t.point
             hit = self._obstacle_holding(inner)
             if hit:

@@ -1,0 +1,88 @@
+"""A hand point that follows an object: validated in the world file, moved by what the
+robot senses, re-mapped when it moves, and measured against where the object was."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cbdsl.errors import CbdslError
+from cbdsl.world.load import load_world
+from cbdsl.world.perturbations import ObjectMove, PerturbationSpec
+
+WORLD = """
+[bounds]
+x = [0.0, 4.0]
+y = [0.0, 4.0]
+z = [0.0, 2.0]
+
+[start]
+base = [1.0, 1.0]
+
+[objects.cup]
+shape = "cylinder"
+radius = 0.02
+height = 0.1
+mass = 0.1
+at = [2.0, 2.0, 0.0]
+
+[targets.grasp]
+point = [2.0, 2.0, 0.05]
+follows = "{name}"
+"""
+
+
+def test_a_point_that_follows_an_unknown_object_is_a_located_error(tmp_path) -> None:
+    path = tmp_path / "w.toml"
+    path.write_text(WORLD.format(name="mug"), encoding="utf-8")
+    with pytest.raises(CbdslError) as info:
+        load_world(str(path))
+    d = info.value.diagnostics[0]
+    assert "follows 'mug', which is not an object of this world; its objects: cup" in d.message
+    assert d.span is not None and (d.span.line, d.span.column) == (19, 1)  # its follows key
+
+
+def test_the_target_moves_with_the_sensed_object_and_goes_stale() -> None:
+    from cbdsl.binding.binder import bind
+    from cbdsl.controllers.harmonic import HarmonicController
+    from cbdsl.syntax import parse_policy
+
+    text = "robot pioneer2_edubot\nworld experiment2\nmain = H^<Manip>φ(grasp)\n"
+    bound = bind(parse_policy(text, file="f.cb"))
+    (h,) = [c for c in bound.steps[0].controllers if isinstance(c, HarmonicController)]
+    cspace = h.cspace
+    q = bound.robot_model.neutral.copy()
+    q[:3] = (2.6, 7.5, 0.0)
+    cspace.masks(q)
+    assert not cspace.stale(q)
+    cup = np.asarray(bound.world_model.objects["cup"].centre)
+    cspace.sense({"cup": tuple(cup + np.array([0.004, 0.0, 0.0]))})  # within a centimetre: same map
+    assert cspace.target.point == pytest.approx((3.004, 7.5, 0.05)) and not cspace.stale(q)
+    cspace.sense({"cup": tuple(cup + np.array([0.0, 0.03, 0.0]))})
+    assert cspace.target.point == pytest.approx((3.0, 7.53, 0.05)) and cspace.stale(q)
+    assert cspace.nominal.point == (3.0, 7.5, 0.05)  # the world file's target is kept
+    cspace.masks(q)
+    assert not cspace.stale(q)
+
+
+def test_experiment2_grasps_a_cup_moved_while_the_arm_reaches_for_it() -> None:
+    """The cup knocked 4.5 cm aside just after the approach: the hand goes to where it is
+    now, the grasp closes on it, and it is delivered."""
+    import cbdsl
+    from cbdsl.paths import data_dir
+
+    moved = ObjectMove(time=35.0, object="cup", position=(3.03, 7.535))
+    run = cbdsl.run(
+        str(data_dir("policies") / "experiment2.cb"),
+        backend="kinematic",
+        max_time=400.0,
+        faults=PerturbationSpec(events=(moved,)),
+    )
+    s = run.summary
+    assert s.outcome == "converged", s.reason
+    cup = s.objects["cup"]
+    assert not cup.held and cup.grasps == 1
+    release = np.array([8.5, 7.5])
+    assert np.linalg.norm(np.asarray(cup.position[:2]) - release) < 0.1
+    grasp = s.metrics["H^<Manip>φ(grasp)"]
+    assert grasp["share_within_tolerance_after_reaching"] == 1.0  # against the moved cup
