@@ -145,3 +145,13 @@ def test_a_bad_srdf_is_refused_at_its_line(text: str, says: str, line: int) -> N
     d = info.value.diagnostics[0]
     assert says in d.message
     assert d.span is not None and (d.span.file, d.span.line) == ("x.srdf", line)
+
+
+def test_robot_show_names_the_srdf_postures_and_the_voxel_map(capsys) -> None:
+    from cbdsl.cli.app import main
+
+    assert main(["robot", "show", "panda_rover"]) == 0
+    out = capsys.readouterr().out
+    assert "postures (usable in every world): default" in out
+    assert "35 disabled collision pairs" in out
+    assert "voxel map: sized from the arm's reach" in out

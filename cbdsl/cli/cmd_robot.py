@@ -128,6 +128,33 @@ def _show_data(robot: Any) -> dict[str, Any]:
     return out
 
 
+def _voxels_text(voxels: Any) -> str:
+    if voxels is None:
+        return "sized from the arm's reach (at most 96³ voxels)"
+    if voxels.lower is None:
+        return f"sized from the arm's reach, voxels of {voxels.cell_size:g} m"
+    lo, hi = (", ".join(f"{v:g}" for v in c) for c in (voxels.lower, voxels.upper))
+    return f"[{lo}]–[{hi}] m, voxels of {voxels.cell_size:g} m (set in the file)"
+
+
+def _print_srdf(robot: Any) -> None:
+    """The SRDF's arm postures and how many collision pairs it disables, if it names one."""
+    from cbdsl.robot.description import load_description
+    from cbdsl.robot.srdf import arm_postures, robot_srdf
+
+    srdf = robot_srdf(load_description(robot.path))
+    if srdf is None:
+        return
+    postures = arm_postures(srdf, robot.manip.joints)
+    names = ", ".join(postures) or "none for the arm"
+    print(f"  SRDF {srdf.file}")
+    print(f"    postures (usable in every world): {names}")
+    print(
+        f"    {len(srdf.disabled_collisions)} disabled collision pairs "
+        "(kept; cbdsl checks no link against another link)"
+    )
+
+
 def run_show(args: argparse.Namespace) -> int:
     from cbdsl.robot import load_robot
 
@@ -201,6 +228,9 @@ def run_show(args: argparse.Namespace) -> int:
             print("      no C-space grid")
         for link in r.links:
             print(f"      link {link.start} → {link.end}, radius {link.radius:g} m")
+        if r.kind == "arm" and r.links:
+            print(f"      voxel map: {_voxels_text(r.voxels)}")
+    _print_srdf(robot)
     if args.frames:
         print(f"  frames ({len(robot.frame_names)}): {', '.join(robot.frame_names)}")
     return 0
