@@ -165,10 +165,11 @@ def _unseen_notes(env: BindEnv) -> list[Diagnostic]:
     found = unseen_obstacles(
         env.world,
         lookup.point_table,
-        float(np.max(lookup.link_radii)) + slack,
+        float(np.max(lookup.link_radii)),
         (vg.lower, vg.upper),
         lookup.mount,
         bases,
+        slack,
     )
     notes = []
     for unseen in found:

@@ -68,13 +68,15 @@ def unseen_obstacles(
     box: tuple[ArrayLike, ArrayLike],
     mount: ArrayLike,
     bases: ArrayLike,
+    slack: float = 0.0,
 ) -> list[Unseen]:
     """Obstacles a link may meet outside the voxel box, from any of the ``bases``.
 
     ``points`` are the arm's link points over its grid and ``box`` the voxel map's
     ``(lower, upper)`` corners, both [m, manip-base frame]; ``radius`` [m] is the
     largest link radius, ``mount`` the 4 × 4 ``T_base_manip`` and ``bases`` the
-    ``(n, 2)`` positions [m] the base can stand at. Empty when the box holds every
+    ``(n, 2)`` positions [m] the base can stand at, each standing for a cell ``slack``
+    [m] wide (added to horizontal distances only). Empty when the box holds every
     link point.
     """
     reach = reach_box(points)
@@ -116,7 +118,7 @@ def unseen_obstacles(
         if why is None:
             continue
         d = float(np.min(polygon.distance(ob.footprint, positions), initial=math.inf))
-        if d <= rho + radius:
+        if d <= rho + radius + slack:
             out.append(Unseen(name, (ob.z_min, ob.z_max), why))
     b = world.bounds
     z0, z1 = b.z
@@ -129,6 +131,6 @@ def unseen_obstacles(
         [positions[:, 0] - x0, x1 - positions[:, 0], positions[:, 1] - y0, y1 - positions[:, 1]]
     )
     why = blind(-math.inf, math.inf)
-    if why is not None and positions.size and float(inner.min()) <= rho + radius:
+    if why is not None and positions.size and float(inner.min()) <= rho + radius + slack:
         out.append(Unseen("walls", (-math.inf, math.inf), why))
     return out
