@@ -155,3 +155,26 @@ def test_robot_show_names_the_srdf_postures_and_the_voxel_map(capsys) -> None:
     assert "postures (usable in every world): default" in out
     assert "35 disabled collision pairs" in out
     assert "voxel map: sized from the arm's reach" in out
+
+
+@pytest.mark.parametrize("srdf", ["/etc/passwd", "../../../../etc/passwd", "~/x.srdf"])
+def test_an_srdf_path_cannot_leave_its_folder(tmp_path: Path, srdf: str) -> None:
+    robot = thesis_with_srdf(tmp_path, "<robot/>")
+    text = robot.read_text(encoding="utf-8").replace('"edubot.srdf"', f'"{srdf}"')
+    robot.write_text(text, encoding="utf-8")
+    with pytest.raises(RobotFileError) as info:
+        load_description(robot)
+    d = info.value.diagnostics[0]
+    assert d.span is not None and d.span.line == 9
+    assert "absolute path" in d.message or "leads out of" in d.message
+
+
+def test_an_erd_srdf_path_cannot_leave_example_robot_data(tmp_path: Path) -> None:
+    robot = tmp_path / "p.toml"
+    text = PANDA.read_text(encoding="utf-8").replace(
+        '"panda_description/srdf/panda.srdf"', '"../../../../../../etc/passwd"'
+    )
+    robot.write_text(text, encoding="utf-8")
+    with pytest.raises(RobotFileError) as info:
+        load_description(robot)
+    assert "leads out of" in info.value.diagnostics[0].message
