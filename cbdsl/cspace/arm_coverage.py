@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from cbdsl.world import polygon
+from cbdsl.geometry import polygon
 from cbdsl.world.world import World
 
 __all__ = ["Unseen", "reach_box", "unseen_obstacles"]
