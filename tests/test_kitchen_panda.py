@@ -73,3 +73,25 @@ def test_the_shelf_is_in_the_arms_map_at_the_counter() -> None:
     empty = world.model_copy(update={"obstacles": {"counter": world.obstacles["counter"]}})
     shelf = lookup.world_obstacle_cells(world, pose) & ~lookup.world_obstacle_cells(empty, pose)
     assert np.count_nonzero(shelf) > 0.01 * lookup.size
+
+
+def test_a_reach_on_the_coarse_7_joint_grid_is_warned_of_at_its_target() -> None:
+    """Within tolerance + r_cell H goes straight at the target: binding says so, located."""
+    from cbdsl.errors import Severity
+    from cbdsl.running import load_policy
+
+    notes = [n for n in load_policy(str(POLICY)).bound.notes if n.severity is Severity.WARNING]
+    assert [(n.span.line, n.span.column) for n in notes] == [(17, 13), (21, 13)]
+    assert "'grasp' H moves the hand straight at it" in notes[0].message
+    assert "median r_cell" in notes[0].message and "more cells per joint" in notes[0].hint
+
+
+def test_the_thesis_arm_is_not_coarse() -> None:
+    from cbdsl.binding.binder import COARSE_ARM
+    from cbdsl.cspace.arm import ArmLookup
+    from cbdsl.robot import load_robot
+
+    r_cell, reach = ArmLookup.build(load_robot("pioneer2_edubot")).reach_figures()
+    assert r_cell < COARSE_ARM * reach
+    r_cell, reach = ArmLookup.build(load_robot("panda_rover")).reach_figures()
+    assert r_cell > COARSE_ARM * reach

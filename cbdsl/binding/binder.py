@@ -42,6 +42,7 @@ from cbdsl.syntax.formatter import format_expression
 __all__ = [
     "BRAKING",
     "BRAKING_BAND",
+    "COARSE_ARM",
     "LIMIT_MARGIN",
     "actuation_of",
     "bind",
@@ -54,6 +55,11 @@ __all__ = [
 BRAKING = 0.5
 #: How near a limit [rad] an arm joint's braking row starts.
 BRAKING_BAND = 0.5
+
+#: An arm whose median ``r_cell`` exceeds this share of its reach is warned of: within
+#: ``tolerance + r_cell`` of a hand target H steers by the exact residual (straight at
+#: the target), so on such a grid most of a reach is not steered round obstacles.
+COARSE_ARM = 0.25
 
 #: Within this of a position limit [rad or m] (and at most 2 % of the range), no step may
 #: push further out: about one control period at a joint's nominal rate.
@@ -144,6 +150,52 @@ def _step_settings(main: ast.Expr) -> list[dict[str, float | int]]:
     """Each top-level step's own settings (``@ {timeout = …, retries = …}``), checked."""
     steps = main.steps if isinstance(main, ast.Sequence) else (main,)
     return [step_settings(s) if isinstance(s, ast.AnnotatedStep) else {} for s in steps]
+
+
+def _coarse_arm_notes(env: BindEnv, main: ast.Expr) -> list[Diagnostic]:
+    """A located warning for each hand target an arm H on a coarse grid reaches straight.
+
+    Within ``tolerance + r_cell`` of its target H moves the hand by the exact residual,
+    which steers round no obstacle. When a typical cell's ``r_cell`` is over
+    :data:`COARSE_ARM` of the arm's reach, that zone is most of the workspace.
+    """
+    from cbdsl.world.targets import PostureTarget
+
+    lookup = env.cache.get(("arm_lookup",))
+    if lookup is None:
+        return []
+    r_cell, reach = lookup.reach_figures()
+    if reach <= 0.0 or r_cell <= COARSE_ARM * reach:
+        return []
+    notes, seen = [], set()
+    for step in top_level_steps(main):
+        for atom in _atoms(step):
+            if atom.type.text != "H" or not atom.args or atom.args[0].text in seen:
+                continue
+            if env.robot.resource(atom.resources[0].text).kind != "arm":
+                continue
+            name = atom.args[0].text
+            target = env.world.targets.get(name)
+            if target is None or isinstance(target, PostureTarget):
+                continue
+            seen.add(name)
+            cells = " × ".join(map(str, lookup.shape))
+            notes.append(
+                Diagnostic(
+                    severity=Severity.WARNING,
+                    message=(
+                        f"{format_expression(atom)}: on the {cells} grid a cell's hand moves "
+                        f"{r_cell:.2f} m (median r_cell; the arm reaches {reach:.2f} m), so "
+                        f"within about {r_cell:.2f} m of {name!r} H moves the hand straight "
+                        "at it, steering round no obstacle; only farther out does its field "
+                        "find a way round"
+                    ),
+                    span=atom.args[0].span,
+                    hint="keep the straight way to the target clear (the run's summary "
+                    "counts arm contacts), or give the arm more cells per joint",
+                )
+            )
+    return notes
 
 
 def _unseen_notes(env: BindEnv) -> list[Diagnostic]:
@@ -237,6 +289,7 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
     if isinstance(ctx.main, ast.Sequence):
         links += [Link.RETRY if lk.op is ast.SeqOp.RETRY else Link.THEN for lk in ctx.main.links]
     env.notes.extend(_unseen_notes(env))
+    env.notes.extend(_coarse_arm_notes(env, ctx.main))
     manip = robot.find_resource("Manip")
     ee = manip.ee if manip is not None else None
     return BoundPolicy(

@@ -413,6 +413,17 @@ class ArmLookup:
         """End-effector position [m, manip-base frame] at every cell centre, (N, 3) float32."""
         return self.point_table[self.ee_point]
 
+    def reach_figures(self) -> tuple[float, float]:
+        """``(median r_cell, reach)`` [m]: how far the hand moves within a typical cell, and
+        the farthest the hand gets from the arm's base frame's origin (memoised)."""
+        hit = self._memo.get("reach_figures")
+        if hit is None:
+            ee = np.asarray(self.ee_positions, dtype=np.float64)
+            reach = float(np.sqrt(np.max(np.einsum("ij,ij->i", ee, ee), initial=0.0)))
+            hit = (float(np.median(np.asarray(self.cell_reach))), reach)
+            self._memo["reach_figures"] = hit
+        return hit
+
     def flat_index(self, cell: Sequence[int]) -> int:
         """The flat number of the cell with grid index ``cell``."""
         return int(np.ravel_multi_index(tuple(int(i) for i in cell), self.shape))
