@@ -178,3 +178,14 @@ def test_an_erd_srdf_path_cannot_leave_example_robot_data(tmp_path: Path) -> Non
     with pytest.raises(RobotFileError) as info:
         load_description(robot)
     assert "leads out of" in info.value.diagnostics[0].message
+
+
+def test_an_srdf_with_too_many_entries_is_refused() -> None:
+    from cbdsl.robot.srdf import MAX_ENTRIES
+
+    pairs = "<disable_collisions link1='a' link2='b'/>\n" * (MAX_ENTRIES + 2)
+    with pytest.raises(RobotFileError) as info:
+        read_srdf(f"<robot>\n{pairs}</robot>", "x.srdf")
+    d = info.value.diagnostics[0]
+    assert f"more than {MAX_ENTRIES:,}" in d.message
+    assert d.span is not None and d.span.line == MAX_ENTRIES + 3
