@@ -30,7 +30,8 @@ first loads every compiled kernel from numba's cache.
   reference.
 
 Cases: Experiment 1 and Experiment 2 on the thesis robot; in the full run also
-Experiment 1 on Tiago (7 joints, a 10⁷-cell arm grid).
+Experiment 1 on Tiago (7 joints, a 10⁷-cell arm grid) and the Panda's kitchen
+pick-and-place (``policies/kitchen.cb``, target: real time).
 """
 
 from __future__ import annotations
@@ -52,6 +53,8 @@ P99_TARGET_MS = 10.0
 MAX_TARGET_MS = 50.0
 #: Tiago's real-time factor target (its arm grid has ten times the thesis arm's cells).
 TIAGO_FACTOR_TARGET = 2.0
+#: The Panda's kitchen pick-and-place must run at least at real time.
+KITCHEN_FACTOR_TARGET = 1.0
 
 
 @dataclass
@@ -242,13 +245,18 @@ def _case(name: str, policy: str, max_time: float, ref_time: float, robot=None):
     ]
 
 
-def _targets(records: list[BenchRecord], thesis: bool) -> list[BenchRecord]:
-    """The records with their targets (the thesis robot's tick targets, every case's factor)."""
+def _targets(
+    records: list[BenchRecord], thesis: bool, factor: float = TIAGO_FACTOR_TARGET
+) -> list[BenchRecord]:
+    """The records with their targets (the thesis robot's tick targets, every case's factor).
+
+    ``factor`` is the real-time factor a case on another robot must reach.
+    """
     out = []
     for r in records:
         target = None
         if r.name.endswith(".wall_per_simulated"):
-            target = 1.0 / (FACTOR_TARGET if thesis else TIAGO_FACTOR_TARGET)
+            target = 1.0 / (FACTOR_TARGET if thesis else factor)
         elif thesis and r.name.endswith(".tick_p99"):
             target = P99_TARGET_MS
         elif thesis and r.name.endswith(".tick_max"):
@@ -258,7 +266,8 @@ def _targets(records: list[BenchRecord], thesis: bool) -> list[BenchRecord]:
 
 
 def run(quick: bool) -> list[BenchRecord]:
-    """Experiments 1 and 2 (and, in the full run, Experiment 1 on Tiago), clocked."""
+    """Experiments 1 and 2 (and, in the full run, Experiment 1 on Tiago and the Panda's
+    kitchen), clocked."""
     ref = 10.0 if quick else 30.0
     records = _targets(_case("realtime.experiment1", "experiment1.cb", 40.0, ref), True)
     records += _targets(_case("realtime.experiment2", "experiment2.cb", 400.0, ref), True)
@@ -266,5 +275,8 @@ def run(quick: bool) -> list[BenchRecord]:
         records += _targets(
             _case("realtime.experiment1_tiago", "experiment1.cb", 40.0, 5.0, robot="tiago"),
             False,
+        )
+        records += _targets(
+            _case("realtime.kitchen_panda", "kitchen.cb", 120.0, 10.0), False, KITCHEN_FACTOR_TARGET
         )
     return records
