@@ -8,8 +8,8 @@ Cartesian goal no arm configuration reaches, a goal cut off by obstacles),
 reported at the atom's span before the first tick.
 
 Each top-level step of ``main`` becomes a composition tree of controller
-instances; every atom is built by the factory its type names
-(:mod:`cbdsl.binding.factories`), knowing the atoms that dominate it (so that
+instances; every atom is built by the type it names
+(:mod:`cbdsl.binding.controller_type`), knowing the atoms that dominate it (so that
 ``hold=ee`` can find the goal manifold it holds). Atoms that are written the
 same way in several steps share their expensive parts (fields, lookup tables)
 through the environment's cache.
@@ -17,13 +17,15 @@ through the environment's cache.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 
 from cbdsl.binding.bound import Actuation, BoundPolicy, BoundStep
 from cbdsl.binding.checks import check_context, top_level_steps
-from cbdsl.binding.factories import BindEnv, factory_for
+from cbdsl.binding.controller_type import build_atom
+from cbdsl.binding.factories import BindEnv
 from cbdsl.composition.sequence import Link
 from cbdsl.composition.tree import (
     Concurrent,
@@ -79,7 +81,7 @@ def _atoms(expr: ast.Expr) -> list[ast.Controller]:
 def _node(expr: ast.Expr, env: BindEnv, dominants: tuple[ast.Controller, ...]) -> Node:
     if isinstance(expr, ast.Controller):
         local = BindEnv(env.robot, env.world, env.options, dominants, env.cache, env.notes)
-        return Leaf(factory_for(expr)(expr, local))
+        return Leaf(build_atom(expr, local))
     if isinstance(expr, ast.SubjectTo):
         dom = _node(expr.dominant, env, dominants)
         sub = _node(expr.subordinate, env, dominants + tuple(_atoms(expr.dominant)))
@@ -272,7 +274,8 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
         raise BindingError.from_diagnostics(
             [d if d.span else d.model_copy(update={"span": decl.span}) for d in exc.diagnostics]
         ) from None
-    options = ctx.options
+    # the mode the run will use (a command line's --subject-to over the policy's option)
+    options = dataclasses.replace(ctx.options, mode=mode or ctx.options.mode)
     env = BindEnv(robot, ctx.world, options)
     steps = []
     for expr, settings in zip(top_level_steps(ctx.main), _step_settings(ctx.main), strict=True):
@@ -295,7 +298,7 @@ def bind(policy: ast.Policy, mode: Mode | None = None) -> BoundPolicy:
     return BoundPolicy(
         steps=tuple(steps),
         links=tuple(links),
-        mode=mode or options.mode,
+        mode=options.mode,
         retries=options.retries,
         actuation=actuation_of(robot),
         robot=robot.name,

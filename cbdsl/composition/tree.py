@@ -19,14 +19,15 @@ of its dominants, and sums the allowed steps into one command:
   guarantee (a positive scale does not change the sign of ``∇Φ·u``).
 
 How a subordinate's step is restricted depends on the :class:`Mode`; see
-:mod:`cbdsl.composition.constraints` and docs/semantics.md.
+docs/semantics.md (the tests check the compiled restriction against NumPy references in
+``tests/constraint_oracles.py``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
@@ -312,8 +313,8 @@ def _project(
 ) -> np.ndarray:
     """The step nearest ``u`` with ``E u = 0`` and ``G u ≤ h`` (``h ≥ 0``).
 
-    One compiled call (:func:`cbdsl.composition.kernels.restrict_step`);
-    :func:`cbdsl.composition.constraints.project_to_feasible` is its NumPy reference.
+    One compiled call (:func:`cbdsl.composition.kernels.restrict_step`); the tests check it
+    against a NumPy reference (``tests/constraint_oracles.py``).
     """
     n = len(u)
     return _kernels().restrict_step(
@@ -423,6 +424,19 @@ def _visit(node: Node, doms: tuple[int, ...], tick: _Tick) -> tuple[int, ...]:
     return out
 
 
+def _held_by_the_rest(m: MemberResult, command: np.ndarray, tolerance: float) -> MemberResult:
+    """``m``, at its constrained equilibrium also when the *whole* command improves it by
+    no more than ``tolerance`` per second: its own step would, but the others' steps undo
+    it (a concurrent peer or a dominant that holds its goal against it). The composite's
+    configuration then no longer moves it, which is the equilibrium the priorities define.
+    """
+    if m.at_equilibrium or m.stalled or m.evaluation.status is not Status.RUNNING:
+        return m
+    if float(-(m.evaluation.gradient @ command)) > tolerance:
+        return m
+    return replace(m, at_equilibrium=True)
+
+
 def evaluate_tree(
     node: Node,
     obs: Observation,
@@ -464,9 +478,9 @@ def evaluate_tree(
         accept or SubjectToTolerance(),
     )
     _visit(node, (), tick)
-    members = tuple(tick.members)
-    columns = zip(*(np.asarray(m.step, dtype=float).tolist() for m in members), strict=True)
+    columns = zip(*(np.asarray(m.step, dtype=float).tolist() for m in tick.members), strict=True)
     command = np.array([math.fsum(col) for col in columns])
+    members = tuple(_held_by_the_rest(m, command, tolerance) for m in tick.members)
     failed = [m for m in members if m.evaluation.status is Status.FAILED]
     if failed:
         m = failed[0]
