@@ -176,8 +176,8 @@ def test_circle_clearance_is_the_signed_distance_minus_the_radius(poly, x, y, r)
     world = FootprintWorld(r, np.zeros((0, 2)), [poly])
     world.clearances((x, y, 0.0))
     dist = brute_point_prism(np.array([[x, y, 0.5]]), np.array(poly), 0.0, 1.0)[0]
-    if contains_point(poly, x, y):
-        assert world.table[0, 0] <= -r
+    if contains_point(poly, x, y):  # inside, or on the boundary (distance 0, to rounding)
+        assert world.table[0, 0] <= -r + 1e-12
     else:
         assert world.table[0, 0] == pytest.approx(dist - r, abs=1e-12)
 
