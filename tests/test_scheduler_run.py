@@ -147,3 +147,47 @@ def test_an_interrupt_ends_the_run_between_ticks_and_marks_it() -> None:
     assert log.outcome == "interrupted" and log.reason == "interrupted by a keyboard interrupt"
     assert log.ticks[-1].time == pytest.approx(0.5)
     assert log.activations[-1].outcome == "interrupted"
+
+
+def _member(potential: float, holding: bool, dominants: tuple[int, ...] = ()):
+    from cbdsl.composition.tree import MemberResult
+    from cbdsl.controllers.controller import Evaluation, Status
+
+    class Seeker:
+        label = "H^<Manip>φ(grasp)"
+        seeks_goal = True
+
+    ev = Evaluation(potential, np.zeros(3), np.ones(3), Status.RUNNING, holding=holding)
+    return MemberResult(Seeker(), ev, np.ones(3), dominants, 1.0, False)
+
+
+def _outcomes(potentials, holding=True, dominants=()):
+    from cbdsl.composition.tree import CompositeResult
+    from cbdsl.controllers.controller import Status
+    from cbdsl.scheduler import StepMonitor
+
+    monitor = StepMonitor(stall_time=3.0, patience=60.0)
+    out = []
+    for k, p in enumerate(potentials):
+        members = (_member(p, holding, dominants),)
+        out.append(monitor.outcome(CompositeResult(np.zeros(3), members, Status.RUNNING), 0.5 * k))
+    return out
+
+
+def test_a_creeping_approach_on_the_exact_residual_fails_within_the_window() -> None:
+    """A residual that falls 0.1 % a tick in the potential's terms (2 % over 5 s) is not
+    closing in: the step fails one window after it began, not at the step's timeout."""
+    from cbdsl.composition.sequence import StepOutcome
+
+    creeping = [0.4 * 0.999**k for k in range(30)]
+    out = _outcomes(creeping)
+    failed = [k for k, (o, _) in enumerate(out) if o is StepOutcome.FAILED]
+    assert failed and failed[0] == 10  # 5 s at 0.5 s a tick
+    assert "no longer closing in on its goal" in out[failed[0]][1]
+    # an approach that closes in (5 % a tick), a far-regime creep: still running
+    closing = [0.4 * 0.95**k for k in range(30)]
+    for potentials, kw in ((closing, {}), (creeping, {"holding": False})):
+        assert all(o is StepOutcome.RUNNING for o, _ in _outcomes(potentials, **kw))
+    # a creeping subordinate is at its constrained equilibrium: the step converges
+    outcomes = {o for o, _ in _outcomes(creeping, dominants=(0,))}
+    assert StepOutcome.FAILED not in outcomes and StepOutcome.CONVERGED in outcomes

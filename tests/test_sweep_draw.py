@@ -172,6 +172,7 @@ def test_columns_are_a_function_of_the_spec() -> None:
 @pytest.mark.parametrize("name", ["experiment1", "experiment2"])
 def test_shipped_specs_draw_the_faults_the_issue_asks_for(name: str) -> None:
     spec = load_perturb_spec(data_dir("policies") / "perturb" / f"{name}.toml")
+    carried_off = 0
     for seed in range(50):
         events = draw_faults(spec, seed, ("pioneer2_edubot", name), CONTEXT).perturbations.events
         shoves = [e for e in events if isinstance(e, BaseImpulse)]
@@ -180,6 +181,13 @@ def test_shipped_specs_draw_the_faults_the_issue_asks_for(name: str) -> None:
         moves = [e for e in events if isinstance(e, ObjectMove)]
         if name == "experiment1":
             assert len(knocks) == 1 and abs(knocks[0].delta) <= 0.3 and not moves
-        else:
-            assert len(moves) == 1 and not knocks
+        else:  # a move of up to 5 cm, then now and then a carry-off out of the arm's reach
+            assert len(moves) in (1, 2) and not knocks
             assert math.hypot(moves[0].position[0] - 1.0, moves[0].position[1] - 2.0) <= 0.05
+            if len(moves) == 2:
+                carried_off += 1
+                dx, dy = moves[1].position[0] - 1.0, moves[1].position[1] - 2.0
+                assert 0.3 <= math.hypot(dx, dy) <= 0.4 and dx >= 0.5 * math.hypot(dx, dy)
+                assert moves[1].time > moves[0].time
+    if name == "experiment2":  # in one run in five (probability 0.2): some seeds of 50 retry
+        assert 4 <= carried_off <= 18

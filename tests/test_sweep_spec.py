@@ -29,7 +29,8 @@ def test_experiment_specs_have_the_documented_faults() -> None:
     assert [k.delta for k in e1.knock] == [(-0.3, 0.3)]
     assert [s.impulse for s in e1.shove] == [(0.0, 4.0)]
     e2 = load_perturb_spec(data_dir("policies") / "perturb" / "experiment2.toml")
-    assert [(m.object, m.distance) for m in e2.object_move] == [("cup", (0.0, 0.05))]
+    moves = [(m.object, m.distance, m.probability) for m in e2.object_move]
+    assert moves == [("cup", (0.0, 0.05), 1.0), ("cup", (0.3, 0.4), 0.2)]
     assert len(e2.shove) == 1 and e2.success.object == "cup"
 
 

@@ -318,7 +318,8 @@ def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
     _check_carried_goal(atom, env, plain, target)
     _warn_search_without_hold(atom, env)
     bmap, goals = _holding(atom, env, _carrying(env, plain), target, _tolerance(atom))
-    cspace = BaseCSpace(robot, bmap, target, _tolerance(atom), goals=goals)
+    origin = env.world.objects[target.follows].centre if target.follows else None
+    cspace = BaseCSpace(robot, bmap, target, _tolerance(atom), goals=goals, follow_origin=origin)
     field = HarmonicField(cspace.grid)
     field.set_masks(*cspace.masks(robot.neutral))
     report = field.relax(warm=False)

@@ -492,8 +492,19 @@ class HarmonicController(Controller):
         if term is not None and _norm(term.r) <= term.zone:
             return self._near(q, term)
         if term is not None and not self.field.has_goals:
+            if term.planar:  # a followed base goal now in an obstacle cell or off the grid
+                zero = np.zeros(self._n)
+                return Evaluation(
+                    1.0,
+                    zero,
+                    zero,
+                    Status.FAILED,
+                    "goal unreachable: its point lies in no free cell of the base's map",
+                    task_jacobian=self._selection,
+                )
             # out of reach from here (the arm's goal cells move with the base): the exact
-            # residual still says which way is better; the step monitor fails a stall
+            # residual still says which way is better; the step monitor fails a stall or
+            # an approach that no longer closes in (StepMonitor)
             return self._near(q, term)
         reach = self.field.reachability(q[self.cspace.coords])
         if not reach.reachable and reach.status == CellStatus.OBSTACLE:

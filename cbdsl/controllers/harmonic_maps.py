@@ -23,6 +23,7 @@ from cbdsl.controllers.harmonic import Terminal
 from cbdsl.cspace.arm import ArmLookup, arm_masks
 from cbdsl.cspace.base import BaseMap
 from cbdsl.cspace.distance import closest_point_fn
+from cbdsl.errors import CbdslError
 from cbdsl.fields.safe import safe_region
 from cbdsl.robot.model import RobotModel
 from cbdsl.world.targets import BaseTarget, LineTarget, PointTarget, PostureTarget
@@ -45,7 +46,7 @@ POSTURE_TOLERANCE = math.radians(2.0)
 #: The arm's masks are re-mapped when the base has moved this far [m] or turned this much [rad].
 REMAP_DISTANCE = 0.05
 REMAP_ANGLE = math.radians(3.0)
-#: re-map an arm goal that follows an object once it has moved this far [m] since the map
+#: re-map a goal that follows an object once it has moved this far [m] since the map
 FOLLOW_REMAP = 0.01
 #: A goal-free arm field's safe region: cells at least this many cells from any obstacle.
 SAFE_CLEARANCE = 2
@@ -109,8 +110,10 @@ class BaseCSpace:
         target: BaseTarget,
         tolerance=None,
         goals: np.ndarray | None = None,
+        follow_origin: np.ndarray | None = None,
     ):
         self.grid = base_map.grid
+        self._map = base_map
         self.coords = robot.dofs("Base")[:2]
         self.theta = int(robot.dofs("Base")[2])
         #: a differential base steers a point this far ahead of its axle [m] (0: holonomic)
@@ -126,6 +129,13 @@ class BaseCSpace:
         self._obstacles = np.asarray(base_map.obstacles)
         #: the goal cells: the target's, or those a composition gives (cbdsl.binding.harmonic)
         self._goals = base_map.goal_mask(target, self.tolerance) if goals is None else goals
+        #: the world file's target, and where the object it follows started (x, y) [m]
+        self.nominal = target
+        self._origin = None
+        if target.follows and follow_origin is not None:
+            self._origin = np.asarray(follow_origin, dtype=float)[:2]
+        #: the goal point the goal cells were last made for [m]
+        self._mapped_xy = self.goal_xy.copy()
         n = robot.nq
         J = np.zeros((2, n))
         J[0, self.coords[0]] = J[1, self.coords[1]] = 1.0
@@ -133,13 +143,36 @@ class BaseCSpace:
         self._n = n
 
     def masks(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The obstacle cells (fixed) and the goal cells of the goal as it stands now.
+
+        A followed goal that has moved is given new goal cells: those of the map for
+        the moved point, or none where the point now lies in an obstacle or off the
+        grid (the goal is unreachable, and H fails).
+        """
+        if not np.array_equal(self.goal_xy, self._mapped_xy):
+            self._mapped_xy = self.goal_xy.copy()
+            try:
+                goals = self._map.goal_mask(self.target, self.tolerance)
+            except CbdslError:
+                goals = np.zeros_like(self._obstacles)
+            self._goals = goals & ~self._obstacles
         return self._obstacles, self._goals
 
     def stale(self, q: np.ndarray) -> bool:
-        return False
+        """Whether a followed goal has moved more than :data:`FOLLOW_REMAP` since its map."""
+        moved = self.goal_xy - self._mapped_xy
+        return math.hypot(float(moved[0]), float(moved[1])) > FOLLOW_REMAP
 
     def sense(self, objects: dict[str, tuple[float, float, float]]) -> None:
-        """A base goal follows nothing."""
+        """Move a goal that follows an object by the object's sensed horizontal displacement."""
+        if self._origin is None or self.nominal.follows not in objects:
+            return
+        offset = np.asarray(objects[self.nominal.follows], dtype=float)[:2] - self._origin
+        target = self.nominal.displaced(offset)
+        if target.base == self.target.base:
+            return
+        self.target = target
+        self.goal_xy = np.asarray(target.base, dtype=float)
 
     def terminal(self, q: np.ndarray) -> Terminal:
         """The base origin's offset from its goal point.

@@ -80,6 +80,7 @@ class StepMonitor:
     _converged_since: float | None = None
     _window: dict[int, tuple[float, float]] = field(default_factory=dict)
     _slow: dict[int, bool] = field(default_factory=dict)
+    _closing: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def reset(self) -> None:
         self._settled_since.clear()
@@ -87,6 +88,25 @@ class StepMonitor:
         self._converged_since = None
         self._window.clear()
         self._slow.clear()
+        self._closing.clear()
+
+    def _not_closing_in(self, label: str, evaluation, now: float) -> bool:
+        """A member on its exact residual (``holding``) whose potential fell by less than
+        ``progress`` (relative) over ``window`` [s]: it creeps towards a point it cannot
+        reach, e.g. an arm goal that moved out of reach of the base, and would otherwise
+        creep until the step's timeout. Away from the residual's zone the window restarts.
+        """
+        if not evaluation.holding:
+            self._closing.pop(label, None)
+            return False
+        p = float(evaluation.potential)
+        t0, p0 = self._closing.setdefault(label, (now, p))
+        if now - t0 < self.window:
+            return False
+        if p0 - p <= self.progress * abs(p0):
+            return True
+        self._closing[label] = (now, p)
+        return False
 
     def _creeping(self, result: CompositeResult, now: float) -> bool:
         """Every member settled, or a subordinate making no real progress over the window."""
@@ -125,6 +145,11 @@ class StepMonitor:
             self._settled_since.pop(label, None)
             if m.at_equilibrium:
                 continue
+            if not m.dominants and self._not_closing_in(label, m.evaluation, now):
+                return StepOutcome.FAILED, (
+                    f"{label}: no longer closing in on its goal (its potential fell by less "
+                    f"than {self.progress:.0%} in {self.window:g} s)"
+                )
             best, at = self._best.get(label, (np.inf, now))
             if m.evaluation.potential < best - 1e-9 * max(1.0, abs(best)):
                 self._best[label] = (m.evaluation.potential, now)

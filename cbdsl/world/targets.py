@@ -67,13 +67,22 @@ TARGET_KEYS: dict[str, TargetKind] = {
 
 
 class BaseTarget(BaseModel):
-    """A base position ``base = [x, y]`` [m], with an optional ``heading_deg`` (a pose)."""
+    """A base position ``base = [x, y]`` [m], with an optional ``heading_deg`` (a pose).
+
+    With ``follows = "cup"`` the position moves with that object as the robot senses
+    it: at run time it is ``base`` plus the object's horizontal displacement from where
+    the world file puts it (the heading stays), so a base sent to a pick-up pose beside
+    a cup that was carried off drives to the pose beside where the cup is. Checks and
+    the first map use ``base``.
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     base: Point2
     heading_deg: Angle | None = None
     tolerance: Tolerance = None
+    #: the object whose sensed displacement the position follows (a name in ``objects``)
+    follows: str | None = None
 
     @property
     def kind(self) -> TargetKind:
@@ -92,7 +101,13 @@ class BaseTarget(BaseModel):
     def describe(self) -> str:
         x, y = self.base
         head = "" if self.heading_deg is None else f" heading {self.heading_deg:g}°"
-        return f"base ({x:g}, {y:g}){head}"
+        follows = f", following {self.follows!r}" if self.follows else ""
+        return f"base ({x:g}, {y:g}){head}{follows}"
+
+    def displaced(self, offset: np.ndarray) -> BaseTarget:
+        """The same target with its position moved by ``offset[:2]`` [m]."""
+        base = tuple(float(v) for v in np.asarray(self.base, dtype=float) + offset[:2])
+        return self.model_copy(update={"base": base})
 
 
 class PointTarget(BaseModel):

@@ -302,6 +302,17 @@ class World(BaseModel):
             key = _geometry_key(t)
             loc: Loc = ("targets", name, key)
             label = f"target {name!r}"
+            follows = getattr(t, "follows", None)
+            if follows and follows not in self.objects:
+                choices = ", ".join(self.objects) or "none: the world has no objects"
+                out.append(
+                    (
+                        ("targets", name, "follows"),
+                        f"{label} follows {follows!r}, which is not an object of this "
+                        f"world; its objects: {choices}",
+                        {},
+                    )
+                )
             if isinstance(t, BaseTarget):
                 if self._outside(t.base):
                     out.append((loc, f"{label} ({t.describe()}) lies outside {where}", {}))
@@ -321,16 +332,6 @@ class World(BaseModel):
                         (loc, f"{label} ({t.describe()}) passes through obstacle {hit!r}", {})
                     )
                 continue
-            if isinstance(t, PointTarget) and t.follows and t.follows not in self.objects:
-                choices = ", ".join(self.objects) or "none: the world has no objects"
-                out.append(
-                    (
-                        ("targets", name, "follows"),
-                        f"{label} follows {t.follows!r}, which is not an object of this "
-                        f"world; its objects: {choices}",
-                        {},
-                    )
-                )
             inner = t.centre if isinstance(t, BoxTarget | SphereTarget) else t.point
             hit = self._obstacle_holding(inner)
             if hit:
