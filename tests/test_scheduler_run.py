@@ -149,7 +149,7 @@ def test_an_interrupt_ends_the_run_between_ticks_and_marks_it() -> None:
     assert log.activations[-1].outcome == "interrupted"
 
 
-def _member(potential: float, holding: bool, dominants: tuple[int, ...] = ()):
+def _member(potential: float, holding: bool, dominants: tuple[int, ...] = (), status=None):
     from cbdsl.composition.tree import MemberResult
     from cbdsl.controllers.controller import Evaluation, Status
 
@@ -157,11 +157,11 @@ def _member(potential: float, holding: bool, dominants: tuple[int, ...] = ()):
         label = "H^<Manip>φ(grasp)"
         seeks_goal = True
 
-    ev = Evaluation(potential, np.zeros(3), np.ones(3), Status.RUNNING, holding=holding)
+    ev = Evaluation(potential, np.zeros(3), np.ones(3), status or Status.RUNNING, holding=holding)
     return MemberResult(Seeker(), ev, np.ones(3), dominants, 1.0, False)
 
 
-def _outcomes(potentials, holding=True, dominants=()):
+def _outcomes(potentials, holding=True, dominants=(), reached_at=None):
     from cbdsl.composition.tree import CompositeResult
     from cbdsl.controllers.controller import Status
     from cbdsl.scheduler import StepMonitor
@@ -169,8 +169,10 @@ def _outcomes(potentials, holding=True, dominants=()):
     monitor = StepMonitor(stall_time=3.0, patience=60.0)
     out = []
     for k, p in enumerate(potentials):
-        members = (_member(p, holding, dominants),)
-        out.append(monitor.outcome(CompositeResult(np.zeros(3), members, Status.RUNNING), 0.5 * k))
+        status = Status.CONVERGED if k == reached_at else None
+        members = (_member(p, holding, dominants, status),)
+        result = CompositeResult(np.zeros(3), members, Status.RUNNING)
+        out.append(monitor.outcome(result, 0.5 * k))
     return out
 
 
@@ -184,9 +186,14 @@ def test_a_creeping_approach_on_the_exact_residual_fails_within_the_window() -> 
     failed = [k for k, (o, _) in enumerate(out) if o is StepOutcome.FAILED]
     assert failed and failed[0] == 10  # 5 s at 0.5 s a tick
     assert "no longer closing in on its goal" in out[failed[0]][1]
-    # an approach that closes in (5 % a tick), a far-regime creep: still running
+    # an approach that closes in (5 % a tick), a far-regime creep, a goal reached once and
+    # then held off it (the patience clock's): still running
     closing = [0.4 * 0.95**k for k in range(30)]
-    for potentials, kw in ((closing, {}), (creeping, {"holding": False})):
+    for potentials, kw in (
+        (closing, {}),
+        (creeping, {"holding": False}),
+        (creeping, {"reached_at": 2}),
+    ):
         assert all(o is StepOutcome.RUNNING for o, _ in _outcomes(potentials, **kw))
     # a creeping subordinate is at its constrained equilibrium: the step converges
     outcomes = {o for o, _ in _outcomes(creeping, dominants=(0,))}

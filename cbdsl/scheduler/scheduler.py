@@ -81,6 +81,7 @@ class StepMonitor:
     _window: dict[int, tuple[float, float]] = field(default_factory=dict)
     _slow: dict[int, bool] = field(default_factory=dict)
     _closing: dict[str, tuple[float, float]] = field(default_factory=dict)
+    _reached: set[str] = field(default_factory=set)
 
     def reset(self) -> None:
         self._settled_since.clear()
@@ -89,13 +90,19 @@ class StepMonitor:
         self._window.clear()
         self._slow.clear()
         self._closing.clear()
+        self._reached.clear()
 
     def _not_closing_in(self, label: str, evaluation, now: float) -> bool:
-        """A member on its exact residual (``holding``) whose potential fell by less than
-        ``progress`` (relative) over ``window`` [s]: it creeps towards a point it cannot
-        reach, e.g. an arm goal that moved out of reach of the base, and would otherwise
-        creep until the step's timeout. Away from the residual's zone the window restarts.
+        """A member approaching on its exact residual (``holding``) whose potential fell by
+        less than ``progress`` (relative) over ``window`` [s]: it creeps towards a point it
+        cannot reach, e.g. an arm goal that moved out of reach of the base, and would
+        otherwise creep until the step's timeout. Away from the residual's zone the window
+        restarts; once the member has reached its goal in this activation the rule no
+        longer applies (a held goal that a disturbance or noise moves it off is the
+        patience clock's).
         """
+        if label in self._reached:
+            return False
         if not evaluation.holding:
             self._closing.pop(label, None)
             return False
@@ -122,6 +129,9 @@ class StepMonitor:
         )
 
     def outcome(self, result: CompositeResult, now: float) -> tuple[StepOutcome, str | None]:
+        for m in result.members:
+            if m.evaluation.status is Status.CONVERGED:
+                self._reached.add(m.controller.label)
         if result.status is Status.FAILED:
             return StepOutcome.FAILED, result.reason
         if result.status is Status.CONVERGED or self._creeping(result, now):
