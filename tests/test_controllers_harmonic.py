@@ -265,3 +265,32 @@ def test_refine_sweeps_is_a_whole_number_of_at_least_one(bad: object) -> None:
         ctrl.refine_sweeps = bad
     ctrl.refine_sweeps = 3
     assert ctrl.refine_sweeps == 3
+
+
+def test_a_joint_read_just_past_its_end_stop_is_at_the_grids_edge() -> None:
+    """The stowed arm's joint 2 sits at its lower limit (0°): sensor noise reads it a
+    little below, and the reach takes that as the edge cell rather than failing "off the
+    grid"; a reading more than half a cell out is still off the grid."""
+    from cbdsl.controllers.controller import Status
+    from cbdsl.controllers.harmonic import HarmonicController
+
+    text = "robot pioneer2_edubot\nworld experiment2\nmain = H^<Manip>φ(grasp)\n"
+    bound = bind(parse_policy(text, file="t.cb"))
+    (h,) = [c for c in bound.steps[0].controllers if isinstance(c, HarmonicController)]
+    robot = bound.robot_model
+    q = robot.neutral.copy()
+    q[:3] = (2.6, 7.5, 0.0)
+    arm = list(robot.dofs("Manip"))
+    q[arm] = np.radians([30.0, 0.0, 30.0, 0.0, 90.0])
+    h.activate(Observation(q=q, time=0.0))
+    lower = float(h.cspace.grid.lower[1])
+    assert lower == pytest.approx(0.0, abs=1e-9)
+    noisy = q.copy()
+    noisy[arm[1]] = lower - 0.003  # [rad]
+    ev = h.evaluate(Observation(q=noisy, time=0.05))
+    assert ev.status is Status.RUNNING and np.abs(ev.step).max() > 0
+    assert h.potential_at(noisy) == pytest.approx(h.potential_at(q))
+    far_out = q.copy()
+    far_out[arm[1]] = lower - 0.6 * float(h.cspace.grid.spacing[1])
+    ev = h.evaluate(Observation(q=far_out, time=0.1))
+    assert ev.status is Status.FAILED and "off the grid" in ev.reason

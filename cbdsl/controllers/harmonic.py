@@ -205,6 +205,13 @@ class HarmonicController(Controller):
         #: the far regime's last unit direction in σ, and the cell it moves discretely from
         self._last_direction: np.ndarray | None = None
         self._discrete_cell: tuple[int, ...] | None = None
+        grid = cspace.grid
+        #: the grid's lower and upper edges and half a cell [σ units] (see _onto_grid)
+        self._grid_edges = (
+            np.asarray(grid.lower, dtype=float),
+            np.asarray(grid.upper, dtype=float),
+            0.5 * np.asarray(grid.spacing, dtype=float),
+        )
         #: the half-width [σ units] of the far step's averaged gradient (None: the exact one)
         self._steer_step = (
             np.asarray(cspace.grid.spacing, dtype=float) if cspace.steers_smoothly else None
@@ -308,7 +315,22 @@ class HarmonicController(Controller):
         self._turning = False
         self._last_direction = self._discrete_cell = None
         self.cspace.sense(obs.objects)
-        self.refresh(np.asarray(obs.q, dtype=float))
+        self.refresh(self._onto_grid(obs.q))
+
+    def _onto_grid(self, q) -> np.ndarray:
+        """``q`` with σ taken onto the grid's edge where it lies outside by at most half a
+        cell: a joint held at its end stop reads a little past it under sensor noise, and
+        that reading is the edge cell's, not "off the grid". Further out stays off it."""
+        q = np.asarray(q, dtype=float)
+        coords = self.cspace.coords
+        sigma = q[coords]
+        lo, hi, slack = self._grid_edges
+        if bool(((sigma >= lo) & (sigma <= hi)).all()):
+            return q
+        if bool(((sigma >= lo - slack) & (sigma <= hi + slack)).all()):
+            q = q.copy()
+            q[coords] = np.clip(sigma, lo, hi)
+        return q
 
     # ------------------------------------------------------------- potential
 
@@ -326,6 +348,7 @@ class HarmonicController(Controller):
         :meth:`CSpaceMap.coupling` differentiates), so a base motion that the arm
         compensates does not look like a change of the arm's potential.
         """
+        q = self._onto_grid(q)
         term = self.cspace.terminal(q)
         if term is not None and _norm(term.r) <= term.zone:
             near = 0.5 * float(term.r @ term.r) / term.zone**2
@@ -485,7 +508,7 @@ class HarmonicController(Controller):
     def evaluate(self, obs: Observation) -> Evaluation:
         # the far regime's direction of the last tick (None after any other regime)
         previous, self._last_direction = self._last_direction, None
-        q = np.asarray(obs.q, dtype=float)
+        q = self._onto_grid(obs.q)
         self.cspace.sense(obs.objects)
         self.refresh(q)
         term = self.cspace.terminal(q)
