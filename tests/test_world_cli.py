@@ -27,7 +27,8 @@ def test_show_summarises_a_world(capsys) -> None:
     assert out.startswith("world experiment2 (")
     assert "obstacles: 5 (what they stop for a base 0.215 m high)" in out
     assert "wall_south  both" in out and "crate       base" in out and "shelf       arm" in out
-    assert "grasp       point (3, 7.5, 0.05), tolerance 0.01 m" in out
+    assert "grasp       point (3, 7.5, 0.05), following 'cup', tolerance 0.01 m" in out
+    assert "pickup      base (2.6, 7.5) heading 0°, following 'cup'" in out
     assert "stow        posture 5 joints [30, 0, 30, 0, 90]°" in out
     assert "cup         cylinder r 0.02 m, h 0.1 m, 0.1 kg" in out
     assert "start: base (1.5, 1.5) heading 90°, posture stow, gripper 0.05 m" in out
