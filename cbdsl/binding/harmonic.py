@@ -105,6 +105,19 @@ def hold_projector(env: BindEnv):
     return None
 
 
+def _held_approach(env: BindEnv) -> str | None:
+    """The frame the hand's approach axis starts from when ``hold=`` keeps a dominant
+    point's approach too (:mod:`cbdsl.cspace.approach`), else ``None``."""
+    from cbdsl.cspace.approach import approach_from
+
+    for target in _dominant_arm_targets(env):
+        if isinstance(target, PointTarget) and target.approach is not None:
+            lookup = _lookup(env)
+            return lookup.point_names[approach_from(lookup)]
+        return None
+    return None
+
+
 def _held_posture(env: BindEnv) -> tuple[str, np.ndarray] | None:
     """The name and joints [rad] of the posture a dominant ``H^<Manip>φ(posture)`` holds
     while this base moves, or ``None``."""
@@ -343,7 +356,14 @@ def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
     if hold is not None:
         frame = hold.value.text
         try:
-            ctrl = HoldFrame(ctrl, robot, frame, hold_projector(env), label=label_of(atom))
+            ctrl = HoldFrame(
+                ctrl,
+                robot,
+                frame,
+                hold_projector(env),
+                label=label_of(atom),
+                approach_from=_held_approach(env),
+            )
         except BindingError as exc:
             raise BindingError(
                 exc.diagnostics[0].message, span=hold.value.span, choices=exc.diagnostics[0].choices
@@ -395,6 +415,7 @@ def _check_reach(atom: ast.Controller, env: BindEnv, target, lookup) -> None:
     profile = _workspace(env, lookup, base_slack + tol, tol)
     verdict = check_reach(profile, target_samples(target), bases, 0.0)
     if verdict.reachable:
+        _check_approach(atom, env, target, lookup)
         return
     name = atom.args[0].text
     (lo, hi), (zlo, zhi) = verdict.heights, verdict.target_heights
@@ -414,6 +435,33 @@ def _check_reach(atom: ast.Controller, env: BindEnv, target, lookup) -> None:
         f"go: {why}",
         span=atom.args[0].span,
         hint="move the target, or check the world's obstacles and the robot's arm",
+    )
+
+
+def _check_approach(atom: ast.Controller, env: BindEnv, target, lookup) -> None:
+    """A point's ``approach`` that no arm configuration takes at the point's height fails
+    here (:func:`~cbdsl.cspace.approach.approach_heights`: a necessary condition)."""
+    from cbdsl.cspace.approach import approach_from, approach_heights
+
+    if not isinstance(target, PointTarget) or target.approach is None:
+        return
+    try:
+        approach_from(lookup)
+    except BindingError as exc:
+        raise BindingError(exc.diagnostics[0].message, span=atom.args[0].span) from None
+    z = float(target.point[2])
+    tol = target.tolerance or 0.0
+    floor, ceiling = env.world.bounds.z
+    blocked = lookup.fixed_obstacle_cells(floor, ceiling)
+    axis, angle = target.approach_axis, target.approach_tolerance
+    if approach_heights(lookup, z, tol, axis, angle, blocked):
+        return
+    a = ", ".join(f"{v:g}" for v in target.approach)
+    raise BindingError(
+        f"{label_of(atom)}: no arm configuration puts the hand at {atom.args[0].text!r}'s "
+        f"height ({z:g} m) coming in along ({a}) within {target.approach_tolerance_deg:g}°",
+        span=atom.args[0].span,
+        hint="widen approach_tolerance_deg, or choose an approach the arm can take there",
     )
 
 

@@ -11,7 +11,9 @@ dominant wants it,
 with ``J_x`` and ``J_θ`` the frame's translational Jacobian columns for every
 coordinate outside the arm and for the arm, and ``P`` the projector onto the
 directions the goal constrains (``I − ddᵀ`` for a line of direction ``d``, ``I``
-for a point, ``0`` inside a region). The pseudo-inverse is damped near
+for a point, ``0`` inside a region). For a point with an approach
+(:mod:`cbdsl.cspace.approach`) the hand's approach axis is held too: ``J`` gains
+the axis's rows ``∂a/∂q`` and ``P`` an identity block. The pseudo-inverse is damped near
 singularities. The wrapped controller's potential, gradient and status are
 unchanged: only where its output goes changes.
 
@@ -27,6 +29,7 @@ import numba
 import numpy as np
 
 from cbdsl.controllers.controller import Controller, Evaluation, Observation
+from cbdsl.cspace.approach import approach_residual
 from cbdsl.robot.model import RobotModel
 
 __all__ = ["HoldFrame", "damped_pinv"]
@@ -35,6 +38,7 @@ __all__ = ["HoldFrame", "damped_pinv"]
 Projector = Callable[[np.ndarray], np.ndarray]
 
 _EYE3 = np.eye(3)
+_ZERO3 = np.zeros(3)
 
 
 #: The damping λ of :func:`damped_pinv` (in the units of A's entries, [m/rad] for a Jacobian).
@@ -73,11 +77,14 @@ class HoldFrame(Controller):
         frame: str,
         projector: Projector | None,
         label: str | None = None,
+        approach_from: str | None = None,
     ) -> None:
         self.inner = inner
         self.robot = robot
         self.frame = frame
         self.projector = projector
+        #: the frame the hand's approach axis starts from, when the axis is held too
+        self.approach_from = approach_from
         self.label = label or inner.label
         self.seeks_goal = inner.seeks_goal
         self._arm = np.asarray(robot.dofs("Manip"), dtype=np.int64)
@@ -89,8 +96,13 @@ class HoldFrame(Controller):
         """``step`` plus the arm motion that keeps the frame on its manifold to first order."""
         fk = self.robot.frame_kinematics(q, self.frame)  # position and Jacobian in one pass
         P = _EYE3 if self.projector is None else self.projector(fk.position)
+        J = fk.jacobian[:3]
+        if self.approach_from is not None:
+            _, Ja = approach_residual(self.robot, q, self.frame, self.approach_from, _ZERO3, 1.0)
+            J = np.vstack([J, Ja])
+            P = np.block([[P, np.zeros((3, 3))], [np.zeros((3, 3)), _EYE3]])
         return _compensate(
-            np.ascontiguousarray(fk.jacobian[:3]),
+            np.ascontiguousarray(J),
             np.ascontiguousarray(P, dtype=np.float64),
             np.ascontiguousarray(step, dtype=np.float64),
             self._arm,

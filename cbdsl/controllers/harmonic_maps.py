@@ -20,6 +20,7 @@ import numpy as np
 
 from cbdsl.controllers.constrained import damped_pinv
 from cbdsl.controllers.harmonic import Terminal
+from cbdsl.cspace.approach import approach_from, approach_residual, approach_weight
 from cbdsl.cspace.arm import ArmLookup, arm_masks
 from cbdsl.cspace.base import BaseMap
 from cbdsl.cspace.distance import closest_point_fn
@@ -280,6 +281,12 @@ class ArmCSpace:
                 line_projector(target)(None) if isinstance(target, LineTarget) else np.eye(3)
             )
             self._closest = closest_point_fn(target)
+        #: a point's approach: (the last link's from-frame, the unit axis, the weight [m])
+        self._approach: tuple[str, np.ndarray, float] | None = None
+        if isinstance(target, PointTarget) and target.approach is not None:
+            frame = lookup.point_names[approach_from(lookup)]
+            weight = approach_weight(self.tolerance, target.approach_tolerance)
+            self._approach = (frame, target.approach_axis, weight)
         #: the world file's target, and where a followed object started [m]
         self.nominal = target
         self._origin: np.ndarray | None = None
@@ -365,6 +372,8 @@ class ArmCSpace:
             r = last[1].r
         elif isinstance(self.target, PostureTarget):
             r = q[self.coords] - self.posture
+        elif self._approach is not None:
+            r = self._terminal(q).r
         else:
             p = self.robot.frame_position(q, self.ee)
             r = self._project @ (p - self._closest(p))
@@ -379,6 +388,10 @@ class ArmCSpace:
         p = fk.position
         J = self._project @ fk.jacobian[:3]
         r = self._project @ (p - self._closest(p))
+        if self._approach is not None:  # the approach axis too (cbdsl.cspace.approach)
+            frame, axis, weight = self._approach
+            ra, Ja = approach_residual(self.robot, q, self.ee, frame, axis, weight)
+            r, J = np.concatenate([r, ra]), np.vstack([J, Ja])
         return Terminal(r, J, self.tolerance, self.tolerance + self._cell_reach(q))
 
     def steer(self, q: np.ndarray, velocity: np.ndarray) -> np.ndarray:

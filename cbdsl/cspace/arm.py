@@ -681,7 +681,9 @@ class ArmLookup:
 
         Cartesian (point, line, box, sphere): the cells whose centre's end effector
         lies within ``tolerance + r_cell`` [m] of the target (``tolerance``
-        defaults to the target's own, else 0). Posture: :meth:`posture_cells`
+        defaults to the target's own, else 0); for a point with an ``approach``, of
+        those the cells whose approach axis is within the angle window
+        (:func:`~cbdsl.cspace.approach.approach_cells`). Posture: :meth:`posture_cells`
         with ``tolerance`` [rad] (default 0). Bool array of the grid's shape.
         """
         if isinstance(target, PostureTarget):
@@ -697,7 +699,13 @@ class ArmLookup:
         out = np.empty(self.size, dtype=bool)
         args = self._target_args(target, base_pose)
         kernels.ee_within(*args, float(tol) + REACH_SLACK, self.cell_reach, out)
-        return out.reshape(self.shape)
+        goals = out.reshape(self.shape)
+        if isinstance(target, PointTarget) and target.approach is not None:
+            from cbdsl.cspace.approach import approach_cells
+
+            R = args[1]  # the manip-base frame's rotation in the world
+            approach_cells(self, goals, R.T @ target.approach_axis, target.approach_tolerance)
+        return goals
 
     def posture_cells(self, joints: ArrayLike, tolerance: float = 0.0) -> np.ndarray:
         """The cell holding the posture ``joints`` [rad], and cells within ``tolerance``.

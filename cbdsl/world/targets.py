@@ -117,6 +117,11 @@ class PointTarget(BaseModel):
     at run time it is ``point`` plus the object's displacement from where the world
     file puts it, so a hand sent to grasp a cup that was knocked aside goes to where
     the cup is. Checks and the first maps use ``point``.
+
+    With ``approach = [x, y, z]`` (a direction, world frame) the hand must also come
+    in along that direction, within ``approach_tolerance_deg``: ``[0, 0, -1]`` is from
+    above. The hand's approach axis is the direction of the arm's last link, into the
+    end effector (:mod:`cbdsl.cspace.approach`).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -125,6 +130,30 @@ class PointTarget(BaseModel):
     tolerance: Tolerance = None
     #: the object whose sensed displacement the point follows (a name in ``objects``)
     follows: str | None = None
+    #: the direction the hand comes in along (world frame; any length but zero)
+    approach: Point3 | None = None
+    #: how far the hand's approach axis may stray from ``approach`` [deg]
+    approach_tolerance_deg: float = Field(10.0, gt=0.0, le=90.0)
+
+    @field_validator("approach")
+    @classmethod
+    def _nonzero(cls, v: Point3 | None) -> Point3 | None:
+        if v is not None and math.hypot(*v) < 1e-9:
+            raise ValueError("an approach direction needs a length; [0, 0, -1] is from above")
+        return v
+
+    @property
+    def approach_axis(self) -> np.ndarray | None:
+        """``approach`` as a unit vector, or ``None``."""
+        if self.approach is None:
+            return None
+        a = np.array(self.approach, dtype=float)
+        return a / np.linalg.norm(a)
+
+    @property
+    def approach_tolerance(self) -> float:
+        """``approach_tolerance_deg`` [rad]."""
+        return math.radians(self.approach_tolerance_deg)
 
     @property
     def kind(self) -> TargetKind:
@@ -138,7 +167,10 @@ class PointTarget(BaseModel):
 
     def describe(self) -> str:
         follows = f", following {self.follows!r}" if self.follows else ""
-        return f"point {_fmt3(self.point)}{follows}"
+        approach = ""
+        if self.approach is not None:
+            approach = f", approach {_fmt3(self.approach)} within {self.approach_tolerance_deg:g}°"
+        return f"point {_fmt3(self.point)}{approach}{follows}"
 
     def displaced(self, offset: np.ndarray) -> PointTarget:
         """The same target with its point moved by ``offset`` [m]."""
