@@ -9,6 +9,8 @@
     python3 tasks.py scenarios [--count N] [--robots …] [--modes …] [--kinds …]
         [--backend kinematic|pymunk] [--seed S] [--out DIR] [--jobs J]
                               # generated worlds: the figures of docs/scenarios.md
+    python3 tasks.py experiments [--only POLICY …] [--json]
+                              # every shipped policy in every mode (docs/experiments.md)
 
 Each task creates ``.venv`` in the checkout when it is missing, and installs the
 project with its test extras into it whenever ``pyproject.toml`` changed since
@@ -124,6 +126,11 @@ def task_scenarios(args: list[str]) -> int:
     return run(str(PY), "-m", "cbdsl.scenarios", *args)
 
 
+def task_experiments(args: list[str]) -> int:
+    """Every shipped policy in every subject-to mode: the table of docs/experiments.md."""
+    return run(str(PY), "-m", "cbdsl.scenarios.shipped", *args)
+
+
 TASKS = {
     "demo": task_demo,
     "test": task_test,
@@ -131,6 +138,7 @@ TASKS = {
     "bench": task_bench,
     "fuzz": task_fuzz,
     "scenarios": task_scenarios,
+    "experiments": task_experiments,
 }
 
 
