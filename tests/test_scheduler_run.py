@@ -149,7 +149,15 @@ def test_an_interrupt_ends_the_run_between_ticks_and_marks_it() -> None:
     assert log.activations[-1].outcome == "interrupted"
 
 
-def _member(potential: float, holding: bool, dominants: tuple[int, ...] = (), status=None):
+def _member(
+    potential: float,
+    holding: bool,
+    dominants: tuple[int, ...] = (),
+    status=None,
+    kept: float = 1.0,
+):
+    """A running goal seeker whose preferred step decreases its potential by 3 a second,
+    of which its allowed step keeps the share ``kept``."""
     from cbdsl.composition.tree import MemberResult
     from cbdsl.controllers.controller import Evaluation, Status
 
@@ -157,11 +165,11 @@ def _member(potential: float, holding: bool, dominants: tuple[int, ...] = (), st
         label = "H^<Manip>φ(grasp)"
         seeks_goal = True
 
-    ev = Evaluation(potential, np.zeros(3), np.ones(3), status or Status.RUNNING, holding=holding)
-    return MemberResult(Seeker(), ev, np.ones(3), dominants, 1.0, False)
+    ev = Evaluation(potential, -np.ones(3), np.ones(3), status or Status.RUNNING, holding=holding)
+    return MemberResult(Seeker(), ev, kept * np.ones(3), dominants, 3.0 * kept, False)
 
 
-def _outcomes(potentials, holding=True, dominants=(), reached_at=None):
+def _outcomes(potentials, holding=True, dominants=(), reached_at=None, kept=1.0):
     from cbdsl.composition.tree import CompositeResult
     from cbdsl.controllers.controller import Status
     from cbdsl.scheduler import StepMonitor
@@ -170,7 +178,7 @@ def _outcomes(potentials, holding=True, dominants=(), reached_at=None):
     out = []
     for k, p in enumerate(potentials):
         status = Status.CONVERGED if k == reached_at else None
-        members = (_member(p, holding, dominants, status),)
+        members = (_member(p, holding, dominants, status, kept),)
         result = CompositeResult(np.zeros(3), members, Status.RUNNING)
         out.append(monitor.outcome(result, 0.5 * k))
     return out
@@ -195,6 +203,20 @@ def test_a_creeping_approach_on_the_exact_residual_fails_within_the_window() -> 
         (creeping, {"reached_at": 2}),
     ):
         assert all(o is StepOutcome.RUNNING for o, _ in _outcomes(potentials, **kw))
-    # a creeping subordinate is at its constrained equilibrium: the step converges
-    outcomes = {o for o, _ in _outcomes(creeping, dominants=(0,))}
+    # a creeping subordinate that its restriction holds back is at its constrained
+    # equilibrium: the step converges
+    outcomes = {o for o, _ in _outcomes(creeping, dominants=(0,), kept=0.1)}
     assert StepOutcome.FAILED not in outcomes and StepOutcome.CONVERGED in outcomes
+
+
+def test_a_subordinate_descending_a_flat_field_freely_is_not_at_equilibrium() -> None:
+    """A base far from its goal lowers a harmonic potential by little (0.1 % a tick here),
+    but its restriction takes nothing away: it is driving, not blocked, and the step runs
+    on. Held back (10 % of its decrease kept), the same creep is an equilibrium."""
+    from cbdsl.composition.sequence import StepOutcome
+
+    flat = [1.5 * 0.999**k for k in range(40)]
+    free = {o for o, _ in _outcomes(flat, holding=False, dominants=(0,), kept=1.0)}
+    assert free == {StepOutcome.RUNNING}
+    held = [o for o, _ in _outcomes(flat, holding=False, dominants=(0,), kept=0.1)]
+    assert StepOutcome.CONVERGED in held

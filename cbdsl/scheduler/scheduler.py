@@ -64,6 +64,21 @@ class SchedulerSettings(BaseModel):
     )
 
 
+#: a subordinate whose allowed step buys less than this share of its preferred step's
+#: decrease (averaged over the window) is held back by its restriction
+RESTRICTED = 0.5
+
+
+def _kept_share(m) -> float:
+    """The share of its preferred step's first-order decrease that a member's allowed step
+    keeps, in [0, 1]; 1 when its preferred step decreases nothing (nothing to take away)."""
+    ev = m.evaluation
+    preferred = -float(ev.gradient @ ev.step)
+    if not preferred > 0.0:
+        return 1.0
+    return min(1.0, max(0.0, float(m.improvement) / preferred))
+
+
 @dataclass
 class StepMonitor:
     """Detects the failures a single tick cannot see: a stalled or a non-improving goal seeker."""
@@ -80,6 +95,7 @@ class StepMonitor:
     _converged_since: float | None = None
     _window: dict[int, tuple[float, float]] = field(default_factory=dict)
     _slow: dict[int, bool] = field(default_factory=dict)
+    _share: dict[int, tuple[float, int]] = field(default_factory=dict)
     _closing: dict[str, tuple[float, float]] = field(default_factory=dict)
     _reached: set[str] = field(default_factory=set)
 
@@ -89,6 +105,7 @@ class StepMonitor:
         self._converged_since = None
         self._window.clear()
         self._slow.clear()
+        self._share.clear()
         self._closing.clear()
         self._reached.clear()
 
@@ -116,15 +133,29 @@ class StepMonitor:
         return False
 
     def _creeping(self, result: CompositeResult, now: float) -> bool:
-        """Every member settled, or a subordinate making no real progress over the window."""
+        """Every member settled, or a subordinate making no real progress over the window.
+
+        A subordinate is slow over a window when its potential fell by less than
+        ``progress`` (relative, or 10⁻³) *and* its restriction took most of its own
+        progress away: its allowed step bought on average less than
+        :data:`RESTRICTED` of the decrease its preferred step would have. A harmonic
+        potential far from its goal is nearly flat, so a base driving freely down
+        it lowers it by little; the share of its own decrease is scale-free. A slow
+        window counts only while the member is still held back (this tick's share).
+        """
         for i, m in enumerate(result.members):
             p = float(m.evaluation.potential)
             t0, p0 = self._window.setdefault(i, (now, p))
+            total, ticks = self._share.get(i, (0.0, 0))
+            self._share[i] = (total + _kept_share(m), ticks + 1)
             if now - t0 >= self.window:
-                self._slow[i] = (p0 - p) <= max(1e-3, self.progress * abs(p0))
+                total, ticks = self._share.pop(i)
+                blocked = total / max(ticks, 1) < RESTRICTED
+                self._slow[i] = blocked and (p0 - p) <= max(1e-3, self.progress * abs(p0))
                 self._window[i] = (now, p)
         return all(
-            m.at_equilibrium or (bool(m.dominants) and self._slow.get(i, False))
+            m.at_equilibrium
+            or (bool(m.dominants) and self._slow.get(i, False) and _kept_share(m) < RESTRICTED)
             for i, m in enumerate(result.members)
         )
 
