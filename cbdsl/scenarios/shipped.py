@@ -14,6 +14,8 @@ import json
 import sys
 from dataclasses import asdict, dataclass
 
+__all__ = ["MODES", "OTHER_ROBOTS", "Row", "cases", "main", "run_case"]
+
 MODES = ("projection", "search", "nullspace")
 #: Experiment 1 on these robots too, in the policy's own mode
 OTHER_ROBOTS = ("so100_rover", "tiago")
