@@ -29,6 +29,7 @@ from cbdsl.binding.controller_type import build_atom
 from cbdsl.binding.factories import BindEnv
 from cbdsl.composition.sequence import Link
 from cbdsl.composition.tree import (
+    BaseAcceleration,
     Concurrent,
     Leaf,
     Mode,
@@ -106,13 +107,22 @@ def actuation_of(robot) -> Actuation:
 
     limits = np.asarray(robot.velocity, dtype=float).copy()
     speed = None
-    sideslip, lookahead = None, 0.0
+    sideslip, lookahead, acceleration = None, 0.0, None
     if base is not None and robot.base is not None:
         speed = robot.base.max_linear_velocity
         limits[list(base.indices)] = [speed, speed, robot.base.max_angular_velocity]
         if robot.base.type == "differential":
             sideslip = NoSideslip(*(int(i) for i in base.indices))
             lookahead = robot.base.lookahead
+        x, y, theta = (int(i) for i in base.indices)
+        acceleration = BaseAcceleration(
+            x,
+            y,
+            theta,
+            robot.base.max_linear_acceleration,
+            robot.base.max_angular_acceleration,
+            holonomic=robot.base.type == "holonomic",
+        )
     return Actuation(
         sideslip=sideslip,
         lookahead=lookahead,
@@ -122,6 +132,7 @@ def actuation_of(robot) -> Actuation:
         gripper=int(grip.indices[0]) if grip is not None else None,
         velocity_limits=limits,
         base_speed=speed,
+        acceleration=acceleration,
     )
 
 

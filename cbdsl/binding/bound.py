@@ -16,7 +16,14 @@ from typing import Any
 import numpy as np
 
 from cbdsl.composition.sequence import Link
-from cbdsl.composition.tree import Mode, Node, NoSideslip, PositionLimits, leaves
+from cbdsl.composition.tree import (
+    BaseAcceleration,
+    Mode,
+    Node,
+    NoSideslip,
+    PositionLimits,
+    leaves,
+)
 from cbdsl.controllers.controller import Controller
 from cbdsl.errors import Diagnostic
 from cbdsl.source import Span
@@ -61,6 +68,8 @@ class Actuation:
     #: a differential base's no-sideways-motion constraint, and its look-ahead [m]
     sideslip: NoSideslip | None = None
     lookahead: float = 0.0
+    #: how much the base's drive can change its velocity in a tick (None without a base)
+    acceleration: BaseAcceleration | None = None
 
     def base_command(self, q: np.ndarray, u: np.ndarray) -> tuple[float, float, float] | None:
         """The backend's base command for the base motion ``u[base]`` at ``q``.

@@ -235,10 +235,12 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
     target (:func:`~cbdsl.cspace.base.hold_cells`) become obstacles of this
     controller's map, so the base descends a field that is complete for the composed
     task: it plans round an obstacle on the side where the hand can keep its goal.
-    That holds only where a path that keeps the dominant's goal reaches the base's own
-    goal. When that goal lies outside the region (a note says so), or the start does
-    (the hand cannot hold its goal from there yet), the plain map stays and ◁ alone
-    keeps the dominant. Returns ``(map, goals or None)``.
+    When the base's own goal lies outside that region, the goal becomes the cells of
+    the region nearest to it from which the hand holds without the region's slack
+    (the arm cells' own hand positions): the base heads for the constrained
+    equilibrium, and ◁ stops it where holding blocks it on the way; a note says so.
+    When the start itself is outside the region (the hand cannot hold its goal from
+    there yet), the plain map stays. Returns ``(map, goals or None)``.
     """
     from dataclasses import replace
 
@@ -266,23 +268,29 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
     goals = bmap.goal_mask(target, tolerance)
     if (goals & region).any():
         return composed, goals & region
-    # the goal lies where the hand cannot hold: the plain map stays, and the base stops
-    # where its dominant blocks it (a constrained equilibrium), which a note says at load
+    # the goal: of the region, the cells nearest the target from which the hand holds
+    # without any of the region's slack (the cell centres' own hand positions, exactly)
+    strict = hold_cells(bmap.grid, _workspace(env, lookup, 0.0, 0.0, exact=True), samples, 0.0)
+    choice = region & strict if (region & strict).any() else region
     index = np.stack(np.meshgrid(*(np.arange(n) for n in bmap.grid.cells), indexing="ij"), -1)
     centres = bmap.grid.centre(index.reshape(-1, 2)).reshape(*bmap.grid.cells, 2)
-    dist = np.where(region, np.linalg.norm(centres - np.asarray(target.position), axis=-1), np.inf)
+    dist = np.where(choice, np.linalg.norm(centres - np.asarray(target.position), axis=-1), np.inf)
+    near = dist <= dist.min() + 0.5 * float(np.linalg.norm(bmap.grid.spacing))
+    best = centres[np.unravel_index(int(np.argmin(dist)), dist.shape)]
     env.notes.append(
         Diagnostic(
             severity=Severity.NOTE,
             message=(
-                f"{label_of(atom)}: no place within {float(dist.min()):.2f} m of "
-                f"{atom.args[0].text!r} lets the hand hold {held_name!r}; the base stops "
-                "where holding it blocks the base (a constrained equilibrium)"
+                f"{label_of(atom)}: {atom.args[0].text!r} lies where the hand cannot hold "
+                f"{held_name!r}; the base heads for the nearest places that hold it, round "
+                f"({best[0]:.2f}, {best[1]:.2f}), {float(dist.min()):.2f} m from "
+                f"{atom.args[0].text!r}, and stops where holding blocks it (a constrained "
+                "equilibrium)"
             ),
             span=atom.args[0].span,
         )
     )
-    return bmap, None
+    return composed, near
 
 
 def _warn_search_without_hold(atom: ast.Controller, env: BindEnv) -> None:
@@ -351,17 +359,20 @@ def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
     return ctrl
 
 
-def _workspace(env: BindEnv, lookup, grow_rho: float, grow_z: float):
-    """The arm's (ρ, z) workspace profile, grown by the slacks [m] (cached per binding)."""
+def _workspace(env: BindEnv, lookup, grow_rho: float, grow_z: float, exact: bool = False):
+    """The arm's (ρ, z) workspace profile, grown by the slacks [m] (cached per binding).
+
+    ``exact``: the arm cells' own hand positions only, not grown by how far the hand
+    moves within each cell.
+    """
     from cbdsl.cspace.reach import WorkspaceProfile
 
-    key = ("workspace", round(grow_rho, 4), round(grow_z, 4))
+    key = ("workspace", round(grow_rho, 4), round(grow_z, 4), exact)
     if key not in env.cache:
         mount = lookup.mount if lookup.mount is not None else np.eye(4)
         ee = np.asarray(lookup.ee_positions, dtype=float) @ mount[:3, :3].T + mount[:3, 3]
-        env.cache[key] = WorkspaceProfile.from_positions(
-            ee, np.asarray(lookup.cell_reach, dtype=float), grow_rho, grow_z
-        )
+        reach = 0.0 if exact else np.asarray(lookup.cell_reach, dtype=float)
+        env.cache[key] = WorkspaceProfile.from_positions(ee, reach, grow_rho, grow_z)
     return env.cache[key]
 
 

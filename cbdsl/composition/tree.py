@@ -37,6 +37,7 @@ from cbdsl.composition.constraints import first_admissible
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 
 __all__ = [
+    "BaseAcceleration",
     "CompositeResult",
     "Concurrent",
     "Leaf",
@@ -183,6 +184,9 @@ class MemberResult:
     improvement: float
     at_equilibrium: bool
     stalled: bool = False
+    #: its "no move" when the base cannot stop within the tick (:class:`BaseAcceleration`):
+    #: the step nearest standing still that its share of the base's velocity box allows
+    coast: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -248,6 +252,10 @@ class _Tick:
     limit_bounds: np.ndarray
     equality_rows: np.ndarray
     accept: SubjectToTolerance
+    #: the base's body velocity rows over q's rates (:meth:`BaseAcceleration.rows`), or None
+    motion: np.ndarray | None = None
+    #: the base coordinates, for which members write the base
+    base: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -304,6 +312,62 @@ class NoSideslip:
         return row
 
 
+@dataclass(frozen=True)
+class BaseAcceleration:
+    """What a base's drive can change its velocity by in one tick: a box round the velocity.
+
+    The drive moves its setpoint towards a command by at most ``linear·dt`` [m/s] in the
+    forward speed (and, for a holonomic base, in the sideways one) and ``angular·dt``
+    [rad/s] in the turn rate (:mod:`cbdsl.sim.drive`), so within one tick a base that
+    moves cannot stand still, nor reverse, nor turn at once. A command outside the box
+    is not what the base does, and every guarantee about ``q + dt·u`` would be about a
+    motion that does not happen. So the base's part of a step is kept inside the box
+    round the base's measured velocity (:attr:`Observation.qd`), like the position
+    limits and :class:`NoSideslip` (docs/semantics.md, *Constraints above every
+    controller*). A holonomic base's planar change is bounded by a disc; the box keeps
+    to its inscribed square.
+    """
+
+    x: int
+    y: int
+    theta: int
+    #: [m/s²] and [rad/s²]
+    linear: float
+    angular: float
+    holonomic: bool = False
+
+    def rows(self, q: np.ndarray) -> np.ndarray:
+        """The base's body velocity as rows over ``q``'s rates: forward, (left,) turn (k × n)."""
+        n = len(q)
+        c, s = float(np.cos(q[self.theta])), float(np.sin(q[self.theta]))
+        rows = np.zeros((3 if self.holonomic else 2, n))
+        rows[0, self.x], rows[0, self.y] = c, s
+        if self.holonomic:
+            rows[1, self.x], rows[1, self.y] = -s, c
+        rows[-1, self.theta] = 1.0
+        return rows
+
+    def half_widths(self, dt: float) -> np.ndarray:
+        """How far [m/s, rad/s] each body velocity may change in ``dt`` [s]."""
+        lin = self.linear * dt / (np.sqrt(2.0) if self.holonomic else 1.0)
+        turn = self.angular * dt
+        return np.array([lin, lin, turn] if self.holonomic else [lin, turn])
+
+
+@dataclass(frozen=True)
+class _Box:
+    """A member's share of the base's velocity box: ``centre ± half`` of ``rows @ step``."""
+
+    centre: np.ndarray
+    half: np.ndarray
+
+    def split(self, k: int) -> _Box:
+        return _Box(self.centre / k, self.half / k)
+
+    def less(self, realized: np.ndarray) -> _Box:
+        return _Box(self.centre - realized, self.half)
+
+
 def _f64(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float64)
 
@@ -325,9 +389,72 @@ def _project(
     )
 
 
-def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], tick: _Tick):
+def _box_rows(box: _Box | None, tick: _Tick) -> tuple[np.ndarray, np.ndarray]:
+    """The tick's limit rows and bounds, with ``box``'s: ``R u ≤ c + h`` and ``−R u ≤ h − c``."""
+    if box is None or tick.motion is None:
+        return tick.limit_rows, tick.limit_bounds
+    n = len(tick.q)
+    rows = np.vstack([tick.limit_rows.reshape(-1, n), tick.motion, -tick.motion])
+    bounds = np.concatenate([tick.limit_bounds, box.centre + box.half, box.half - box.centre])
+    return rows, bounds
+
+
+def _inside(step: np.ndarray, box: _Box | None, tick: _Tick) -> bool:
+    """Whether the base part of ``step`` lies in ``box`` (to rounding)."""
+    if box is None or tick.motion is None:
+        return True
+    slack = 1e-9 * (1.0 + np.abs(box.centre))
+    return bool(np.all(np.abs(tick.motion @ step - box.centre) <= box.half + slack))
+
+
+def _pinned(doms: Sequence[MemberResult], tick: _Tick) -> np.ndarray:
+    """The equalities a member's step keeps in its mode: no sideslip, and the task of every
+    dominant that pins it (every dominant's in null-space mode, a holding one's otherwise)."""
+    n = len(tick.q)
+    tasks = [
+        np.atleast_2d(d.evaluation.task_jacobian)
+        for d in doms
+        if d.evaluation.task_jacobian is not None
+        and (tick.mode is Mode.NULLSPACE or d.evaluation.holding)
+    ]
+    return np.vstack([*tasks, tick.equality_rows.reshape(-1, n)]) if tasks else tick.equality_rows
+
+
+def _coast(doms: Sequence[MemberResult], tick: _Tick, box: _Box | None) -> np.ndarray:
+    """A member's "no move": the step nearest standing still that its share of the base's
+    velocity box allows — zero unless the base moves and cannot stop within a tick.
+
+    It keeps the member's equalities (so a held frame stays held while the base coasts)
+    and the position limits; where the box cannot be kept with them, with fewer.
+    """
+    n = len(tick.q)
+    zero = np.zeros(n)
+    if box is None or tick.motion is None or _inside(zero, box, tick):
+        return zero
+    rows, bounds = _box_rows(box, tick)
+    only_box = _box_rows(box, replace(tick, limit_rows=np.zeros((0, n)), limit_bounds=np.zeros(0)))
+    for equalities, (g, h) in (
+        (_pinned(doms, tick), (rows, bounds)),
+        (tick.equality_rows, (rows, bounds)),
+        (tick.equality_rows, only_box),
+    ):
+        step = _project(zero, equalities, g, h)
+        if _inside(step, box, tick):
+            return step
+    return zero
+
+
+def _restrict(
+    ctrl: Controller,
+    ev: Evaluation,
+    doms: Sequence[MemberResult],
+    tick: _Tick,
+    box: _Box | None = None,
+    coast: np.ndarray | None = None,
+):
     u = ev.step
-    limits, limit_b, hard = tick.limit_rows, tick.limit_bounds, tick.equality_rows
+    limits, limit_b = _box_rows(box, tick)
+    hard = tick.equality_rows
     n = len(u)
     if doms and tick.mode is Mode.SEARCH:
         here = [d.controller.potential_at(tick.q) for d in doms]
@@ -340,55 +467,58 @@ def _restrict(ctrl: Controller, ev: Evaluation, doms: Sequence[MemberResult], ti
         ]
         changes += [lambda s, r=r: abs(float(r @ s)) for r in hard]
         ranked = ctrl.candidates(tick.q, ev)
+        if box is not None:
+            # each candidate as the base can make it this tick, its pinned tasks kept
+            pinned = _pinned(doms, tick)
+            ranked = np.array(
+                [
+                    c if _inside(c, box, tick) else _project(c, pinned, limits, limit_b)
+                    for c in ranked
+                ]
+            )
         pick = first_admissible(ranked, changes, tolerance=tick.tolerance * tick.dt)
-        return np.zeros_like(u) if pick is None else np.array(ranked[pick], dtype=float)
+        if pick is None:
+            return np.zeros_like(u) if coast is None else coast
+        return np.array(ranked[pick], dtype=float)
     if doms and tick.mode is Mode.NULLSPACE:
         # strict null space of every dominant's task, jointly with the equalities and limits
         # that bind every member: a second projection after the null-space one would undo it
-        tasks = [
-            np.atleast_2d(d.evaluation.task_jacobian)
-            for d in doms
-            if d.evaluation.task_jacobian is not None
-        ]
-        return _project(u, np.vstack([*tasks, hard.reshape(-1, n)]), limits, limit_b)
+        return _project(u, _pinned(doms, tick), limits, limit_b)
     if tick.mode is not Mode.PROJECTION or not doms:
         return _project(u, hard, limits, limit_b)
     # projection: holding dominants pin their task (null space); the others are half-spaces
-    held: list[np.ndarray] = []
-    gradients: list[np.ndarray] = []
-    for d in doms:
-        e = d.evaluation
-        if not e.holding:
-            gradients.append(e.gradient)
-        elif e.task_jacobian is not None:
-            held.append(np.atleast_2d(e.task_jacobian))
+    gradients = [d.evaluation.gradient for d in doms if not d.evaluation.holding]
     inequalities, bounds = limits, limit_b
     if gradients:
         inequalities = np.vstack([*gradients, limits.reshape(-1, n)])
         bounds = np.concatenate([np.zeros(len(gradients)), limit_b])
-    equalities = np.vstack([*held, hard.reshape(-1, n)]) if held else hard
-    return _project(u, equalities, inequalities, bounds)
+    return _project(u, _pinned(doms, tick), inequalities, bounds)
 
 
-def _accepted(step: np.ndarray, doms: Sequence[MemberResult], tick: _Tick) -> np.ndarray:
-    """``step``, shortened by halves until no dominant's exact figure is worse (else zero).
+def _accepted(
+    step: np.ndarray, doms: Sequence[MemberResult], tick: _Tick, coast: np.ndarray | None = None
+) -> np.ndarray:
+    """``step``, shortened by halves towards ``coast`` (the member's "no move", zero unless
+    the base cannot stop within the tick) until no dominant's exact figure is worse; else
+    ``coast``.
 
     The dominants' own steps are known (they are restricted first), so the test is
     from where they take the robot: ``q + dt·Σ u_d`` with and without ``step``.
     """
-    if not doms or not np.any(step):
+    rest = np.zeros_like(step) if coast is None else coast
+    if not doms or not np.any(step - rest):
         return step
     q_dom = tick.q + tick.dt * sum((d.step for d in doms), np.zeros_like(step))
     base = [dominant_figure(d.controller, d.evaluation, q_dom)[1] for d in doms]
     for k in range(BACKTRACKS + 1):
-        trial = step * 0.5**k
+        trial = rest + (step - rest) * 0.5**k
         q_with = q_dom + tick.dt * trial
         if all(
             _worse(d, q_with, without, tick.accept) <= 0.0
             for d, without in zip(doms, base, strict=True)
         ):
             return trial
-    return np.zeros_like(step)
+    return rest
 
 
 def _worse(d: MemberResult, q_with: np.ndarray, without: float, tol: SubjectToTolerance) -> float:
@@ -400,27 +530,61 @@ def _worse(d: MemberResult, q_with: np.ndarray, without: float, tol: SubjectToTo
     return with_ - without - ACCEPT_SHARE * tol.residual
 
 
-def _visit(node: Node, doms: tuple[int, ...], tick: _Tick) -> tuple[int, ...]:
-    """Restrict every controller under ``node``; return the indices of its members."""
+def _writes_base(node: Node, tick: _Tick) -> bool:
+    """Whether a controller under ``node`` has a base coordinate among its outputs."""
+    if not tick.base:
+        return False
+    return any(np.isin(tick.base, c.outputs).any() for c in leaves(node))
+
+
+def _realized(members: tuple[int, ...], tick: _Tick) -> np.ndarray:
+    """The base's body velocity that the steps of ``members`` command together."""
+    assert tick.motion is not None
+    total = sum((tick.members[i].step for i in members), np.zeros(len(tick.q)))
+    return tick.motion @ total
+
+
+def _visit(
+    node: Node, doms: tuple[int, ...], tick: _Tick, box: _Box | None = None
+) -> tuple[int, ...]:
+    """Restrict every controller under ``node``; return the indices of its members.
+
+    ``box`` is the share of the base's velocity box that ``node``'s members command
+    together (``None`` without one): a ``◁`` node's dominants take it, its
+    subordinates what the dominants leave; a ``;`` node splits it evenly among the
+    members that write the base, so that the order of the members does not matter.
+    """
     if isinstance(node, Leaf):
         ctrl = node.controller
         ev = tick.evaluations[id(ctrl)]
         dominants = [tick.members[i] for i in doms]
-        step = _accepted(_restrict(ctrl, ev, dominants, tick), dominants, tick)
+        mine = box if box is not None and _writes_base(node, tick) else None
+        coast = _coast(dominants, tick, mine)
+        step = _restrict(ctrl, ev, dominants, tick, mine, coast)
+        if not _inside(step, mine, tick):
+            step = coast  # no step the base can make keeps the constraints: it coasts
+        step = _accepted(step, dominants, tick, coast)
         improvement = float(-(ev.gradient @ step))
         converged = ev.status is Status.CONVERGED
         no_progress = not converged and improvement <= tick.tolerance
         stalled = no_progress and not doms and ctrl.seeks_goal and ev.status is Status.RUNNING
         settled = converged or (no_progress and not stalled)
-        tick.members.append(MemberResult(ctrl, ev, step, doms, improvement, settled, stalled))
+        tick.members.append(
+            MemberResult(
+                ctrl, ev, step, doms, improvement, settled, stalled, coast if mine else None
+            )
+        )
         return (len(tick.members) - 1,)
     if isinstance(node, SubjectTo):
-        dom = _visit(node.dominant, doms, tick)
-        sub = _visit(node.subordinate, doms + dom, tick)
+        dom = _visit(node.dominant, doms, tick, box)
+        rest = box.less(_realized(dom, tick)) if box is not None else None
+        sub = _visit(node.subordinate, doms + dom, tick, rest)
         return dom + sub
+    writers = [m for m in node.members if box is not None and _writes_base(m, tick)]
+    share = box.split(len(writers)) if box is not None and writers else None
     out: tuple[int, ...] = ()
     for m in node.members:
-        out += _visit(m, doms, tick)
+        out += _visit(m, doms, tick, share if any(m is w for w in writers) else None)
     return out
 
 
@@ -446,6 +610,7 @@ def evaluate_tree(
     limits: PositionLimits | None = None,
     sideslip: NoSideslip | None = None,
     accept: SubjectToTolerance | None = None,
+    acceleration: BaseAcceleration | None = None,
 ) -> CompositeResult:
     """One tick of a concurrent composition for the observation ``obs``.
 
@@ -454,8 +619,10 @@ def evaluate_tree(
     which a member counts as settled. ``limits``, when given, keep every step
     from pushing a coordinate past its position limit; ``sideslip`` keeps a
     differential base's steps free of sideways motion; ``accept`` bounds how much worse a
-    subordinate's step may make a dominant's exact figure (:class:`SubjectToTolerance`).
-    The composite converges when every member
+    subordinate's step may make a dominant's exact figure (:class:`SubjectToTolerance`);
+    ``acceleration`` keeps the base's part of the command within what its drive can
+    change in ``dt`` from the measured velocity ``obs.qd`` (:class:`BaseAcceleration`;
+    without ``obs.qd`` it does not apply). The composite converges when every member
     is at its constrained equilibrium (docs/semantics.md); it fails when any
     member fails. A stalled member keeps it running; the scheduler's step
     monitor fails the step when the stall persists.
@@ -477,7 +644,13 @@ def evaluate_tree(
         hard,
         accept or SubjectToTolerance(),
     )
-    _visit(node, (), tick)
+    box = None
+    if acceleration is not None and obs.qd is not None:
+        tick.motion = acceleration.rows(q)
+        tick.base = (acceleration.x, acceleration.y, acceleration.theta)
+        velocity = tick.motion @ np.asarray(obs.qd, dtype=float)
+        box = _Box(velocity, acceleration.half_widths(dt))
+    _visit(node, (), tick, box)
     columns = zip(*(np.asarray(m.step, dtype=float).tolist() for m in tick.members), strict=True)
     command = np.array([math.fsum(col) for col in columns])
     members = tuple(_held_by_the_rest(m, command, tolerance) for m in tick.members)

@@ -37,7 +37,9 @@ class Observation:
     ``q`` is in control coordinates; ``time`` [s]; ``holding`` names the object
     between the fingers (contact sensing), ``closed_on_nothing`` says the gripper
     closed fully on nothing; ``objects`` maps each object's name to its sensed
-    centre ``(x, y, z)`` [m, world frame] (what a target that ``follows`` it reads).
+    centre ``(x, y, z)`` [m, world frame] (what a target that ``follows`` it reads);
+    ``qd`` the measured rates of the control coordinates (the base's world-frame
+    ``(ẋ, ẏ, θ̇)`` by odometry, then the joints), or ``None`` where nothing measures them.
     """
 
     q: np.ndarray
@@ -45,6 +47,7 @@ class Observation:
     holding: str | None = None
     closed_on_nothing: bool = False
     objects: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    qd: np.ndarray | None = None
 
 
 @dataclass(frozen=True, slots=True)

@@ -220,6 +220,7 @@ class Scheduler:
             holding=state.holding,
             closed_on_nothing=state.closed_on_nothing,
             objects={o.name: o.position for o in state.objects},
+            qd=np.asarray(state.qd, dtype=float),
         )
 
     def _switch(
@@ -366,6 +367,7 @@ class Scheduler:
                 limits=pol.limits,
                 sideslip=pol.actuation.sideslip,
                 accept=cfg.subject_to,
+                acceleration=pol.actuation.acceleration,
             )
             command, scale = self.command_for(result, state)
             if cfg.monitor:
