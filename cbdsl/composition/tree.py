@@ -188,6 +188,12 @@ class MemberResult:
     #: the step nearest standing still that its share of the base's velocity box allows
     coast: np.ndarray | None = None
 
+    @property
+    def moving(self) -> bool:
+        """Its base cannot stop within the tick (its coast is not standing still): it is
+        in transit, so neither at an equilibrium nor stalled."""
+        return self.coast is not None and bool(np.any(self.coast))
+
 
 @dataclass(frozen=True)
 class CompositeResult:
@@ -421,25 +427,29 @@ def _pinned(doms: Sequence[MemberResult], tick: _Tick) -> np.ndarray:
 
 
 def _coast(doms: Sequence[MemberResult], tick: _Tick, box: _Box | None) -> np.ndarray:
-    """A member's "no move": the step nearest standing still that its share of the base's
-    velocity box allows — zero unless the base moves and cannot stop within a tick.
+    """A member's "no move": the base braking as hard as its share of the velocity box
+    allows, the rest of the step as small as that lets it — zero unless the base moves
+    and cannot stop within a tick.
 
-    It keeps the member's equalities (so a held frame stays held while the base coasts)
-    and the position limits; where the box cannot be kept with them, with fewer.
+    It keeps the member's equalities (so a held frame stays held while the base brakes)
+    and the position limits; where it cannot, it brakes less hard, then with fewer.
     """
     n = len(tick.q)
     zero = np.zeros(n)
     if box is None or tick.motion is None or _inside(zero, box, tick):
         return zero
-    rows, bounds = _box_rows(box, tick)
-    only_box = _box_rows(box, replace(tick, limit_rows=np.zeros((0, n)), limit_bounds=np.zeros(0)))
-    for equalities, (g, h) in (
-        (_pinned(doms, tick), (rows, bounds)),
-        (tick.equality_rows, (rows, bounds)),
-        (tick.equality_rows, only_box),
+    lo, hi = box.centre - box.half, box.centre + box.half
+    braking = _Box(np.clip(0.0, lo, hi), np.zeros_like(box.half))
+    bare = replace(tick, limit_rows=np.zeros((0, n)), limit_bounds=np.zeros(0))
+    pinned = _pinned(doms, tick)
+    for equalities, share, within in (
+        (pinned, braking, tick),
+        (pinned, box, tick),
+        (tick.equality_rows, braking, tick),
+        (tick.equality_rows, box, bare),
     ):
-        step = _project(zero, equalities, g, h)
-        if _inside(step, box, tick):
+        step = _project(zero, equalities, *_box_rows(share, within))
+        if _inside(step, share, tick):
             return step
     return zero
 
@@ -538,9 +548,10 @@ def _writes_base(node: Node, tick: _Tick) -> bool:
 
 
 def _realized(members: tuple[int, ...], tick: _Tick) -> np.ndarray:
-    """The base's body velocity that the steps of ``members`` command together."""
+    """The base's body velocity that those of ``members`` that write the base command."""
     assert tick.motion is not None
-    total = sum((tick.members[i].step for i in members), np.zeros(len(tick.q)))
+    steps = (tick.members[i] for i in members)
+    total = sum((m.step for m in steps if m.coast is not None), np.zeros(len(tick.q)))
     return tick.motion @ total
 
 
@@ -566,9 +577,11 @@ def _visit(
         step = _accepted(step, dominants, tick, coast)
         improvement = float(-(ev.gradient @ step))
         converged = ev.status is Status.CONVERGED
-        no_progress = not converged and improvement <= tick.tolerance
+        # a base that cannot stop within the tick is in transit: neither stalled nor settled
+        moving = bool(np.any(coast))
+        no_progress = not converged and improvement <= tick.tolerance and not moving
         stalled = no_progress and not doms and ctrl.seeks_goal and ev.status is Status.RUNNING
-        settled = converged or (no_progress and not stalled)
+        settled = (converged or (no_progress and not stalled)) and not moving
         tick.members.append(
             MemberResult(
                 ctrl, ev, step, doms, improvement, settled, stalled, coast if mine else None
@@ -594,7 +607,7 @@ def _held_by_the_rest(m: MemberResult, command: np.ndarray, tolerance: float) ->
     it (a concurrent peer or a dominant that holds its goal against it). The composite's
     configuration then no longer moves it, which is the equilibrium the priorities define.
     """
-    if m.at_equilibrium or m.stalled or m.evaluation.status is not Status.RUNNING:
+    if m.at_equilibrium or m.stalled or m.moving or m.evaluation.status is not Status.RUNNING:
         return m
     if float(-(m.evaluation.gradient @ command)) > tolerance:
         return m
