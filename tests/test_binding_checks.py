@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cbdsl.binding.checks import check_with_binding
@@ -231,3 +232,32 @@ def test_search_mode_warns_where_a_base_without_hold_cannot_move_the_held_hand()
     assert not [d for d in bind(policy).notes if d.severity is Severity.WARNING]
     held = parse_policy(text.replace("φ(B)", "φ(B, hold=ee)"), file="w.cb")
     assert not [d for d in bind(held, mode=Mode.SEARCH).notes if d.severity is Severity.WARNING]
+
+
+def test_a_base_goal_no_holding_place_reaches_heads_for_the_nearest_that_do() -> None:
+    """Figure 5.5's world: B is 0.78 m beyond any place from which the hand holds the line.
+    The base's map is the composed one (the cells that cannot hold are obstacles, so the
+    block is passed on the line's side), its goal the holding cells nearest B, and a note
+    at B's argument says so."""
+    from cbdsl.binding.binder import bind
+    from cbdsl.controllers.constrained import HoldFrame
+
+    text = (
+        "robot pioneer2_edubot\nworld experiment1_obstacle\n"
+        "main = H^<Base>φ(B, hold=ee) ◁ H^<Manip>φ(line)\n"
+    )
+    bound = bind(parse_policy(text, file="o.cb"))
+    notes = [d for d in bound.notes if "'B' lies where the hand cannot hold 'line'" in d.message]
+    assert len(notes) == 1 and notes[0].severity is Severity.NOTE
+    assert (notes[0].span.line, notes[0].span.column) == (3, 18)
+    assert "0.78 m from 'B'" in notes[0].message
+    (base,) = [c for c in bound.steps[0].controllers if isinstance(c, HoldFrame)]
+    obstacles, goals = base.inner.cspace.masks(bound.robot_model.neutral)
+    grid = base.inner.cspace.grid
+    cells = np.argwhere(goals)
+    centres = grid.centre(cells)
+    assert len(cells) and not obstacles[goals].any()
+    assert np.all(np.linalg.norm(centres - (8.0, 3.0), axis=1) < 0.78 + 0.25)
+    # the cells the block leaves on its south side cannot hold the line: obstacles here
+    assert obstacles[grid.cell_of(np.array([5.0, 2.2]))]
+    assert not obstacles[grid.cell_of(np.array([5.0, 3.8]))]  # and between block and line

@@ -103,3 +103,27 @@ def test_the_thesis_hierarchy_converges_with_its_concurrent_arm_pair() -> None:
     reached = int(np.flatnonzero(d <= 0.02)[0])
     assert np.all(d[reached:] <= 0.02 + 1e-9)
     assert log.q_history()[-1, 0] > 5.0  # the base drove most of the way to B first
+
+
+@pytest.mark.parametrize("mode", ["projection", "search", "nullspace"])
+def test_figure_5_5_the_base_passes_the_block_on_the_lines_side_holding_it(mode: str) -> None:
+    """Thesis Figure 5.5 (``policies/experiment1_obstacle.cb``): a low block on the straight
+    way. The composed base map takes the base round it between the block and the line, and
+    with the drive's acceleration in the composition the hand keeps the line on the way and
+    where the base stops, short of B (which no place that holds the line reaches)."""
+    bound, log = _run(
+        "M^<Base,Manip>φ ◁ H^<Base>φ(B, hold=ee) ◁ H^<Manip>φ(line)",
+        world="experiment1_obstacle",
+        max_time=30.0,
+        extra=f"option subject_to = {mode}\n",
+    )
+    assert log.outcome == "converged", log.outcome
+    d = _line_distance(bound, log)
+    reached = int(np.flatnonzero(d <= 0.02)[0])
+    assert np.mean(d[reached:] <= 0.02 + 1e-9) >= 0.99
+    q = log.q_history()
+    assert q[-1, 0] > 5.8  # past the block (x 4.6–5.4, base radius 0.26 m)
+    past = q[:, 0] > 4.6 - 0.26
+    assert np.all(q[past & (q[:, 0] < 5.4 + 0.26), 1] > 3.4)  # north of it, the line's side
+    banned = ("subject_to_violation", "contact_begin", "arm_collision_begin")
+    assert not [e for e in log.events if e.kind in banned]

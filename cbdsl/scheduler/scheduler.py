@@ -124,7 +124,7 @@ class StepMonitor:
                 self._slow[i] = (p0 - p) <= max(1e-3, self.progress * abs(p0))
                 self._window[i] = (now, p)
         return all(
-            m.at_equilibrium or (bool(m.dominants) and self._slow.get(i, False) and not m.moving)
+            m.at_equilibrium or (bool(m.dominants) and self._slow.get(i, False))
             for i, m in enumerate(result.members)
         )
 
