@@ -155,7 +155,7 @@ class Holder(Controller):
 
 
 class Stopper(Controller):
-    """A base controller that wants to stand still (its goal reached)."""
+    """A base controller that wants to stand still (blocked short of its goal)."""
 
     def __init__(self) -> None:
         self.outputs = np.array([0, 1, 2])
@@ -166,7 +166,7 @@ class Stopper(Controller):
         return 0.0
 
     def evaluate(self, obs: Observation) -> Evaluation:
-        return Evaluation(0.0, np.zeros(N), np.zeros(N), Status.CONVERGED)
+        return Evaluation(0.0, np.zeros(N), np.zeros(N), Status.RUNNING)
 
 
 @given(seed=seeds, speed=st.floats(0.05, 0.6))

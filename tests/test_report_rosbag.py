@@ -19,10 +19,10 @@ from cbdsl.syntax import parse_policy
 
 @pytest.fixture(scope="module")
 def run():
-    """Experiment 1's composition for 1.5 s: the base drives off while the hand holds the line."""
+    """Experiment 1's composition for 2.5 s: the base drives off while the hand holds the line."""
     text = Path("policies/experiment1.cb").read_text(encoding="utf-8")
     bound = bind(parse_policy(text, file="policies/experiment1.cb"))
-    log = run_bound(bound, RunSettings(backend="kinematic", max_time=1.5)).log
+    log = run_bound(bound, RunSettings(backend="kinematic", max_time=2.5)).log
     return bound, log
 
 

@@ -152,7 +152,7 @@ def test_experiment2_retries_the_approach_when_the_cup_is_carried_out_of_reach()
     import cbdsl
     from cbdsl.paths import data_dir
 
-    moved = ObjectMove(time=35.0, object="cup", position=(3.35, 7.6))
+    moved = ObjectMove(time=37.5, object="cup", position=(3.35, 7.6))  # the approach ends ~35.9 s
     run = cbdsl.run(
         str(data_dir("policies") / "experiment2.cb"),
         backend="kinematic",

@@ -373,6 +373,12 @@ class _Box:
     def less(self, realized: np.ndarray) -> _Box:
         return _Box(self.centre - realized, self.half)
 
+    def with_rest(self) -> _Box:
+        """The smallest box that holds this one and standing still."""
+        lo = np.minimum(self.centre - self.half, 0.0)
+        hi = np.maximum(self.centre + self.half, 0.0)
+        return _Box(0.5 * (lo + hi), 0.5 * (hi - lo))
+
 
 def _f64(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float64)
@@ -556,7 +562,11 @@ def _realized(members: tuple[int, ...], tick: _Tick) -> np.ndarray:
 
 
 def _visit(
-    node: Node, doms: tuple[int, ...], tick: _Tick, box: _Box | None = None
+    node: Node,
+    doms: tuple[int, ...],
+    tick: _Tick,
+    box: _Box | None = None,
+    last: bool = True,
 ) -> tuple[int, ...]:
     """Restrict every controller under ``node``; return the indices of its members.
 
@@ -564,12 +574,18 @@ def _visit(
     together (``None`` without one): a ``◁`` node's dominants take it, its
     subordinates what the dominants leave; a ``;`` node splits it evenly among the
     members that write the base, so that the order of the members does not matter.
+    ``last``: no member after these writes the base. A member that asks nothing of the
+    base and is not last may also stand still, leaving the base's motion to those after
+    it (else its coast would carry the motion and theirs add to it).
     """
     if isinstance(node, Leaf):
         ctrl = node.controller
         ev = tick.evaluations[id(ctrl)]
         dominants = [tick.members[i] for i in doms]
         mine = box if box is not None and _writes_base(node, tick) else None
+        idle = tick.motion is not None and not np.any(tick.motion @ ev.step)
+        if mine is not None and not last and idle:
+            mine = mine.with_rest()
         coast = _coast(dominants, tick, mine)
         step = _restrict(ctrl, ev, dominants, tick, mine, coast)
         if not _inside(step, mine, tick):
@@ -577,11 +593,12 @@ def _visit(
         step = _accepted(step, dominants, tick, coast)
         improvement = float(-(ev.gradient @ step))
         converged = ev.status is Status.CONVERGED
-        # a base that cannot stop within the tick is in transit: neither stalled nor settled
+        # a base that cannot stop within the tick is in transit: its lack of progress is
+        # no equilibrium, nor a stall (a member converged on its own stays converged)
         moving = bool(np.any(coast))
         no_progress = not converged and improvement <= tick.tolerance and not moving
         stalled = no_progress and not doms and ctrl.seeks_goal and ev.status is Status.RUNNING
-        settled = (converged or (no_progress and not stalled)) and not moving
+        settled = converged or (no_progress and not stalled)
         tick.members.append(
             MemberResult(
                 ctrl, ev, step, doms, improvement, settled, stalled, coast if mine else None
@@ -589,15 +606,16 @@ def _visit(
         )
         return (len(tick.members) - 1,)
     if isinstance(node, SubjectTo):
-        dom = _visit(node.dominant, doms, tick, box)
+        after = box is None or not _writes_base(node.subordinate, tick)
+        dom = _visit(node.dominant, doms, tick, box, last and after)
         rest = box.less(_realized(dom, tick)) if box is not None else None
-        sub = _visit(node.subordinate, doms + dom, tick, rest)
+        sub = _visit(node.subordinate, doms + dom, tick, rest, last)
         return dom + sub
     writers = [m for m in node.members if box is not None and _writes_base(m, tick)]
     share = box.split(len(writers)) if box is not None and writers else None
     out: tuple[int, ...] = ()
     for m in node.members:
-        out += _visit(m, doms, tick, share if any(m is w for w in writers) else None)
+        out += _visit(m, doms, tick, share if any(m is w for w in writers) else None, last)
     return out
 
 
