@@ -42,14 +42,20 @@ def test_a_point_that_follows_an_unknown_object_is_a_located_error(tmp_path) -> 
     assert d.span is not None and (d.span.line, d.span.column) == (19, 1)  # its follows key
 
 
-def test_the_target_moves_with_the_sensed_object_and_goes_stale() -> None:
+def _h_of(main: str):
+    """The bound policy of ``main = …`` in Experiment 2's world, and its one H."""
     from cbdsl.binding.binder import bind
     from cbdsl.controllers.harmonic import HarmonicController
     from cbdsl.syntax import parse_policy
 
-    text = "robot pioneer2_edubot\nworld experiment2\nmain = H^<Manip>φ(grasp)\n"
+    text = f"robot pioneer2_edubot\nworld experiment2\nmain = {main}\n"
     bound = bind(parse_policy(text, file="f.cb"))
     (h,) = [c for c in bound.steps[0].controllers if isinstance(c, HarmonicController)]
+    return bound, h
+
+
+def test_the_target_moves_with_the_sensed_object_and_goes_stale() -> None:
+    bound, h = _h_of("H^<Manip>φ(grasp)")
     cspace = h.cspace
     q = bound.robot_model.neutral.copy()
     q[:3] = (2.6, 7.5, 0.0)
@@ -100,13 +106,7 @@ def test_a_base_pose_that_follows_an_unknown_object_is_a_located_error(tmp_path)
 
 
 def test_a_base_goal_moves_with_the_sensed_object_and_gets_new_goal_cells() -> None:
-    from cbdsl.binding.binder import bind
-    from cbdsl.controllers.harmonic import HarmonicController
-    from cbdsl.syntax import parse_policy
-
-    text = "robot pioneer2_edubot\nworld experiment2\nmain = H^<Base>φ(pickup)\n"
-    bound = bind(parse_policy(text, file="f.cb"))
-    (h,) = [c for c in bound.steps[0].controllers if isinstance(c, HarmonicController)]
+    bound, h = _h_of("H^<Base>φ(pickup)")
     cspace = h.cspace
     q = bound.robot_model.neutral.copy()
     _, before = cspace.masks(q)
@@ -128,14 +128,9 @@ def test_a_base_goal_moves_with_the_sensed_object_and_gets_new_goal_cells() -> N
 
 def test_a_base_goal_carried_into_an_obstacle_fails_the_controller() -> None:
     """The cup carried onto the crate: no free cell holds the moved pick-up pose."""
-    from cbdsl.binding.binder import bind
     from cbdsl.controllers.controller import Observation, Status
-    from cbdsl.controllers.harmonic import HarmonicController
-    from cbdsl.syntax import parse_policy
 
-    text = "robot pioneer2_edubot\nworld experiment2\nmain = H^<Base>φ(pickup)\n"
-    bound = bind(parse_policy(text, file="f.cb"))
-    (h,) = [c for c in bound.steps[0].controllers if isinstance(c, HarmonicController)]
+    bound, h = _h_of("H^<Base>φ(pickup)")
     q = bound.robot_model.neutral.copy()
     q[:3] = (1.5, 1.5, 0.0)
     cup = np.asarray(bound.world_model.objects["cup"].centre)
