@@ -26,6 +26,9 @@ posture = "stow"
 [targets.stow]
 joints_deg = [30.0, 0.0, 30.0, 0.0, 90.0]
 
+[targets.B]
+base = [3.0, 2.0]
+
 [targets.side]
 point = [1.45, 2.0, 0.2]
 tolerance = 0.01
@@ -48,9 +51,9 @@ def _world(tmp_path, approach: str = ABOVE) -> str:
 @pytest.mark.parametrize(
     ("approach", "line", "words"),
     [
-        ("approach = [0.0, 0.0, 0.0]", 21, "needs a length"),
-        ("approach = [0.0, 0.0, -1.0]\napproach_tolerance_deg = 120.0", 22, "less than or equal"),
-        ("approach = [0.0, -1.0]", 21, "approach[2]: Field required"),
+        ("approach = [0.0, 0.0, 0.0]", 24, "needs a length"),
+        ("approach = [0.0, 0.0, -1.0]\napproach_tolerance_deg = 120.0", 25, "less than or equal"),
+        ("approach = [0.0, -1.0]", 24, "approach[2]: Field required"),
     ],
 )
 def test_a_bad_approach_is_a_located_error(tmp_path, approach, line, words) -> None:
@@ -199,3 +202,35 @@ def test_hold_keeps_the_approach_axis_as_well_as_the_point(robot) -> None:
         plain = HoldFrame(Still(), robot, "ee", None).compensate(q, step)
         assert np.linalg.norm(Ja @ plain) > 10 * np.linalg.norm(Ja @ u)
     assert checked >= 20
+
+
+def test_the_notation_sets_the_approach_and_the_checks_locate_its_misuse(tmp_path) -> None:
+    """``approach=down`` on the point gives the same target as the world file's approach;
+    a misused keyword is a located error with the valid choices."""
+    from cbdsl.binding.binder import bind
+    from cbdsl.binding.factories import goal_of
+    from cbdsl.errors import CheckError
+    from cbdsl.syntax import parse_policy
+
+    world = _world(tmp_path)
+    head = f'robot pioneer2_edubot\nworld "{world}"\n'
+    policy = parse_policy(head + "main = H^<Manip>φ(side, approach=down, approach_tolerance=10)\n")
+    target = goal_of(policy.main.body, load_world(world))
+    assert target == load_world(world).target("above")
+    (h,) = bind(policy).steps[0].controllers
+    assert h.cspace._approach is not None  # the arm's map honours it
+    for main, at, words, choices in (  # ``at``: where the error points
+        ("H^<Manip>φ(side, approach=sideways)", "sideways", "takes a direction's name", "down"),
+        ("H^<Base>φ(B, approach=down)", "approach=", "applies to an arm's H", None),
+        ("H^<Manip>φ(stow, approach=down)", "approach=", "applies to a point target", None),
+        ("H^<Manip>φ(side, approach_tolerance=10)", "approach_", "needs an approach", None),
+        ("H^<Manip>φ(side, approach=down, approach_tolerance=100)", "100", "(0, 90]", None),
+    ):
+        line = f"main = {main}"
+        with pytest.raises(CheckError) as info:
+            bind(parse_policy(head + line + "\n", file="p.cb"))
+        d = info.value.diagnostics[0]
+        assert words in d.message, d.message
+        assert d.span is not None and (d.span.line, d.span.column) == (3, line.index(at) + 1)
+        if choices:
+            assert choices in d.choices

@@ -23,6 +23,7 @@ from cbdsl.binding.controller_type import (
 )
 from cbdsl.binding.factories import (
     BindEnv,
+    keyword,
     keyword_name,
     keyword_number,
     label_of,
@@ -33,7 +34,13 @@ from cbdsl.controllers.controller import Controller
 from cbdsl.errors import CbdslError
 from cbdsl.syntax import ast
 from cbdsl.syntax.registry import register_controller
-from cbdsl.world.targets import BaseTarget, LineTarget, PointTarget, PostureTarget
+from cbdsl.world.targets import (
+    APPROACH_DIRECTIONS,
+    BaseTarget,
+    LineTarget,
+    PointTarget,
+    PostureTarget,
+)
 
 __all__ = ["GRIPPER", "HARMONIC", "MANIPULABILITY"]
 
@@ -113,8 +120,49 @@ def _check_h_goal(site: AtomSite) -> tuple[int, frozenset[str]]:
     if isinstance(target, LineTarget):
         return 2, coords
     if isinstance(target, PointTarget):
-        return 3, coords
+        approach = target.approach is not None or keyword(atom, "approach") is not None
+        return (5 if approach else 3), coords  # an approach axis holds two more
     return 0, coords  # a region holds nothing until the hand leaves it
+
+
+def _check_approach(k: ast.Keyword, site: AtomSite) -> None:
+    """``approach=NAME`` on an arm H whose goal is a point; NAME a named direction."""
+    if site.kinds[0] != "arm":
+        site.error(
+            f"{site.label}: approach= says how the hand comes in; it applies to an arm's H", k.span
+        )
+        return
+    if not isinstance(k.value, ast.Name) or k.value.text not in APPROACH_DIRECTIONS:
+        site.error(
+            "approach= takes a direction's name (world frame: x east, y north, z up)",
+            k.value.span,
+            choices=tuple(APPROACH_DIRECTIONS),
+        )
+        return
+    goal = site.atom.args[0] if site.atom.args else None
+    target = _target_or_none(site, goal.text) if isinstance(goal, ast.Name) else None
+    if goal is not None and target is not None and not isinstance(target, PointTarget):
+        site.error(
+            f"{site.label}: approach= applies to a point target; {goal.text!r} is a {target.kind}",
+            k.span,
+        )
+
+
+def _check_approach_tolerance(k: ast.Keyword, site: AtomSite) -> None:
+    if not isinstance(k.value, ast.Number) or not 0.0 < k.value.value <= 90.0:
+        site.error("approach_tolerance= takes an angle in (0, 90] [deg]", k.value.span)
+        return
+    goal = site.atom.args[0] if site.atom.args else None
+    target = _target_or_none(site, goal.text) if isinstance(goal, ast.Name) else None
+    has_axis = keyword(site.atom, "approach") is not None or (
+        isinstance(target, PointTarget) and target.approach is not None
+    )
+    if not has_axis:
+        site.error(
+            f"{site.label}: approach_tolerance= needs an approach: approach=NAME here, or "
+            "approach = [x, y, z] on the point in the world file",
+            k.span,
+        )
 
 
 def _check_hold(k: ast.Keyword, site: AtomSite) -> None:
@@ -142,6 +190,8 @@ HARMONIC = ControllerType(
     max_resources=1,
     check=_check_h,
     keywords={
+        "approach": _check_approach,
+        "approach_tolerance": _check_approach_tolerance,
         "hold": _check_hold,
         "tolerance": number_keyword("tolerance= takes a positive distance [m]", lambda v: v > 0),
     },

@@ -20,6 +20,7 @@ from cbdsl.syntax.formatter import format_expression
 
 __all__ = [
     "BindEnv",
+    "goal_of",
     "keyword",
     "keyword_name",
     "keyword_number",
@@ -47,6 +48,26 @@ class BindEnv:
 def label_of(atom: ast.Controller) -> str:
     """The atom as the formatter writes it, for logs and messages."""
     return format_expression(atom)
+
+
+def goal_of(atom: ast.Controller, world: Any):
+    """The world target an atom names as its goal, with the atom's ``approach=`` and
+    ``approach_tolerance=`` keywords applied to a point (``None`` without a goal)."""
+    from cbdsl.world.targets import PointTarget
+
+    if not atom.args:
+        return None
+    name = atom.args[0]
+    target = world.target(name.text, span=name.span)
+    direction, tolerance = (
+        keyword_name(atom, "approach"),
+        keyword_number(atom, "approach_tolerance"),
+    )
+    if isinstance(target, PointTarget) and (direction is not None or tolerance is not None):
+        if direction is None and target.approach is None:
+            return target  # a tolerance without a direction: the checks said so
+        return target.with_approach(direction, tolerance)
+    return target
 
 
 def resource_names(atom: ast.Controller, env: BindEnv) -> tuple[str, ...]:

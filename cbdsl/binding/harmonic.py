@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cbdsl.binding.factories import BindEnv, keyword, label_of
+from cbdsl.binding.factories import BindEnv, goal_of, keyword, label_of
 from cbdsl.controllers.constrained import HoldFrame
 from cbdsl.controllers.controller import Controller
 from cbdsl.controllers.harmonic import HarmonicController
@@ -70,10 +70,7 @@ def _lookup(env: BindEnv):
 
 
 def _target(atom: ast.Controller, env: BindEnv):
-    if not atom.args:
-        return None
-    name = atom.args[0]
-    return env.world.target(name.text, span=name.span)
+    return goal_of(atom, env.world)
 
 
 def _tolerance(atom: ast.Controller) -> float | None:
@@ -87,7 +84,7 @@ def _dominant_arm_goals(env: BindEnv):
         if dom.type.text != "H" or not dom.args:
             continue
         if env.robot.resource(dom.resources[0].text).kind == "arm":
-            yield dom.args[0].text, env.world.target(dom.args[0].text)
+            yield dom.args[0].text, goal_of(dom, env.world)
 
 
 def _dominant_arm_targets(env: BindEnv):

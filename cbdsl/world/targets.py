@@ -35,6 +35,7 @@ from cbdsl.world.limits import MAX_NAMED, Angle, Coordinate, Size
 from cbdsl.world.limits import Tolerance as ToleranceValue
 
 __all__ = [
+    "APPROACH_DIRECTIONS",
     "BaseTarget",
     "BoxTarget",
     "CartesianTarget",
@@ -51,6 +52,17 @@ __all__ = [
 Point2 = tuple[Coordinate, Coordinate]
 Point3 = tuple[Coordinate, Coordinate, Coordinate]
 Tolerance = ToleranceValue | None
+
+#: The approach directions the notation names (``H^<Manip>φ(grasp, approach=down)``), in
+#: the world frame, x east, y north, z up (ROS REP 103).
+APPROACH_DIRECTIONS: dict[str, tuple[float, float, float]] = {
+    "down": (0.0, 0.0, -1.0),
+    "up": (0.0, 0.0, 1.0),
+    "east": (1.0, 0.0, 0.0),
+    "west": (-1.0, 0.0, 0.0),
+    "north": (0.0, 1.0, 0.0),
+    "south": (0.0, -1.0, 0.0),
+}
 
 #: The kind of a target, named by the key that holds its geometry.
 TargetKind = Literal["base", "point", "line", "box", "sphere", "posture"]
@@ -141,6 +153,16 @@ class PointTarget(BaseModel):
         if v is not None and math.hypot(*v) < 1e-9:
             raise ValueError("an approach direction needs a length; [0, 0, -1] is from above")
         return v
+
+    def with_approach(self, direction: str | None, tolerance_deg: float | None) -> PointTarget:
+        """The target with the approach a policy's keywords set (a named direction of
+        :data:`APPROACH_DIRECTIONS`, a tolerance [deg]); ``None`` keeps the file's."""
+        update: dict[str, Any] = {}
+        if direction is not None:
+            update["approach"] = APPROACH_DIRECTIONS[direction]
+        if tolerance_deg is not None:
+            update["approach_tolerance_deg"] = float(tolerance_deg)
+        return self.model_copy(update=update) if update else self
 
     @property
     def approach_axis(self) -> np.ndarray | None:
