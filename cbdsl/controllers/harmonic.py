@@ -50,7 +50,7 @@ from cbdsl.fields.field import HarmonicField
 from cbdsl.fields.grid import GridSpec
 from cbdsl.fields.topology import CellStatus
 
-__all__ = ["CSpaceMap", "HarmonicController", "Terminal", "braked_turn_rate"]
+__all__ = ["CSpaceMap", "HarmonicController", "Terminal", "braked_speed", "braked_turn_rate"]
 
 #: Sweeps a tick may spend refining a field that is complete but not yet converged.
 REFINE_SWEEPS = 16
@@ -76,6 +76,9 @@ ESCAPE_DEPTH = 3
 TURN_DRIFT = 2.0
 #: The turn's rate is at most this share of the rate it could still stop from.
 TURN_BRAKING = 0.5
+#: A base's speed towards its goal point is at most this share of the speed it could
+#: still stop from within the distance left.
+DRIVE_BRAKING = 0.5
 
 
 def braked_turn_rate(error: float, gain: float, acceleration: float | None) -> float:
@@ -90,6 +93,20 @@ def braked_turn_rate(error: float, gain: float, acceleration: float | None) -> f
     if acceleration is not None:
         rate = min(rate, TURN_BRAKING * math.sqrt(2.0 * acceleration * abs(error)))
     return -math.copysign(rate, error)
+
+
+def braked_speed(distance: float, acceleration: float | None) -> float:
+    """The fastest speed [m/s] a base heading for a point ``distance`` [m] away may drive.
+
+    ``DRIVE_BRAKING`` of ``√(2 a d)``, the speed from which a drive limited to linear
+    acceleration ``a`` [m/s²] can still stop within ``d``; unbounded without a limit. The
+    straight distance is at most the way left, so the bound brakes early, never late: a
+    base that reaches its goal at its nominal speed cannot stop there, overshoots, and
+    turns back (out of a composed map's holding region, docs/semantics.md).
+    """
+    if acceleration is None:
+        return math.inf
+    return DRIVE_BRAKING * math.sqrt(2.0 * acceleration * max(distance, 0.0))
 
 
 @dataclass(frozen=True)
@@ -113,6 +130,9 @@ class Terminal:
     heading_tolerance: float = 0.05
     #: the base's angular acceleration limit [rad/s²]: the turn brakes within it
     turn_acceleration: float | None = None
+    #: the base's linear acceleration limit [m/s²]: it brakes onto its goal point within it
+    #: (:func:`braked_speed`, near and far)
+    drive_acceleration: float | None = None
 
 
 def _norm(v: np.ndarray) -> float:
@@ -395,6 +415,7 @@ class HarmonicController(Controller):
         elif term.planar:
             v = -NEAR_GAIN * term.r
             over = float((np.abs(v) / self.speed[: len(v)]).max(initial=0.0))
+            over = max(over, NEAR_GAIN * dist / braked_speed(dist, term.drive_acceleration))
             step = self.cspace.steer(q, v / over if over > 1.0 else v)
         else:
             J = term.jacobian[:, self.outputs]
@@ -441,11 +462,20 @@ class HarmonicController(Controller):
         smooth = np.where(ok, (ahead - behind) / (2.0 * h), grad)
         return smooth if float(smooth @ grad) > 0.0 else grad
 
-    def _far_step(self, q: np.ndarray, grad: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    def _far_step(
+        self,
+        q: np.ndarray,
+        grad: np.ndarray,
+        previous: np.ndarray | None,
+        term: Terminal | None = None,
+    ) -> np.ndarray:
         """Down ``−∇φ`` at nominal speed; the best ranked neighbour move (5.1.2) instead where
         the gradient vanishes, or reverses the last tick's direction (a valley between
         cells, where ``−∇φ`` flips each tick), until the robot has left that cell. A map
-        that ``steers_smoothly`` descends :meth:`_steering_gradient` instead of ``∇φ``."""
+        that ``steers_smoothly`` descends :meth:`_steering_gradient` instead of ``∇φ``.
+        A planar goal (the base's) with a drive acceleration caps the speed at
+        :func:`braked_speed` of the distance to the goal point beyond its zone, so the
+        base enters the near regime slowly enough to stop there."""
         sigma = q[self.cspace.coords]
         if self._steer_step is not None and _norm(grad) > FLAT:
             grad = self._steering_gradient(sigma, grad)
@@ -467,7 +497,16 @@ class HarmonicController(Controller):
         else:
             self._discrete_cell = None
         self._last_direction = direction
-        return self.cspace.steer(q, direction * self.speed[self._sigma_pos])
+        velocity = direction * self.speed[self._sigma_pos]
+        if term is not None and term.planar and term.drive_acceleration is not None:
+            left = _norm(term.r) - term.zone
+            cap = braked_speed(left, term.drive_acceleration) + braked_speed(
+                term.zone, term.drive_acceleration
+            )
+            fast = _norm(velocity)
+            if fast > cap:
+                velocity = velocity * (cap / fast)
+        return self.cspace.steer(q, velocity)
 
     def _escape(self, q: np.ndarray) -> np.ndarray | None:
         """Out of an obstacle cell, towards the nearest cell a goal can be reached from.
@@ -560,7 +599,7 @@ class HarmonicController(Controller):
         return Evaluation(
             potential=potential,
             gradient=gradient,
-            step=self._far_step(q, grad_sigma, previous),
+            step=self._far_step(q, grad_sigma, previous, term),
             status=Status.RUNNING,
             task_jacobian=self._far_task(gradient),
             residual_figure=term is not None and _norm(term.r) <= RESIDUAL_BAND * term.zone,

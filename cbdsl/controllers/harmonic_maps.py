@@ -91,11 +91,30 @@ class _FlatCell:
 
 
 def line_projector(target: LineTarget):
-    """``p ↦ I − ddᵀ``: the directions across ``target``'s line (a hand may slide along it)."""
-    d = np.asarray(target.end, dtype=float) - np.asarray(target.start, dtype=float)
-    d /= np.linalg.norm(d)
-    P = np.eye(3) - np.outer(d, d)
-    return lambda p: P
+    """``p ↦`` the directions of a hand at ``p`` that ``target``'s segment constrains.
+
+    ``I − ddᵀ`` (across the line: the hand may slide along it) while ``p``'s foot on the
+    line lies strictly between the segment's ends, ``I`` where it is at or past an end:
+    there the segment's nearest point is that end, and sliding on would take the hand
+    off the segment along the line's extension, which ``I − ddᵀ`` does not see.
+    ``p = None``: the interior's ``I − ddᵀ``.
+    """
+    a = np.asarray(target.start, dtype=float)
+    ab = np.asarray(target.end, dtype=float) - a
+    denom = float(ab @ ab)
+    d = ab / math.sqrt(denom)
+    across = np.eye(3) - np.outer(d, d)
+    across.flags.writeable = False
+    whole = np.eye(3)
+    whole.flags.writeable = False
+
+    def projector(p: np.ndarray | None) -> np.ndarray:
+        if p is None:
+            return across
+        t = float((np.asarray(p, dtype=float) - a) @ ab) / denom
+        return across if 0.0 < t < 1.0 else whole
+
+    return projector
 
 
 class BaseCSpace:
@@ -112,7 +131,12 @@ class BaseCSpace:
         tolerance=None,
         goals: np.ndarray | None = None,
         follow_origin: np.ndarray | None = None,
+        aim: np.ndarray | None = None,
     ):
+        """``goals``: the goal cells a composition gives instead of the target's; ``aim``
+        (x, y) [m]: the point the near regime closes on when those cells were redirected
+        away from the target's point (cbdsl.binding.harmonic: the nearest holding place),
+        else the target's point."""
         self.grid = base_map.grid
         self._map = base_map
         self.coords = robot.dofs("Base")[:2]
@@ -125,6 +149,8 @@ class BaseCSpace:
         self.heading = target.heading
         #: the base's angular acceleration limit [rad/s²] (a turn in place brakes within it)
         self.turn_acceleration = float(robot.base.max_angular_acceleration) if robot.base else None
+        #: its linear acceleration limit [m/s²] (it brakes onto its goal point within it)
+        self.drive_acceleration = float(robot.base.max_linear_acceleration) if robot.base else None
         self.tolerance = float(tolerance or target.tolerance or BASE_TOLERANCE)
         self.zone = max(self.tolerance, 0.5 * float(np.linalg.norm(self.grid.spacing)))
         self._obstacles = np.asarray(base_map.obstacles)
@@ -137,6 +163,9 @@ class BaseCSpace:
             self._origin = np.asarray(follow_origin, dtype=float)[:2]
         #: the goal point the goal cells were last made for [m]
         self._mapped_xy = self.goal_xy.copy()
+        #: the point the near regime closes on [m]: the goal point, or the redirected goal
+        #: cells' point (a followed goal that moves is given its own cells and point again)
+        self.aim = self.goal_xy.copy() if aim is None else np.asarray(aim, dtype=float)[:2]
         n = robot.nq
         J = np.zeros((2, n))
         J[0, self.coords[0]] = J[1, self.coords[1]] = 1.0
@@ -157,6 +186,7 @@ class BaseCSpace:
             except CbdslError:
                 goals = np.zeros_like(self._obstacles)
             self._goals = goals & ~self._obstacles
+            self.aim = self.goal_xy.copy()
         return self._obstacles, self._goals
 
     def stale(self, q: np.ndarray) -> bool:
@@ -176,7 +206,9 @@ class BaseCSpace:
         self.goal_xy = np.asarray(target.base, dtype=float)
 
     def terminal(self, q: np.ndarray) -> Terminal:
-        """The base origin's offset from its goal point.
+        """The base origin's offset from its goal point (:attr:`aim`: the target's point, or
+        the point of goal cells a composition redirected, so the near regime, which brakes
+        the base onto its goal, is where the goal cells are).
 
         The steered point of a differential base is ``d`` ahead of the origin, but
         the goal is for the origin: steering the look-ahead point at ``−k (origin −
@@ -187,13 +219,14 @@ class BaseCSpace:
         if self.heading is not None:
             heading = math.remainder(float(q[self.theta]) - self.heading, math.tau)
         return Terminal(
-            q[self.coords] - self.goal_xy,
+            q[self.coords] - self.aim,
             self._jacobian,
             self.tolerance,
             self.zone,
             planar=True,
             heading_error=heading,
             turn_acceleration=self.turn_acceleration,
+            drive_acceleration=self.drive_acceleration,
         )
 
     def turn(self, q: np.ndarray, rate: float) -> np.ndarray:
@@ -268,6 +301,8 @@ class ArmCSpace:
         self.ee = robot.manip.ee
         self._n = robot.nq
         self._pose: np.ndarray | None = None
+        #: a line's constrained directions at a hand position (:func:`line_projector`)
+        self._projector = None
         if isinstance(target, PostureTarget):
             self.posture = np.asarray(target.joints(robot.name), dtype=float)
             self.tolerance = float(tolerance or POSTURE_TOLERANCE)
@@ -277,9 +312,7 @@ class ArmCSpace:
             self._selection = sel
         elif target is not None:
             self.tolerance = float(tolerance or target.tolerance or HAND_TOLERANCE)
-            self._project = (
-                line_projector(target)(None) if isinstance(target, LineTarget) else np.eye(3)
-            )
+            self._projector = line_projector(target) if isinstance(target, LineTarget) else None
             self._closest = closest_point_fn(target)
         #: a point's approach: (the last link's from-frame, the unit axis, the weight [m])
         self._approach: tuple[str, np.ndarray, float] | None = None
@@ -329,6 +362,8 @@ class ArmCSpace:
             return
         self.target = target
         self._closest = closest_point_fn(target)
+        if isinstance(target, LineTarget):
+            self._projector = line_projector(target)
         self._last_terminal = None
 
     def _goal_moved(self) -> bool:
@@ -376,7 +411,7 @@ class ArmCSpace:
             r = self._terminal(q).r
         else:
             p = self.robot.frame_position(q, self.ee)
-            r = self._project @ (p - self._closest(p))
+            r = p - self._closest(p)
         return math.sqrt(float(r @ r))
 
     def _terminal(self, q: np.ndarray) -> Terminal:
@@ -386,8 +421,10 @@ class ArmCSpace:
             )
         fk = self.robot.frame_kinematics(q, self.ee)  # position and Jacobian in one pass
         p = fk.position
-        J = self._project @ fk.jacobian[:3]
-        r = self._project @ (p - self._closest(p))
+        # the offset from the segment's nearest point: across the line between its ends,
+        # from the end past them; the Jacobian of the directions that change it
+        r = p - self._closest(p)
+        J = fk.jacobian[:3] if self._projector is None else self._projector(p) @ fk.jacobian[:3]
         if self._approach is not None:  # the approach axis too (cbdsl.cspace.approach)
             frame, axis, weight = self._approach
             ra, Ja = approach_residual(self.robot, q, self.ee, frame, axis, weight)
