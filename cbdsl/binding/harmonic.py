@@ -253,9 +253,11 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
     (the arm cells' own hand positions): the base heads for the constrained
     equilibrium, and ◁ stops it where holding blocks it on the way; a note says so.
     When the start itself is outside the region (the hand cannot hold its goal from
-    there yet), the plain map stays. Returns ``(map, goals or None, aim or None)``,
-    ``aim`` (x, y) [m] the redirected goal's point (the nearest of those cells' centres),
-    which the base's near regime closes on instead of the target's point.
+    there yet), the plain map stays. Returns ``(map, goals, aim, soft)``: ``goals`` the
+    goal cells or ``None`` (the target's own), ``aim`` (x, y) [m] the redirected goal's
+    point (the nearest of those cells' centres), which the base's near regime closes on
+    instead of the target's point, or ``None``; ``soft`` the cells the composition made
+    obstacles (the base escapes back out of them), or ``None``.
     """
     from dataclasses import replace
 
@@ -265,7 +267,7 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
     found = _held_cartesian(env)
     robot = env.robot
     if found is None or robot.base is None or robot.find_resource("Manip") is None:
-        return bmap, None, None
+        return bmap, None, None, None
     held_name, held = found
     lookup = _lookup(env)
     tol = held.tolerance or 0.0
@@ -276,13 +278,15 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
     start = bmap.cell_of(np.asarray(env.world.start.base, dtype=float))
     region = connected_cells(free, start)
     if not region.any():
-        return bmap, None, None
-    obstacles = ~region & ~np.asarray(bmap.obstacles) | np.asarray(bmap.obstacles)
+        return bmap, None, None, None
+    soft = ~region & ~np.asarray(bmap.obstacles)
+    soft.flags.writeable = False
+    obstacles = soft | np.asarray(bmap.obstacles)
     obstacles.flags.writeable = False
     composed = replace(bmap, obstacles=obstacles)
     goals = bmap.goal_mask(target, tolerance)
     if (goals & region).any():
-        return composed, goals & region, None
+        return composed, goals & region, None, soft
     # the goal: of the region, the cells nearest the target from which the hand holds
     # without any of the region's slack (the cell centres' own hand positions, exactly)
     strict = hold_cells(bmap.grid, _workspace(env, lookup, 0.0, 0.0, exact=True), samples, 0.0)
@@ -305,7 +309,7 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
             span=atom.args[0].span,
         )
     )
-    return composed, near, best
+    return composed, near, best, soft
 
 
 def _warn_search_without_hold(atom: ast.Controller, env: BindEnv) -> None:
@@ -340,10 +344,18 @@ def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
     plain = _base_map(env)
     _check_carried_goal(atom, env, plain, target)
     _warn_search_without_hold(atom, env)
-    bmap, goals, aim = _holding(atom, env, _carrying(env, plain), target, _tolerance(atom))
+    composed = _holding(atom, env, _carrying(env, plain), target, _tolerance(atom))
+    bmap, goals, aim, soft = composed
     origin = env.world.objects[target.follows].centre if target.follows else None
     cspace = BaseCSpace(
-        robot, bmap, target, _tolerance(atom), goals=goals, follow_origin=origin, aim=aim
+        robot,
+        bmap,
+        target,
+        _tolerance(atom),
+        goals=goals,
+        follow_origin=origin,
+        aim=aim,
+        soft=soft,
     )
     field = HarmonicField(cspace.grid)
     field.set_masks(*cspace.masks(robot.neutral))

@@ -515,16 +515,25 @@ class HarmonicController(Controller):
         so a configuration the robot truly holds, e.g. the hand just placed over a
         table, can sit in cells marked obstacle several deep. Breadth-first through
         any cells, up to :data:`ESCAPE_DEPTH` steps, for the nearest cells that reach
-        a goal; among those the lowest ``φ``; the step heads for its centre.
+        a goal; among those the lowest ``φ``; the step heads for its centre. Cells the
+        map marks *soft* (:attr:`soft_obstacles`: a composed base map's cells that only
+        the composition forbids, where the hand cannot hold its dominant's goal) are
+        crossed at any depth, so a base that has drifted out of its holding region
+        heads back into it rather than failing.
         """
         grid = self.cspace.grid
         status = self.field.status
         phi = self.field.phi_values
+        soft = getattr(self.cspace, "soft_obstacles", None)
         start = grid.cell_of(q[self.cspace.coords])
         frontier, seen = [start], {start}
-        for _ in range(ESCAPE_DEPTH):
+        depth = 0
+        while frontier:
+            depth += 1
             nxt = []
             for cell in frontier:
+                if depth > ESCAPE_DEPTH and (soft is None or not soft[cell]):
+                    continue  # past the conservative depth, only soft cells lead on
                 for k in range(grid.ndim):
                     for sgn in (-1, 1):
                         nb = list(cell)

@@ -132,11 +132,14 @@ class BaseCSpace:
         goals: np.ndarray | None = None,
         follow_origin: np.ndarray | None = None,
         aim: np.ndarray | None = None,
+        soft: np.ndarray | None = None,
     ):
         """``goals``: the goal cells a composition gives instead of the target's; ``aim``
         (x, y) [m]: the point the near regime closes on when those cells were redirected
         away from the target's point (cbdsl.binding.harmonic: the nearest holding place),
-        else the target's point."""
+        else the target's point; ``soft``: the cells of ``base_map``'s obstacles that only a
+        composition forbids (where the hand cannot hold its dominant's goal), which a base
+        that has drifted into them crosses back (HarmonicController's escape)."""
         self.grid = base_map.grid
         self._map = base_map
         self.coords = robot.dofs("Base")[:2]
@@ -154,6 +157,8 @@ class BaseCSpace:
         self.tolerance = float(tolerance or target.tolerance or BASE_TOLERANCE)
         self.zone = max(self.tolerance, 0.5 * float(np.linalg.norm(self.grid.spacing)))
         self._obstacles = np.asarray(base_map.obstacles)
+        #: obstacle cells only the composition forbids (none: every obstacle is the world's)
+        self.soft_obstacles = None if soft is None else np.asarray(soft, dtype=bool)
         #: the goal cells: the target's, or those a composition gives (cbdsl.binding.harmonic)
         self._goals = base_map.goal_mask(target, self.tolerance) if goals is None else goals
         #: the world file's target, and where the object it follows started (x, y) [m]
