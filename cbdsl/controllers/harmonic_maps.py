@@ -94,15 +94,18 @@ def line_projector(target: LineTarget):
     """``p ↦`` the directions of a hand at ``p`` that ``target``'s segment constrains.
 
     ``I − ddᵀ`` (across the line: the hand may slide along it) while ``p``'s foot on the
-    line lies strictly between the segment's ends, ``I`` where it is at or past an end:
-    there the segment's nearest point is that end, and sliding on would take the hand
-    off the segment along the line's extension, which ``I − ddᵀ`` does not see.
+    line lies between the segment's ends, more than the target's tolerance from each;
+    ``I`` within the tolerance of an end or past it: there sliding on would take the
+    hand off the segment along the line's extension, which ``I − ddᵀ`` does not see (a
+    tick's slide that starts short of the margin stays on the segment).
     ``p = None``: the interior's ``I − ddᵀ``.
     """
     a = np.asarray(target.start, dtype=float)
     ab = np.asarray(target.end, dtype=float) - a
     denom = float(ab @ ab)
-    d = ab / math.sqrt(denom)
+    length = math.sqrt(denom)
+    d = ab / length
+    margin = min(float(target.tolerance or HAND_TOLERANCE) / length, 0.5)
     across = np.eye(3) - np.outer(d, d)
     across.flags.writeable = False
     whole = np.eye(3)
@@ -112,7 +115,7 @@ def line_projector(target: LineTarget):
         if p is None:
             return across
         t = float((np.asarray(p, dtype=float) - a) @ ab) / denom
-        return across if 0.0 < t < 1.0 else whole
+        return across if margin < t < 1.0 - margin else whole
 
     return projector
 
