@@ -60,6 +60,8 @@ def _objects(summary) -> str:
         held = "held" if ob.held else "not held"
         near = ob.nearest_target
         where = f"{ob.from_nearest_target_m:.2f} m from {near}" if near else ""
+        if not ob.held and ob.final_from_release_xy_m is not None:
+            where += f", {ob.final_from_release_xy_m:.2f} m from where it was let go horizontally"
         parts.append(", ".join(p for p in (f"{name} {held}", where) if p))
     return "; ".join(parts)
 
