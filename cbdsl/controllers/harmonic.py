@@ -553,6 +553,18 @@ class HarmonicController(Controller):
             frontier = nxt
         return None
 
+    def _unreachable(self, why: str) -> Evaluation:
+        """A failed evaluation: "goal unreachable: ``why``", no step."""
+        zero = np.zeros(self._n)
+        return Evaluation(
+            1.0,
+            zero,
+            zero,
+            Status.FAILED,
+            f"goal unreachable: {why}",
+            task_jacobian=self._selection,
+        )
+
     def evaluate(self, obs: Observation) -> Evaluation:
         # the far regime's direction of the last tick (None after any other regime)
         previous, self._last_direction = self._last_direction, None
@@ -564,15 +576,7 @@ class HarmonicController(Controller):
             return self._near(q, term)
         if term is not None and not self.field.has_goals:
             if term.planar:  # a followed base goal now in an obstacle cell or off the grid
-                zero = np.zeros(self._n)
-                return Evaluation(
-                    1.0,
-                    zero,
-                    zero,
-                    Status.FAILED,
-                    "goal unreachable: its point lies in no free cell of the base's map",
-                    task_jacobian=self._selection,
-                )
+                return self._unreachable("its point lies in no free cell of the base's map")
             # out of reach from here (the arm's goal cells move with the base): the exact
             # residual still says which way is better; the step monitor fails a stall or
             # an approach that no longer closes in (StepMonitor)
@@ -589,15 +593,7 @@ class HarmonicController(Controller):
                     task_jacobian=self._selection,
                 )
         if not reach.reachable:
-            zero = np.zeros(self._n)
-            return Evaluation(
-                1.0,
-                zero,
-                zero,
-                Status.FAILED,
-                f"goal unreachable: {reach.reason}",
-                task_jacobian=self._selection,
-            )
+            return self._unreachable(str(reach.reason))
         potential, grad_sigma = self._far(q)
         gradient = self.cspace.coupling(q, grad_sigma)
         if not self.seeks_goal and potential <= 0.5:
