@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from cbdsl.binding.binder import bind
 from cbdsl.controllers.controller import Observation
 from cbdsl.controllers.harmonic import DRIVE_BRAKING, braked_speed
-from cbdsl.controllers.harmonic_maps import line_projector
+from cbdsl.controllers.harmonic_maps import HAND_TOLERANCE, line_projector
 from cbdsl.syntax import parse_policy
 from cbdsl.world.targets import LineTarget
 
@@ -38,11 +38,14 @@ def test_a_lines_projector_frees_the_direction_along_it_only_between_its_ends(
     d = (b - a) / np.linalg.norm(b - a)
     t = float((x - a) @ (b - a)) / float((b - a) @ (b - a))
     across = np.eye(3) - np.outer(d, d)
-    expected = across if 0.0 < t < 1.0 else np.eye(3)
+    # free along the line only more than the tolerance (default 1 cm) from either end
+    margin = min(HAND_TOLERANCE / float(np.linalg.norm(b - a)), 0.5)
+    interior = margin < t < 1.0 - margin
+    expected = across if interior else np.eye(3)
     assert np.allclose(P(x), expected)
     assert np.allclose(P(None), across)
     # where P frees d, moving along the line keeps the closest point's offset: interior only
-    if 0.0 < t < 1.0:
+    if interior:
         assert np.allclose(P(x) @ d, 0.0, atol=1e-12)
     else:
         assert np.allclose(P(x) @ d, d)

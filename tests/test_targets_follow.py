@@ -71,19 +71,24 @@ def test_the_target_moves_with_the_sensed_object_and_goes_stale() -> None:
     assert not cspace.stale(q)
 
 
-def test_experiment2_grasps_a_cup_moved_while_the_arm_reaches_for_it() -> None:
-    """The cup knocked 4.5 cm aside just after the approach: the hand goes to where it is
-    now, the grasp closes on it, and it is delivered."""
+def _experiment2_with_the_cup_moved(time: float, position: tuple[float, float]):
+    """Experiment 2 (kinematic backend) with the cup put down at ``position`` at ``time``."""
     import cbdsl
     from cbdsl.paths import data_dir
 
-    moved = ObjectMove(time=35.0, object="cup", position=(3.03, 7.535))
-    run = cbdsl.run(
+    moved = ObjectMove(time=time, object="cup", position=position)
+    return cbdsl.run(
         str(data_dir("policies") / "experiment2.cb"),
         backend="kinematic",
         max_time=400.0,
         faults=PerturbationSpec(events=(moved,)),
     )
+
+
+def test_experiment2_grasps_a_cup_moved_while_the_arm_reaches_for_it() -> None:
+    """The cup knocked 4.5 cm aside just after the approach: the hand goes to where it is
+    now, the grasp closes on it, and it is delivered."""
+    run = _experiment2_with_the_cup_moved(32.0, (3.03, 7.535))
     s = run.summary
     assert s.outcome == "converged", s.reason
     cup = s.objects["cup"]
@@ -144,16 +149,7 @@ def test_experiment2_retries_the_approach_when_the_cup_is_carried_out_of_reach()
     """The cup carried 0.36 m off after the approach: the reach stops closing in and
     fails, ⇌ re-runs the approach to the pick-up pose beside where the cup is now, and
     the retried reach grasps it; the cup is delivered."""
-    import cbdsl
-    from cbdsl.paths import data_dir
-
-    moved = ObjectMove(time=37.5, object="cup", position=(3.35, 7.6))  # the approach ends ~35.9 s
-    run = cbdsl.run(
-        str(data_dir("policies") / "experiment2.cb"),
-        backend="kinematic",
-        max_time=400.0,
-        faults=PerturbationSpec(events=(moved,)),
-    )
+    run = _experiment2_with_the_cup_moved(33.5, (3.35, 7.6))  # the approach ends ~30.8 s
     s = run.summary
     assert s.outcome == "converged", s.reason
     retries = [e for e in run.events if e.kind == "retry"]

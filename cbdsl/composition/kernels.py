@@ -53,6 +53,8 @@ def nnls(A, b):  # pragma: no cover - compiled
         passive[k] = True
         while True:
             idx = np.flatnonzero(passive)
+            if idx.shape[0] == 0:  # rounding dropped every variable, the new one too
+                break
             sub = np.ascontiguousarray(A[:, idx])
             sol = np.linalg.lstsq(sub, b, rcond=_EPS * max(m, idx.shape[0]))[0]
             z = np.zeros(n)
@@ -63,7 +65,9 @@ def nnls(A, b):  # pragma: no cover - compiled
             alpha = np.inf
             for j in idx:
                 if z[j] <= tol:
-                    alpha = min(alpha, x[j] / (x[j] - z[j]))
+                    # x[j] ≤ z[j] only where x[j] is already at 0 to rounding: no step
+                    gap = x[j] - z[j]
+                    alpha = min(alpha, x[j] / gap if gap > 0.0 else 0.0)
             x = x + alpha * (z - x)
             for j in range(n):
                 if passive[j] and not x[j] > tol:

@@ -151,6 +151,7 @@ class BaseCSpace:
         self.lookahead = lookahead_of(robot)
         self.target = target
         self.goal_xy = np.asarray(target.base, dtype=float)
+        self.aim = self.goal_xy.copy()  # the goal's own point now (a redirect is dropped)
         #: the goal heading [rad], when the target gives one
         self.heading = target.heading
         #: the base's angular acceleration limit [rad/s²] (a turn in place brakes within it)
@@ -212,6 +213,7 @@ class BaseCSpace:
             return
         self.target = target
         self.goal_xy = np.asarray(target.base, dtype=float)
+        self.aim = self.goal_xy.copy()  # the goal's own point now (a redirect is dropped)
 
     def terminal(self, q: np.ndarray) -> Terminal:
         """The base origin's offset from its goal point (:attr:`aim`: the target's point, or

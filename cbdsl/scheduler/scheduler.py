@@ -64,6 +64,10 @@ class SchedulerSettings(BaseModel):
     )
 
 
+#: a lone goal seeker on its exact residual must lower its potential by this share over a
+#: window (its residual by about 11 %): a reachable goal in the residual's zone is met in a
+#: second or two, while a goal out of reach is crept towards ever more slowly
+CLOSING_PROGRESS = 0.2
 #: a subordinate whose allowed step buys less than this share of its preferred step's
 #: decrease (averaged over the window) is held back by its restriction
 RESTRICTED = 0.5
@@ -111,8 +115,8 @@ class StepMonitor:
 
     def _not_closing_in(self, label: str, evaluation, now: float) -> bool:
         """A member approaching on its exact residual (``holding``) whose potential fell by
-        less than ``progress`` (relative) over ``window`` [s]: it creeps towards a point it
-        cannot reach, e.g. an arm goal that moved out of reach of the base, and would
+        less than :data:`CLOSING_PROGRESS` (relative) over ``window`` [s]: it creeps towards
+        a point it cannot reach, e.g. an arm goal that moved out of reach of the base, and would
         otherwise creep until the step's timeout. Away from the residual's zone the window
         restarts; once the member has reached its goal in this activation the rule no
         longer applies (a held goal that a disturbance or noise moves it off is the
@@ -127,7 +131,7 @@ class StepMonitor:
         t0, p0 = self._closing.setdefault(label, (now, p))
         if now - t0 < self.window:
             return False
-        if p0 - p <= self.progress * abs(p0):
+        if p0 - p <= CLOSING_PROGRESS * abs(p0):
             return True
         self._closing[label] = (now, p)
         return False
@@ -189,7 +193,7 @@ class StepMonitor:
             if not m.dominants and self._not_closing_in(label, m.evaluation, now):
                 return StepOutcome.FAILED, (
                     f"{label}: no longer closing in on its goal (its potential fell by less "
-                    f"than {self.progress:.0%} in {self.window:g} s)"
+                    f"than {CLOSING_PROGRESS:.0%} in {self.window:g} s)"
                 )
             best, at = self._best.get(label, (np.inf, now))
             if m.evaluation.potential < best - 1e-9 * max(1.0, abs(best)):
