@@ -140,8 +140,10 @@ def _check_approach(k: ast.Keyword, site: AtomSite) -> None:
         )
         return
     goal = site.atom.args[0] if site.atom.args else None
-    target = _target_or_none(site, goal.text) if isinstance(goal, ast.Name) else None
-    if goal is not None and target is not None and not isinstance(target, PointTarget):
+    if not isinstance(goal, ast.Name):
+        return  # no goal, or not a name: the goal's own check says so
+    target = _target_or_none(site, goal.text)
+    if target is not None and not isinstance(target, PointTarget):
         site.error(
             f"{site.label}: approach= applies to a point target; {goal.text!r} is a {target.kind}",
             k.span,

@@ -57,7 +57,7 @@ def goal_of(atom: ast.Controller, world: Any):
 
     if not atom.args:
         return None
-    name = atom.args[0]
+    name = _checked(atom.args[0], ast.Name, "a target's name")
     target = world.target(name.text, span=name.span)
     direction, tolerance = (
         keyword_name(atom, "approach"),
