@@ -158,7 +158,7 @@ def digest(array: np.ndarray) -> str:
     flat = np.ascontiguousarray(array).reshape(-1)
     step = max(1, (1 << 24) // max(1, flat.itemsize))
     for s in range(0, len(flat), step):
-        h.update(memoryview(np.ascontiguousarray(flat[s : s + step])).cast("B"))
+        h.update(np.ascontiguousarray(flat[s : s + step]).data.cast("B"))
     return h.hexdigest()
 
 

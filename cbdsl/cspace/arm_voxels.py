@@ -68,7 +68,9 @@ def _footprint_distance(base: BaseSpec, xy: np.ndarray) -> np.ndarray:
     poly = base.footprint_polygon
     if poly is not None:
         return polygon.distance(np.asarray(poly, dtype=float), xy)
-    return np.maximum(np.hypot(xy[..., 0], xy[..., 1]) - float(base.footprint_radius), 0.0)
+    radius = base.footprint_radius
+    assert radius is not None  # a BaseSpec has exactly one of footprint and footprint_radius
+    return np.maximum(np.hypot(xy[..., 0], xy[..., 1]) - float(radius), 0.0)
 
 
 class FixedVoxels:

@@ -79,7 +79,9 @@ class VoxelGrid(BaseModel):
 
     cells: tuple[int, int, int] = (96, 96, 96)
     cell_size: float = Field(default=0.01, gt=0.0)
-    origin: tuple[float, float, float]
+    origin: tuple[float, float, float] = (-0.48, -0.48, -0.48)
+    """The lower corner [m]; not given, ``_centred_by_default`` centres the box of the
+    given ``cells`` and ``cell_size`` on the base (this default is that of the defaults)."""
 
     @model_validator(mode="before")
     @classmethod
