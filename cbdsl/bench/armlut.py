@@ -24,6 +24,7 @@ from __future__ import annotations
 import tempfile
 import tracemalloc
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 from numba import njit
@@ -83,12 +84,12 @@ def run(quick: bool) -> list[BenchRecord]:
     for label, pose in POSES:
         reference = None
         if label == "beside the shelf":
-            plain = median_time(lambda pose=pose: _plain_cells(lookup, world, pose), 1, 1)
+            plain = median_time(partial(_plain_cells, lookup, world, pose), 1, 1)
             reference = ("plain DDA of every link of every cell", plain)
         records.append(
             _ms(
                 f"armlut: obstacle cells {label}",
-                lambda pose=pose: lookup.world_obstacle_cells(world, pose),
+                partial(lookup.world_obstacle_cells, world, pose),
                 repeats * 2,
                 reference,
             )

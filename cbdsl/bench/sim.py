@@ -60,7 +60,7 @@ _OPEN, _NEAR = (2.0, 2.0, 0.0), (2.5, 7.0, 0.0)
 #: reference) sees the same load on a shared machine.
 _ROUNDS = 10
 
-Case = Callable[[], None]
+Case = Callable[[], object]
 
 
 def _period_case(

@@ -31,6 +31,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from cbdsl.bench.record import BenchRecord, median_time
 
@@ -104,7 +105,8 @@ def _lark_tree(text: str) -> Callable[[], object]:
     def parse() -> object:
         tokens = scan(text, _scanner()).tokens
         last = tokens[-1]
-        state = bare.parse_interactive(None, "policy").parser_state
+        # lark annotates feed_token for its own Token; it reads only the attributes a Lexeme has
+        state: Any = bare.parse_interactive(None, "policy").parser_state
         for token in tokens:
             state.feed_token(token)
         end = Lexeme("$END", "", last.line, last.end_column, last.end_pos, last.end_pos)

@@ -19,6 +19,7 @@ windowed numba kernels replace.
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -67,7 +68,7 @@ def run(quick: bool) -> list[BenchRecord]:
         records.append(
             _ms(
                 f"worlds: obstacle voxels 96³ at {label}",
-                lambda pose=pose: obstacle_voxels(w2, pose, mount, grid, 0.02),
+                partial(obstacle_voxels, w2, pose, mount, grid, 0.02),
                 repeats,
                 reference=("numpy, every voxel", voxel_ref) if pose == dropoff else None,
             )
