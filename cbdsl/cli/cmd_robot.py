@@ -69,7 +69,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run_robots(args: argparse.Namespace) -> int:
     from cbdsl.robot import load_robot, robot_names
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name in robot_names():
         robot = load_robot(name)
         rows.append(
@@ -275,7 +275,8 @@ def run_kin(args: argparse.Namespace) -> int:
     robot = load_robot(args.name)
     if robot.find_resource("Manip") is None:  # pragma: no cover - files always have one
         raise UsageError(f"{robot.name} has no Manip resource")
-    frame = args.frame if args.frame is not None else robot.manip.ee
+    frame: str | None = args.frame if args.frame is not None else robot.manip.ee
+    assert frame is not None  # an arm resource always names its end effector (default "ee")
     if frame not in robot.frame_names:
         import difflib
 

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from cbdsl.running import Run, RunSettings
+    from cbdsl.sim.spec import Perturbation, PerturbationSpec
 
 __all__ = ["EXIT_FAILED", "exit_code", "perturbations", "register", "settings_from"]
 
@@ -163,7 +164,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=run)
 
 
-def perturbations(args: argparse.Namespace):
+def perturbations(args: argparse.Namespace) -> PerturbationSpec:
     """The run's faults from the command line, as the simulator's PerturbationSpec."""
     from pydantic import ValidationError
 
@@ -178,7 +179,9 @@ def perturbations(args: argparse.Namespace):
     )
 
     try:
-        events = [BaseImpulse(time=t, impulse=(px, py)) for t, px, py in args.impulse]
+        events: list[Perturbation] = [
+            BaseImpulse(time=t, impulse=(px, py)) for t, px, py in args.impulse
+        ]
         events += [
             JointDisplacement(time=float(t), joint=j, delta=float(d))
             for t, j, d in args.displace_joint
