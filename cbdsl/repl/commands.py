@@ -194,7 +194,7 @@ def _undo(session: ReplSession, args: list[str]) -> Reply:
 
 def _reset(session: ReplSession, args: list[str]) -> Reply:
     _no_args("reset", args)
-    robot, world = (session.buffer.get(k).text.split(None, 1)[1] for k in ("robot", "world"))
+    robot, world = (session.header(k).split(None, 1)[1] for k in ("robot", "world"))
     session.commit(Buffer.start(robot, world))
     return Reply(f"a fresh session on {robot} in {world}")
 

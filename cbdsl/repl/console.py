@@ -26,7 +26,7 @@ __all__ = ["banner", "interactive", "run_console", "run_lines"]
 
 
 def banner(session: ReplSession) -> str:
-    robot, world = (session.buffer.get(k).text for k in ("robot", "world"))
+    robot, world = (session.header(k) for k in ("robot", "world"))
     return (
         f"cbdsl repl: {robot}, {world}. Type a composition, a definition, or :help; :quit to leave."
     )
@@ -98,8 +98,8 @@ def run_lines(session: ReplSession, lines: Iterable[str], out: TextIO, err: Text
         pending = []
         if text.strip():
             ready = text
-    for text in (ready, "\n".join(pending)):
-        if text is not None and text.strip() and feed(text):
+    for rest in (ready, "\n".join(pending)):
+        if rest is not None and rest.strip() and feed(rest):
             break
     return int(status)
 
@@ -131,7 +131,7 @@ def interactive(
 
     from cbdsl.repl.completion import SessionCompleter
 
-    prompt = PromptSession(
+    prompt: PromptSession[str] = PromptSession(
         history=history if history is not None else _history(),
         completer=SessionCompleter(session),
         auto_suggest=AutoSuggestFromHistory(),

@@ -96,6 +96,15 @@ class ReplSession:
         self.history.append(self.buffer)
         self.buffer = buffer
 
+    def header(self, key: str) -> str:
+        """The session's ``robot …`` (``key="robot"``) or ``world …`` statement.
+
+        A session has both from the start (:meth:`Buffer.start`); neither can be dropped.
+        """
+        entry = self.buffer.get(key)
+        assert entry is not None, f"a session always has its {key} statement"
+        return entry.text
+
     # ---------------------------------------------------------------- checks
 
     def policy(self, buffer: Buffer | None = None):
@@ -193,7 +202,8 @@ class ReplSession:
             )
             params = f"({', '.join(p.text for p in d.params)})" if d.params else ""
             return f"{name}{params} = {format_expression(d.body, ascii=self.ascii)}"
-        return self.buffer.get(key).text if self.buffer.get(key) else ""
+        entry = self.buffer.get(key)
+        return entry.text if entry else ""
 
 
 def _in_repl(d: Diagnostic) -> bool:
