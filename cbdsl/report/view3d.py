@@ -39,7 +39,7 @@ def _prism_mesh(footprint: np.ndarray, z0: float, z1: float) -> tuple[np.ndarray
     """Vertices (x, y, z) and triangles (i, j, k) of a vertical prism over ``footprint``."""
     from cbdsl.geometry.polygon import ccw, convex_pieces
 
-    ring = [tuple(map(float, p)) for p in ccw([tuple(p) for p in footprint])]
+    ring = list(ccw([(p[0], p[1]) for p in footprint]))  # float (x, y) tuples
     n = len(ring)
     xy = np.array(ring)
     verts = [np.column_stack([xy, np.full(n, z0)]), np.column_stack([xy, np.full(n, z1)])]
@@ -146,7 +146,10 @@ def _target_traces(world: Any) -> list[Any]:
         SphereTarget,
     )
 
-    base_pts, hand_pts, hand_lines = [], [], []
+    # markers (x, y, z [m], label) and polylines ("base" or "hand", their (x, y, z) [m])
+    base_pts: list[tuple[Any, ...]] = []
+    hand_pts: list[tuple[Any, ...]] = []
+    hand_lines: list[tuple[str, Sequence[tuple[float, ...]]]] = []
     for name, t in world.targets.items():
         if isinstance(t, PostureTarget):
             continue
@@ -195,8 +198,8 @@ def _target_traces(world: Any) -> list[Any]:
                 hovertemplate="%{text}: (%{x:.3f}, %{y:.3f}, %{z:.3f}) m<extra></extra>",
             )
         )
-    for kind, pts in hand_lines:
-        a = np.array(pts, dtype=float)
+    for kind, line in hand_lines:
+        a = np.array(line, dtype=float)
         colour = _BASE_TARGET_COLOUR if kind == "base" else _TARGET_COLOUR
         traces.append(
             go.Scatter3d(
@@ -440,7 +443,7 @@ def replay_figure(runs: Sequence[Run], max_frames: int = rp.MAX_FRAMES) -> dict:
         fig, world, zmax, names, playback_period(log, rp.frame_stride(len(log.ticks), max_frames))
     )
     spec = single_precision(json.loads(fig.to_json()))
-    frames = []
+    frames: list[dict[str, Any]] = []
     for i, name in zip(shown, names, strict=True):
         tick = log.ticks[int(i)]
         data = _robot_frame(bound, tick, tracks, int(i))
