@@ -558,6 +558,7 @@ class _Builder:
             "sensor": sensor,
             "actuator": actuator,
         }
+        idx: tuple[int, ...]
         if spec.kind == BASE:
             idx = (0, 1, 2)
             return Resource(

@@ -429,7 +429,7 @@ class ResourceSpec(BaseModel):
 
     model_config = _FROZEN
 
-    kind: ResourceKind = Field(default=None, validate_default=True)  # type: ignore[assignment]
+    kind: ResourceKind = Field(default=None, validate_default=True)
     aliases: tuple[Annotated[str, Field(pattern=_NAME)], ...] = ()
     sensor: str | None = Field(default=None, min_length=1)
     actuator: str | None = Field(default=None, min_length=1)
