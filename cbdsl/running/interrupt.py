@@ -15,11 +15,25 @@ import contextlib
 import signal
 import threading
 from collections.abc import Iterator
+from types import FrameType
+from typing import TYPE_CHECKING, TypedDict
+
+if TYPE_CHECKING:
+    from cbdsl.report.log import Event, TickRecord
 
 __all__ = ["RunInterrupted", "SignalWatch", "deferred", "pending", "signals_interrupt"]
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
-_state = {"installed": False, "deferring": 0, "pending": None, "seen": None}
+
+
+class _State(TypedDict):
+    installed: bool  # the handlers are in place
+    deferring: int  # how many deferred() blocks are open
+    pending: int | None  # the first signal that arrived while deferring
+    seen: int | None  # the first signal that arrived at all
+
+
+_state: _State = {"installed": False, "deferring": 0, "pending": None, "seen": None}
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -34,7 +48,7 @@ class RunInterrupted(KeyboardInterrupt):
         return 128 + self.signum
 
 
-def _handler(signum: int, frame) -> None:
+def _handler(signum: int, frame: FrameType | None) -> None:
     _state["seen"] = _state["seen"] or signum
     if _state["deferring"]:
         _state["pending"] = _state["pending"] or signum
@@ -49,7 +63,7 @@ def signals_interrupt() -> Iterator[None]:
         yield
         return
     previous = {s: signal.signal(s, _handler) for s in _SIGNALS}
-    _state.update(installed=True, pending=None, seen=None)
+    _state.update({"installed": True, "pending": None, "seen": None})
     try:
         yield
     finally:
@@ -67,12 +81,12 @@ class SignalWatch:
     between ticks.
     """
 
-    def on_tick(self, tick) -> None:
+    def on_tick(self, tick: TickRecord) -> None:
         signum = _state["seen"]
         if signum is not None and not _state["deferring"]:
             raise RunInterrupted(signum)
 
-    def on_event(self, event) -> None:
+    def on_event(self, event: Event) -> None:
         pass
 
 

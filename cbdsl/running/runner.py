@@ -165,7 +165,7 @@ def run_bound(
 
     began = time.perf_counter()
     log = RunLog(coordinates=bound.actuation.coordinates, listeners=[*listeners, SignalWatch()])
-    files = None
+    files: RunFiles | None = None
     try:
         if out is not None:
             objects = list(bound.world_model.objects)
@@ -198,7 +198,7 @@ def run_bound(
         paths: tuple[Path, ...] = ()
         if files is not None:
             files.close()
-            paths = (*files.paths, write_json(summary.to_json(), Path(out) / SUMMARY))
+            paths = (*files.paths, write_json(summary.to_json(), files.folder / SUMMARY))
     return Run(summary, log, bound, settings, paths)
 
 

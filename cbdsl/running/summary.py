@@ -368,16 +368,17 @@ def summary_lines(s: RunSummary) -> list[str]:
         )
     for note in s.notes:
         lines.append(f"  {note}")
-    if s.subject_to.violations:
-        w = s.subject_to.worst
+    w = s.subject_to.worst
+    if s.subject_to.violations and w is not None:
         lines.append(
             f"  ◁ violations: {s.subject_to.violations}, worst {w.excess:.3g} ({w.measure}) "
             f"at {w.time_s:.2f} s: {w.subordinate} against {w.dominant}"
         )
-    if t.count:
+    median, p99, most = t.wall_median_s, t.wall_p99_s, t.wall_max_s  # None only without ticks
+    if t.count and median is not None and p99 is not None and most is not None:
         lines.append(
-            f"  tick wall time: median {t.wall_median_s * 1e3:.1f} ms, p99 "
-            f"{t.wall_p99_s * 1e3:.1f} ms, max {t.wall_max_s * 1e3:.1f} ms; "
+            f"  tick wall time: median {median * 1e3:.1f} ms, p99 "
+            f"{p99 * 1e3:.1f} ms, max {most * 1e3:.1f} ms; "
             f"{t.deadline_misses} over the {s.period_s:g} s period"
         )
     for where, c in (("base", s.contacts.base), ("arm", s.contacts.arm)):
