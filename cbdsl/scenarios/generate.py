@@ -331,6 +331,7 @@ def _attempt(kind: str, robot: str, seed: int, rng, arm: ArmSamples) -> Scenario
     b_heading = None
     note = ""
     if line_kind:
+        assert hand is not None  # a line kind without its hand offset returned above
         start_posture = None  # Experiment 1 starts at the robot's neutral
         length = float(np.linalg.norm(b - a))
         rel0, rel1 = hand[0] - 0.3, length + hand[0] + 0.3

@@ -286,10 +286,9 @@ def figures(rows: list[dict]) -> dict:
     for r in rows:
         key = f"{r['robot']} {r['mode']} {r['kind']} {r.get('backend', 'kinematic')}"
         groups.setdefault(key, []).append(r)
-    out = {"bar": BAR, "runs": len(rows), "groups": {}, "all": _group(rows)}
-    for key in sorted(groups):
-        out["groups"][key] = _group(groups[key])
-    return out
+    every = _group(rows)
+    per_group = {key: _group(groups[key]) for key in sorted(groups)}
+    return {"bar": BAR, "runs": len(rows), "groups": per_group, "all": every}
 
 
 def _group(rows: list[dict]) -> dict:
