@@ -74,6 +74,8 @@ def _arm(robot: RobotModel) -> ArmSpec:
     manip = robot.manip
     idx = np.asarray(manip.indices)
     has_base = robot.base is not None
+    ee = manip.ee
+    assert ee is not None  # an arm resource always names its end effector (default "ee")
 
     def configuration(q_arm: np.ndarray, pose: np.ndarray) -> np.ndarray:
         q = robot.neutral.copy()
@@ -90,7 +92,7 @@ def _arm(robot: RobotModel) -> ArmSpec:
         link_radii=tuple(robot.link_radii),
         reach=arm_reach(robot) if has_base else None,
         link_segments=lambda q_arm, pose: robot.link_segments(configuration(q_arm, pose)),
-        ee_position=lambda q_arm, pose: robot.frame_position(configuration(q_arm, pose), manip.ee),
+        ee_position=lambda q_arm, pose: robot.frame_position(configuration(q_arm, pose), ee),
     )
 
 

@@ -154,7 +154,7 @@ class _BodyIO:
 
     def __init__(self, body: pymunk.Body, servo: pymunk.Body) -> None:
         self._body, self._servo = body, servo
-        lib = getattr(getattr(pymunk, "_chipmunk", None), "lib", None)
+        lib: Any = getattr(getattr(pymunk, "_chipmunk", None), "lib", None)  # cffi's, untyped
         needed = ("cpBodySetVelocity", "cpBodySetAngularVelocity", "cpBodyGetPosition")
         fast = (
             FAST_BODY_IO
