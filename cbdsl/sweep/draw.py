@@ -171,12 +171,12 @@ def draw_faults(
         events += _knock(k, i, _rng(seed, key, 3, i), context, values)
     for i, m in enumerate(spec.object_move):
         events += _move(m, i, _rng(seed, key, 4, i), context, values)
-    for i, s in enumerate(spec.saturate):
+    for i, sat in enumerate(spec.saturate):
         rng = _rng(seed, key, 5, i)
-        happens, t = rng.random() < s.probability, _r(_uniform(rng, s.time), 6)
-        factor = _r(_uniform(rng, s.factor))
+        happens, t = rng.random() < sat.probability, _r(_uniform(rng, sat.time), 6)
+        factor = _r(_uniform(rng, sat.factor))
         if happens:
-            events.append(Saturation(time=t, target=s.target, factor=factor))
+            events.append(Saturation(time=t, target=sat.target, factor=factor))
             values.update({f"saturate{i + 1}_time_s": t, f"saturate{i + 1}_factor": factor})
     events.sort(key=lambda e: e.time)
     return DrawnFaults(

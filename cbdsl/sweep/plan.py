@@ -102,6 +102,11 @@ def _check(text: str, file: str, robot: str | None, world: str | None) -> None:
         raise CheckError.from_diagnostics(errors)
 
 
+def _each(names: list[str] | None) -> list[str | None]:
+    """The names given, or the one ``None`` (the policy's own) when none are."""
+    return list(names) if names else [None]
+
+
 def plan_sweep(
     policy: str | Path,
     *,
@@ -125,10 +130,10 @@ def plan_sweep(
     spec = spec or PerturbSpec()
     header_robot, header_world = _header(text, file)
     tasks = []
-    for robot in robots or [None]:
-        for world in worlds or [None]:
+    for robot in _each(robots):
+        for world in _each(worlds):
             _check(text, file, robot, world)
-            for mode in modes or [None]:
+            for mode in _each(modes):
                 r, w = label_of(robot or header_robot), label_of(world or header_world)
                 m = mode or POLICY_MODE
                 for seed in range(first_seed, first_seed + seeds):

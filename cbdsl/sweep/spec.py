@@ -56,7 +56,7 @@ import hashlib
 import json
 import math
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Literal, Self
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
@@ -95,24 +95,30 @@ def _as_range(value: object) -> object:
     return value
 
 
-def _range_type(low: float, high: float) -> object:
-    bound = Annotated[float, Field(ge=low, le=high)]
-    return Annotated[tuple[bound, bound], BeforeValidator(_as_range)]
-
-
 def _check_range(name: str, value: tuple[float, float]) -> None:
     if value[0] > value[1]:
         raise ValueError(f"{name}: the range's low end {value[0]:g} is above its high end")
 
 
-Times = _range_type(0.0, MAX_TIME)
-Coordinates = _range_type(-MAX_COORDINATE, MAX_COORDINATE)
-Impulses = _range_type(-MAX_IMPULSE, MAX_IMPULSE)
-Magnitudes = _range_type(0.0, MAX_IMPULSE)
-Noises = _range_type(0.0, MAX_NOISE)
-Degrees = _range_type(-3600.0, 3600.0)
-Distances = _range_type(0.0, MAX_COORDINATE)
-Factors = _range_type(0.0, 1.0)
+# A range type is ``Annotated[tuple[B, B], _AS_RANGE]`` with ``B`` a bounded float (each
+# written out, so that type checkers see the aliases as types).
+_AS_RANGE = BeforeValidator(_as_range)
+_Time = Annotated[float, Field(ge=0.0, le=MAX_TIME)]
+_Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
+_Impulse = Annotated[float, Field(ge=-MAX_IMPULSE, le=MAX_IMPULSE)]
+_Magnitude = Annotated[float, Field(ge=0.0, le=MAX_IMPULSE)]
+_Noise = Annotated[float, Field(ge=0.0, le=MAX_NOISE)]
+_Degree = Annotated[float, Field(ge=-3600.0, le=3600.0)]
+_Distance = Annotated[float, Field(ge=0.0, le=MAX_COORDINATE)]
+_Factor = Annotated[float, Field(ge=0.0, le=1.0)]
+Times = Annotated[tuple[_Time, _Time], _AS_RANGE]
+Coordinates = Annotated[tuple[_Coordinate, _Coordinate], _AS_RANGE]
+Impulses = Annotated[tuple[_Impulse, _Impulse], _AS_RANGE]
+Magnitudes = Annotated[tuple[_Magnitude, _Magnitude], _AS_RANGE]
+Noises = Annotated[tuple[_Noise, _Noise], _AS_RANGE]
+Degrees = Annotated[tuple[_Degree, _Degree], _AS_RANGE]
+Distances = Annotated[tuple[_Distance, _Distance], _AS_RANGE]
+Factors = Annotated[tuple[_Factor, _Factor], _AS_RANGE]
 Probability = Annotated[float, Field(ge=0.0, le=1.0)]
 
 
@@ -122,7 +128,7 @@ class _Ranges(BaseModel):
     model_config = _FROZEN
 
     @model_validator(mode="after")
-    def _ordered(self):
+    def _ordered(self) -> Self:
         for name in type(self).model_fields:
             value = getattr(self, name)
             if (
