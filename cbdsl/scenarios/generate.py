@@ -41,8 +41,10 @@ import math
 import tempfile
 import zlib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydantic import BaseModel, ConfigDict
 
 from cbdsl.errors import CbdslError
@@ -60,6 +62,11 @@ __all__ = [
     "policy_text",
     "world_toml",
 ]
+
+#: A world's bounds as written: ``[[x0, x1], [y0, y1], [z0, z1]]`` [m].
+_Bounds = list[list[float]]
+#: A door's gap: the two ends of the opening [m].
+_Gap = tuple[np.ndarray, np.ndarray]
 
 KINDS = ("base_clutter", "base_door", "posture", "line_hold", "line_short", "point_reach")
 #: The narrowest door is the swing diameter plus this much [m].
@@ -128,7 +135,7 @@ def _num(v: float) -> str:
     return repr(round(float(v), 4))
 
 
-def _value(v) -> str:
+def _value(v: str | float | list[Any] | tuple[Any, ...]) -> str:
     if isinstance(v, str):
         return f'"{v}"'
     if isinstance(v, list | tuple):
@@ -159,13 +166,15 @@ def _rot(theta: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def _box(rng, centre, size_range=(0.2, 1.2)) -> list:
+def _box(
+    rng: np.random.Generator, centre: np.ndarray, size_range: tuple[float, float] = (0.2, 1.2)
+) -> list[list[float]]:
     w, h = rng.uniform(*size_range, size=2)
     x, y = centre
     return [[x - w / 2, y - h / 2], [x + w / 2, y + h / 2]]
 
 
-def _star(rng, centre) -> list:
+def _star(rng: np.random.Generator, centre: np.ndarray) -> list[list[float]]:
     k = int(rng.integers(3, 7))
     angles = np.sort(rng.uniform(0.0, 2 * math.pi, k))
     while np.diff(np.r_[angles, angles[0] + 2 * math.pi]).max() > 0.9 * math.pi:
@@ -182,13 +191,15 @@ def _footprint(fields: dict) -> np.ndarray:
     return np.asarray(fields["polygon"], dtype=float)
 
 
-def _random_obstacle(rng, centre, top: float) -> dict:
+def _random_obstacle(rng: np.random.Generator, centre: np.ndarray, top: float) -> dict[str, Any]:
     z_top = float(rng.uniform(0.1, 0.3)) if rng.random() < 0.4 else float(rng.uniform(0.6, top))
     shape = {"box": _box(rng, centre)} if rng.random() < 0.5 else {"polygon": _star(rng, centre)}
     return {**shape, "z": [0.0, z_top]}
 
 
-def _wall_with_door(a, b, t, offset, width, bounds) -> tuple[dict, dict]:
+def _wall_with_door(
+    a: ArrayLike, b: ArrayLike, t: float, offset: float, width: float, bounds: _Bounds
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """Two wall pieces across A → B at fraction ``t``, a door of ``width`` at ``offset`` [m]."""
     a, b = np.asarray(a), np.asarray(b)
     d = (b - a) / np.linalg.norm(b - a)
@@ -203,12 +214,12 @@ def _wall_with_door(a, b, t, offset, width, bounds) -> tuple[dict, dict]:
     return pieces[0], pieces[1]
 
 
-def _clear_of(fields: dict, points, clearance: float) -> bool:
+def _clear_of(fields: dict[str, Any], points: ArrayLike, clearance: float) -> bool:
     fp = _footprint(fields)
     return bool((distance(fp, np.asarray(points, dtype=float).reshape(-1, 2)) > clearance).all())
 
 
-def _clear_of_segment(fields: dict, a, b, clearance: float) -> bool:
+def _clear_of_segment(fields: dict[str, Any], a: ArrayLike, b: ArrayLike, clearance: float) -> bool:
     """Whether the footprint stays more than ``clearance`` [m] from segment ab (sampled at 2 cm)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     n = max(2, int(np.linalg.norm(b - a) / 0.02) + 1)
@@ -227,11 +238,16 @@ def _rng(kind: str, robot: str, seed: int) -> np.random.Generator:
     return np.random.default_rng([seed, zlib.crc32(kind.encode()), zlib.crc32(robot.encode())])
 
 
-def _bounds(rng) -> list:
+def _bounds(rng: np.random.Generator) -> _Bounds:
     return [[0.0, float(rng.uniform(6.0, 10.0))], [0.0, float(rng.uniform(5.0, 10.0))], [0.0, 2.0]]
 
 
-def _endpoints(rng, bounds, margin: float, length=(3.0, 7.0)):
+def _endpoints(
+    rng: np.random.Generator,
+    bounds: _Bounds,
+    margin: float,
+    length: tuple[float, float] = (3.0, 7.0),
+) -> tuple[np.ndarray, np.ndarray]:
     (x0, x1), (y0, y1) = bounds[0], bounds[1]
     for _ in range(1000):
         a = rng.uniform([x0 + margin, y0 + margin], [x1 - margin, y1 - margin])
@@ -243,7 +259,7 @@ def _endpoints(rng, bounds, margin: float, length=(3.0, 7.0)):
     raise CbdslError("no start and goal fit in the bounds")
 
 
-def _hand_offset(rng, arm: ArmSamples) -> np.ndarray | None:
+def _hand_offset(rng: np.random.Generator, arm: ArmSamples) -> np.ndarray | None:
     """A base-frame hand point beside the base, densely reachable, with room to slide along x."""
     ee = arm.ee
     side = np.abs(ee[:, 1]) >= arm.swing_radius + 0.04
@@ -256,7 +272,7 @@ def _hand_offset(rng, arm: ArmSamples) -> np.ndarray | None:
     return None
 
 
-def _front_point(rng, arm: ArmSamples) -> np.ndarray | None:
+def _front_point(rng: np.random.Generator, arm: ArmSamples) -> np.ndarray | None:
     """A base-frame hand point ahead of the base, densely reachable."""
     ee = arm.ee
     ok = arm.valid & (ee[:, 0] > arm.swing_radius + 0.03) & (ee[:, 2] >= 0.1)
@@ -266,14 +282,16 @@ def _front_point(rng, arm: ArmSamples) -> np.ndarray | None:
     return None
 
 
-def _compact_posture(rng, arm: ArmSamples) -> list[float] | None:
+def _compact_posture(rng: np.random.Generator, arm: ArmSamples) -> list[float] | None:
     idx = arm.compact()
     if not len(idx):
         return None
     return np.degrees(arm.joints[int(rng.choice(idx))]).tolist()
 
 
-def _validated(data: dict, radius: float, base_height: float, a, b):
+def _validated(
+    data: dict[str, Any], radius: float, base_height: float, a: np.ndarray, b: np.ndarray
+) -> tuple[str, float] | None:
     """Load the world as the CLI would; return (text, shortest length) or None if no path."""
     text = world_toml(data)
     with tempfile.TemporaryDirectory() as tmp:
@@ -307,7 +325,9 @@ def generate(kind: str, robot: str, seed: int) -> Scenario:
     raise CbdslError(f"could not generate a {kind} scenario for {robot} with seed {seed}")
 
 
-def _attempt(kind: str, robot: str, seed: int, rng, arm: ArmSamples) -> Scenario | None:
+def _attempt(
+    kind: str, robot: str, seed: int, rng: np.random.Generator, arm: ArmSamples
+) -> Scenario | None:
     r = arm.swing_radius
     bounds = _bounds(rng)
     arm_kind = kind in ("posture", "point_reach")
@@ -408,7 +428,9 @@ def _attempt(kind: str, robot: str, seed: int, rng, arm: ArmSamples) -> Scenario
     )
 
 
-def _short_end(rng, arm: ArmSamples, hand, length: float) -> float | None:
+def _short_end(
+    rng: np.random.Generator, arm: ArmSamples, hand: np.ndarray, length: float
+) -> float | None:
     """Where a line that ends before B ends, along A → B [m]: out of reach from B by 0.2 m."""
     reach = arm.reach()
     lat = abs(hand[1])
@@ -421,7 +443,16 @@ def _short_end(rng, arm: ArmSamples, hand, length: float) -> float | None:
     return float(rng.uniform(lo, end))
 
 
-def _door(rng, kind, a, b, radius, hand, bounds):
+def _door(
+    rng: np.random.Generator,
+    kind: str,
+    a: np.ndarray,
+    b: np.ndarray,
+    radius: float,
+    hand: np.ndarray | None,
+    bounds: _Bounds,
+) -> tuple[dict[str, Any], dict[str, Any], float, _Gap]:
+    """Two wall pieces across A → B with a door, its width [m] and the door's gap (its ends)."""
     width_min = 2 * radius + MIN_DOOR_MARGIN
     if hand is None:
         narrowest = rng.random() < 1 / 3
@@ -441,7 +472,20 @@ def _door(rng, kind, a, b, radius, hand, bounds):
     return w1, w2, width, (c - width / 2 * n, c + width / 2 * n)
 
 
-def _add_obstacles(rng, kind, obstacles, a, b, d, n, radius, hand, bounds, targets, gap) -> None:
+def _add_obstacles(
+    rng: np.random.Generator,
+    kind: str,
+    obstacles: dict[str, dict[str, Any]],
+    a: np.ndarray,
+    b: np.ndarray,
+    d: np.ndarray,
+    n: np.ndarray,
+    radius: float,
+    hand: np.ndarray | None,
+    bounds: _Bounds,
+    targets: dict[str, dict[str, Any]],
+    gap: _Gap | None,
+) -> None:
     """Random obstacles clear of A, B, the door's gap and (line kinds) the band to the line."""
     top = bounds[2][1]
     (x0, x1), (y0, y1) = bounds[0], bounds[1]
@@ -463,6 +507,7 @@ def _add_obstacles(rng, kind, obstacles, a, b, d, n, radius, hand, bounds, targe
         if kind == "point_reach" and not _clear_of(ob, [targets["grasp"]["point"][:2]], 0.3):
             continue
         if kind.startswith("line"):
+            assert hand is not None  # a line kind has its hand offset
             la, lb = (np.array(p[:2]) for p in targets["line"]["line"])
             if not _clear_of_segment(ob, a - 0.5 * d, b + 0.5 * d, radius + 0.3):
                 continue
