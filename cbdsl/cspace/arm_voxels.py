@@ -114,13 +114,16 @@ class FixedVoxels:
         return self.bounds <= t, body
 
 
-def _placement(grid: VoxelGrid, base_pose: ArrayLike, mount: np.ndarray):
-    """Voxel centres as ``w0 + i·a + j·b + k·c`` in the world (the kernels' arguments)."""
+def _placement(
+    grid: VoxelGrid, base_pose: ArrayLike, mount: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Voxel centres as ``w0 + i·a + j·b + k·c`` in the world (the kernels' arguments), and T."""
     T = manip_in_world(base_pose, mount)
     R, t = T[:3, :3], T[:3, 3]
     h = grid.cell_size
     w0 = np.ascontiguousarray(R @ (grid.lower + 0.5 * h) + t)
-    return w0, *(np.ascontiguousarray(R[:, axis] * h) for axis in range(3)), T
+    a, b, c = (np.ascontiguousarray(R[:, axis] * h) for axis in range(3))
+    return w0, a, b, c, T
 
 
 def side_wall_voxels(

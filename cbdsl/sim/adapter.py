@@ -34,7 +34,7 @@ __all__ = ["GRASP_REACH", "arm_reach", "spec_from"]
 GRASP_REACH = 0.04
 
 
-def _base(robot: RobotModel):
+def _base(robot: RobotModel) -> DifferentialBaseSpec | HolonomicBaseSpec | None:
     b = robot.base
     if b is None:
         return None

@@ -18,17 +18,17 @@ from __future__ import annotations
 
 import hashlib
 import math
-from collections.abc import Mapping
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from cbdsl.errors import UsageError
-from cbdsl.sweep.spec import PerturbSpec
+from cbdsl.sweep.spec import Knock, ObjectShift, PerturbSpec
 from cbdsl.world.perturbations import (
     BaseImpulse,
     JointDisplacement,
     ObjectMove,
+    Perturbation,
     PerturbationSpec,
     Saturation,
     SensorNoise,
@@ -147,7 +147,7 @@ def draw_faults(
         _r(_uniform(rng, th)),
     )
     values.update(start_dx_m=offset[0], start_dy_m=offset[1], start_dtheta_rad=offset[2])
-    events: list = []
+    events: list[Perturbation] = []
     for i, s in enumerate(spec.shove):
         rng = _rng(seed, key, 2, i)
         happens, t = rng.random() < s.probability, _r(_uniform(rng, s.time), 6)
@@ -186,7 +186,9 @@ def draw_faults(
     )
 
 
-def _knock(k, i: int, rng, context: DrawContext, values: dict[str, Value]) -> list:
+def _knock(
+    k: Knock, i: int, rng: np.random.Generator, context: DrawContext, values: dict[str, Value]
+) -> list[JointDisplacement]:
     choices = k.joints or context.joints
     unknown = [j for j in k.joints if j not in context.joints]
     if not context.joints or unknown:
@@ -206,7 +208,9 @@ def _knock(k, i: int, rng, context: DrawContext, values: dict[str, Value]) -> li
     return [JointDisplacement(time=t, joint=joint, delta=delta)]
 
 
-def _move(m, i: int, rng, context: DrawContext, values: Mapping[str, Value]) -> list:
+def _move(
+    m: ObjectShift, i: int, rng: np.random.Generator, context: DrawContext, values: dict[str, Value]
+) -> list[ObjectMove]:
     if m.object not in context.objects:
         raise UsageError(
             f"object_move[{i}] names {m.object!r}, which this world does not have",
@@ -220,7 +224,7 @@ def _move(m, i: int, rng, context: DrawContext, values: Mapping[str, Value]) -> 
     a = math.radians(angle)
     position = (_r(x0 + distance * math.cos(a)), _r(y0 + distance * math.sin(a)))
     p = f"move{i + 1}_"
-    values.update(  # type: ignore[attr-defined]
+    values.update(
         {f"{p}time_s": t, f"{p}distance_m": _r(distance), f"{p}direction_deg": _r(angle, 6)}
     )
     return [ObjectMove(time=t, object=m.object, position=position)]
