@@ -25,12 +25,19 @@ import tempfile
 import tracemalloc
 from collections.abc import Callable
 from functools import partial
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
 from cbdsl.bench.record import BenchRecord, median_time, ms_record
 from cbdsl.cspace import arm_kernels as kernels
+
+if TYPE_CHECKING:
+    from cbdsl.cspace import ArmLookup
+    from cbdsl.fields.grid import GridSpec
+    from cbdsl.robot.model import RobotModel
+    from cbdsl.world.world import World
 
 __all__ = ["run"]
 
@@ -113,7 +120,7 @@ def run(quick: bool) -> list[BenchRecord]:
     return records
 
 
-def _bare_fk(robot, grid, repeats: int) -> float:
+def _bare_fk(robot: RobotModel, grid: GridSpec, repeats: int) -> float:
     """Median seconds of the robot's batch link kinematics over every cell centre."""
     q = np.empty((grid.size, grid.ndim))
     kernels.cell_centres(
@@ -135,7 +142,7 @@ def _ms(
     return ms_record(name, fn, repeats, reference, warmup=1)
 
 
-def _memory(lookup) -> list[BenchRecord]:
+def _memory(lookup: ArmLookup) -> list[BenchRecord]:
     from cbdsl.cspace import ArmLookup
     from cbdsl.robot import load_robot
 
@@ -188,7 +195,7 @@ def _plain_hits(points, pairs, which, masks, origin, size, out):  # pragma: no c
                 break
 
 
-def _plain_cells(lookup, world, pose) -> np.ndarray:
+def _plain_cells(lookup: ArmLookup, world: World, pose: tuple[float, float, float]) -> np.ndarray:
     """:meth:`ArmLookup.world_obstacle_cells` by brute force (same masks, every link DDA'd)."""
     from cbdsl.cspace.arm_voxels import FixedVoxels, world_masks
 

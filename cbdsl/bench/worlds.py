@@ -20,10 +20,15 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from functools import partial
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cbdsl.bench.record import BenchRecord, median_time, ms_record
+
+if TYPE_CHECKING:
+    from cbdsl.cspace import VoxelGrid
+    from cbdsl.world.world import World
 
 __all__ = ["run"]
 
@@ -93,7 +98,9 @@ def _ms(
     return ms_record(name, fn, repeats, reference, warmup=2)
 
 
-def _numpy_base_map(world, radius: float, base_height: float, cells: tuple[int, int]) -> np.ndarray:
+def _numpy_base_map(
+    world: World, radius: float, base_height: float, cells: tuple[int, int]
+) -> np.ndarray:
     """The centre-mode base map by brute force: every cell against every obstacle."""
     from cbdsl.cspace import base_grid
     from cbdsl.geometry.polygon import distance
@@ -110,7 +117,13 @@ def _numpy_base_map(world, radius: float, base_height: float, cells: tuple[int, 
     return d <= radius
 
 
-def _numpy_voxels(world, pose, mount, grid, inflate: float) -> np.ndarray:
+def _numpy_voxels(
+    world: World,
+    pose: tuple[float, float, float],
+    mount: np.ndarray,
+    grid: VoxelGrid,
+    inflate: float,
+) -> np.ndarray:
     """The obstacle voxels by brute force: every voxel centre against every prism and wall."""
     from cbdsl.cspace import manip_in_world, transform_points
 
