@@ -225,7 +225,9 @@ def exit_code(runs: list[Run]) -> int:
     return 0 if runs[0].outcome == "converged" else EXIT_FAILED
 
 
-def _interrupted_before(folder: Path | None, settings, policy: str, signum: int) -> int:
+def _interrupted_before(
+    folder: Path | None, settings: RunSettings, policy: str, signum: int
+) -> int:
     """A run cut short before it began: its summary says so. Returns the exit code."""
     from cbdsl.report.log import RunLog
     from cbdsl.report.writers import SUMMARY, write_json
@@ -242,7 +244,9 @@ def _interrupted_before(folder: Path | None, settings, policy: str, signum: int)
     return 128 + signum
 
 
-def _simulate(args, settings, folder: Path | None, runs: list[Run]) -> None:
+def _simulate(
+    args: argparse.Namespace, settings: RunSettings, folder: Path | None, runs: list[Run]
+) -> None:
     """Load the policy (and its comparisons), then run each into ``runs``; stops when one is cut."""
     import contextlib
 
@@ -278,7 +282,9 @@ def _simulate(args, settings, folder: Path | None, runs: list[Run]) -> None:
             break
 
 
-def _extras(args, folder: Path | None, runs: list[Run], report: Path | None) -> None:
+def _extras(
+    args: argparse.Namespace, folder: Path | None, runs: list[Run], report: Path | None
+) -> None:
     """report.html in the output folder and at ``--report``, and the ``--rosbag`` bag."""
     if folder is None and report is None and args.rosbag is None:
         return
@@ -293,7 +299,7 @@ def _extras(args, folder: Path | None, runs: list[Run], report: Path | None) -> 
         write_rosbag(runs[0].bound, runs[0].log, args.rosbag)
 
 
-def _report(args, runs: list[Run], plot: Path | None) -> None:
+def _report(args: argparse.Namespace, runs: list[Run], plot: Path | None) -> None:
     from cbdsl.running import summary_lines
 
     if args.json:
