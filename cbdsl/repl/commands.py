@@ -20,6 +20,9 @@ from cbdsl.repl.lines import REPL_FILE, Reply, statement_key
 
 if TYPE_CHECKING:
     from cbdsl.repl.session import ReplSession
+    from cbdsl.robot.description import DescriptionFile
+    from cbdsl.syntax.ast import Expr, Policy
+    from cbdsl.world.world import World
 
 __all__ = ["COMMANDS", "Command", "command_names", "run_command"]
 
@@ -76,7 +79,7 @@ def _fmt(session: ReplSession, args: list[str]) -> Reply:
     return Reply(format_policy(session.policy(), ascii=ascii).rstrip("\n"))
 
 
-def _main_of(session: ReplSession):
+def _main_of(session: ReplSession) -> tuple[Policy, Expr]:
     from cbdsl.syntax.ast import MainDecl
 
     if not session.buffer.has_main:
@@ -115,21 +118,23 @@ def _has_errors(session: ReplSession) -> bool:
     return any(d.severity is Severity.ERROR for d in session.diagnostics())
 
 
-def _header(session: ReplSession):
+def _header(session: ReplSession) -> tuple[DescriptionFile, World]:
     """The session's robot file and world; raises the header's errors."""
     from cbdsl.binding.checks import load_header
 
     header, diags = load_header(session.policy())
     if diags:
         raise CbdslError.from_diagnostics(diags)
-    return header
+    # a session names both (neither can be dropped), and without errors both loaded
+    assert header.robot is not None and header.world is not None
+    return header.robot, header.world
 
 
 def _resources(session: ReplSession, args: list[str]) -> Reply:
     from cbdsl.binding.checks import DEFAULT_SYMBOLS
 
     _no_args("resources", args)
-    robot = _header(session).robot.description
+    robot = _header(session)[0].description
     lines = [f"robot {robot.name}" + (f": {robot.title}" if robot.title else "")]
     for name, spec in robot.resources.items():
         sensor, actuator = DEFAULT_SYMBOLS[spec.kind]
@@ -146,9 +151,9 @@ def _targets(session: ReplSession, args: list[str]) -> Reply:
     from cbdsl.world.describe import describe_world
 
     _no_args("world", args)
-    header = _header(session)
-    base = header.robot.description.base
-    return Reply(describe_world(header.world, base.height if base else 0.0))
+    robot, world = _header(session)
+    base = robot.description.base
+    return Reply(describe_world(world, base.height if base else 0.0))
 
 
 def _robots(session: ReplSession, args: list[str]) -> Reply:

@@ -18,9 +18,12 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Callable, Iterable
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from cbdsl.repl.session import ReplSession, Reply, begins_with_operator, needs_more
+
+if TYPE_CHECKING:
+    from prompt_toolkit.history import History
 
 __all__ = ["banner", "interactive", "run_console", "run_lines"]
 
@@ -104,7 +107,7 @@ def run_lines(session: ReplSession, lines: Iterable[str], out: TextIO, err: Text
     return int(status)
 
 
-def _history():
+def _history() -> History:
     from prompt_toolkit.history import FileHistory, InMemoryHistory
 
     from cbdsl.paths import cache_dir

@@ -21,11 +21,15 @@ switching robot and then fixing ``main`` works. Diagnostics name the virtual fil
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from cbdsl.errors import CbdslError, CbdslSyntaxError, Diagnostic, Severity
 from cbdsl.repl.buffer import Buffer, Entry
 from cbdsl.repl.commands import run_command
 from cbdsl.repl.lines import REPL_FILE, Reply, begins_with_operator, needs_more, statement_key
+
+if TYPE_CHECKING:
+    from cbdsl.syntax.ast import Policy
 
 __all__ = [
     "REPL_FILE",
@@ -107,7 +111,7 @@ class ReplSession:
 
     # ---------------------------------------------------------------- checks
 
-    def policy(self, buffer: Buffer | None = None):
+    def policy(self, buffer: Buffer | None = None) -> Policy:
         """The session (or ``buffer``) parsed; raises CbdslSyntaxError."""
         from cbdsl.syntax import parse_policy
 
@@ -151,7 +155,7 @@ class ReplSession:
         unique = {(d.message, d.span): d for d in found if not _about_unused(d)}
         return sorted(unique.values(), key=_position)
 
-    def _definitions_checked(self, policy, buffer: Buffer) -> list[Diagnostic]:
+    def _definitions_checked(self, policy: Policy, buffer: Buffer) -> list[Diagnostic]:
         """Every definition's binding diagnostics, each computed once per session.
 
         A definition's checks depend on its text, its place (the lines its
