@@ -14,9 +14,13 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 if TYPE_CHECKING:
+    from collections.abc import Iterable
+
     from cbdsl.binding.bound import BoundPolicy
+    from cbdsl.errors import Diagnostic
     from cbdsl.report.log import RunLog
     from cbdsl.running.settings import RunSettings
+    from cbdsl.world.world import World
 
 __all__ = [
     "BaseSummary",
@@ -168,7 +172,7 @@ class RunSummary(_Model):
         return self.model_dump(mode="json")
 
 
-def _rounded(values, digits: int = 6) -> list[float]:
+def _rounded(values: Iterable[float], digits: int = 6) -> list[float]:
     return [round(float(v), digits) for v in values]
 
 
@@ -203,7 +207,7 @@ def _contacts(log: RunLog) -> Contacts:
     )
 
 
-def _nearest_target(world, position: np.ndarray) -> tuple[str | None, float | None]:
+def _nearest_target(world: World | None, position: np.ndarray) -> tuple[str | None, float | None]:
     """The world's hand target nearest ``position`` [m] and the distance [m] to it."""
     from cbdsl.cspace.distance import goal_distance
     from cbdsl.world.targets import BoxTarget, LineTarget, PointTarget, SphereTarget
@@ -219,7 +223,7 @@ def _nearest_target(world, position: np.ndarray) -> tuple[str | None, float | No
     return best
 
 
-def _objects(log: RunLog, world=None) -> dict[str, ObjectSummary]:
+def _objects(log: RunLog, world: World | None = None) -> dict[str, ObjectSummary]:
     if not log.ticks:
         return {}
     out = {}
@@ -337,7 +341,7 @@ def _subject_to(log: RunLog) -> SubjectTo:
     return SubjectTo(violations=found["violations"], worst=worst)
 
 
-def _note(d) -> str:
+def _note(d: Diagnostic) -> str:
     where = f"{d.span.file}:{d.span.line}:{d.span.column}: " if d.span is not None else ""
     return f"{where}{d.severity.value}: {d.message}"
 
