@@ -36,11 +36,18 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cbdsl.scenarios.generate import BASE_TOL, Scenario, policy_text
+
+if TYPE_CHECKING:
+    from cbdsl.binding.bound import BoundPolicy
+    from cbdsl.controllers.harmonic_maps import ArmCSpace
+    from cbdsl.report.log import RunLog
 
 __all__ = [
     "BAR",
@@ -97,19 +104,22 @@ def reversals(q: np.ndarray, dt: float) -> dict[str, int]:
     return out
 
 
-def _arm_targets(bound):
+def _arm_targets(bound: BoundPolicy) -> Iterator[tuple[int, ArmCSpace]]:
+    """The step index and C-space of every harmonic arm controller with a target."""
     from cbdsl.controllers.harmonic import HarmonicController
     from cbdsl.controllers.harmonic_maps import ArmCSpace
 
     for i, step in enumerate(bound.steps):
         for c in step.controllers:
             inner = getattr(c, "inner", c)
-            arm = isinstance(inner, HarmonicController) and isinstance(inner.cspace, ArmCSpace)
-            if arm and inner.cspace.target is not None:
-                yield i, inner
+            if not isinstance(inner, HarmonicController):
+                continue
+            cs = inner.cspace
+            if isinstance(cs, ArmCSpace) and cs.target is not None:
+                yield i, cs
 
 
-def hand_figures(bound, log) -> dict:
+def hand_figures(bound: BoundPolicy, log: RunLog) -> dict[str, Any]:
     """Per arm target: reached, share within tolerance after reaching, error at its last tick."""
     from cbdsl.cspace.distance import goal_distance
     from cbdsl.world.targets import PostureTarget
@@ -117,8 +127,7 @@ def hand_figures(bound, log) -> dict:
     steps = np.array([t.step for t in log.ticks])
     ee, q = log.ee_history(), log.q_history()
     shares, finals, reached_all = [], [], True
-    for i, inner in _arm_targets(bound):
-        cs = inner.cspace
+    for i, cs in _arm_targets(bound):
         rows = steps == i
         if not rows.any():
             reached_all = False
@@ -146,7 +155,9 @@ def _path_length(q: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(q[:, :2], axis=0), axis=1).sum()) if len(q) > 1 else 0.0
 
 
-def measure(scenario: Scenario, bound, log, summary: dict, period: float) -> dict:
+def measure(
+    scenario: Scenario, bound: BoundPolicy, log: RunLog, summary: dict[str, Any], period: float
+) -> dict[str, Any]:
     """One run's figures (module docstring)."""
     from cbdsl.scenarios.shortest import clearance_grid, shortest_path
 
@@ -264,7 +275,7 @@ def run_scenario(
     return row
 
 
-def run_spec(item) -> dict:
+def run_spec(item: tuple[tuple[str, str, int, str], Path, str]) -> dict[str, Any]:
     """Generate and run ``((kind, robot, seed, mode), out, backend)``: one row.
 
     A module-level function, so that a process pool (``--jobs``) can pickle it.
@@ -275,7 +286,7 @@ def run_spec(item) -> dict:
     return run_scenario(generate(kind, robot, seed), mode, out, backend=backend)
 
 
-def _share(values) -> float | None:
+def _share(values: Iterable[float | None]) -> float | None:
     vals = [v for v in values if v is not None]
     return round(sum(vals) / len(vals), 3) if vals else None
 
@@ -323,15 +334,15 @@ def _group(rows: list[dict]) -> dict:
     }
 
 
-def _outcomes(rows) -> list[str]:
+def _outcomes(rows: list[dict[str, Any]]) -> list[str]:
     return sorted({r.get("outcome", "?") for r in rows})
 
 
-def _pct(x) -> str:
+def _pct(x: float | None) -> str:
     return "—" if x is None else f"{100 * x:.0f} %"
 
 
-def _num(x, digits: int = 2) -> str:
+def _num(x: float | None, digits: int = 2) -> str:
     return "—" if x is None else f"{x:.{digits}g}" if abs(x) < 0.01 else f"{x:.{digits}f}"
 
 
