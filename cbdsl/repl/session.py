@@ -21,11 +21,15 @@ switching robot and then fixing ``main`` works. Diagnostics name the virtual fil
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from cbdsl.errors import CbdslError, CbdslSyntaxError, Diagnostic, Severity
 from cbdsl.repl.buffer import Buffer, Entry
 from cbdsl.repl.commands import run_command
 from cbdsl.repl.lines import REPL_FILE, Reply, begins_with_operator, needs_more, statement_key
+
+if TYPE_CHECKING:
+    from cbdsl.syntax.ast import Policy
 
 __all__ = [
     "REPL_FILE",
@@ -96,9 +100,18 @@ class ReplSession:
         self.history.append(self.buffer)
         self.buffer = buffer
 
+    def header(self, key: str) -> str:
+        """The session's ``robot …`` (``key="robot"``) or ``world …`` statement.
+
+        A session has both from the start (:meth:`Buffer.start`); neither can be dropped.
+        """
+        entry = self.buffer.get(key)
+        assert entry is not None, f"a session always has its {key} statement"
+        return entry.text
+
     # ---------------------------------------------------------------- checks
 
-    def policy(self, buffer: Buffer | None = None):
+    def policy(self, buffer: Buffer | None = None) -> Policy:
         """The session (or ``buffer``) parsed; raises CbdslSyntaxError."""
         from cbdsl.syntax import parse_policy
 
@@ -142,7 +155,7 @@ class ReplSession:
         unique = {(d.message, d.span): d for d in found if not _about_unused(d)}
         return sorted(unique.values(), key=_position)
 
-    def _definitions_checked(self, policy, buffer: Buffer) -> list[Diagnostic]:
+    def _definitions_checked(self, policy: Policy, buffer: Buffer) -> list[Diagnostic]:
         """Every definition's binding diagnostics, each computed once per session.
 
         A definition's checks depend on its text, its place (the lines its
@@ -193,7 +206,8 @@ class ReplSession:
             )
             params = f"({', '.join(p.text for p in d.params)})" if d.params else ""
             return f"{name}{params} = {format_expression(d.body, ascii=self.ascii)}"
-        return self.buffer.get(key).text if self.buffer.get(key) else ""
+        entry = self.buffer.get(key)
+        return entry.text if entry else ""
 
 
 def _in_repl(d: Diagnostic) -> bool:

@@ -14,9 +14,13 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 if TYPE_CHECKING:
+    from collections.abc import Iterable
+
     from cbdsl.binding.bound import BoundPolicy
+    from cbdsl.errors import Diagnostic
     from cbdsl.report.log import RunLog
     from cbdsl.running.settings import RunSettings
+    from cbdsl.world.world import World
 
 __all__ = [
     "BaseSummary",
@@ -168,7 +172,7 @@ class RunSummary(_Model):
         return self.model_dump(mode="json")
 
 
-def _rounded(values, digits: int = 6) -> list[float]:
+def _rounded(values: Iterable[float], digits: int = 6) -> list[float]:
     return [round(float(v), digits) for v in values]
 
 
@@ -203,7 +207,7 @@ def _contacts(log: RunLog) -> Contacts:
     )
 
 
-def _nearest_target(world, position: np.ndarray) -> tuple[str | None, float | None]:
+def _nearest_target(world: World | None, position: np.ndarray) -> tuple[str | None, float | None]:
     """The world's hand target nearest ``position`` [m] and the distance [m] to it."""
     from cbdsl.cspace.distance import goal_distance
     from cbdsl.world.targets import BoxTarget, LineTarget, PointTarget, SphereTarget
@@ -219,7 +223,7 @@ def _nearest_target(world, position: np.ndarray) -> tuple[str | None, float | No
     return best
 
 
-def _objects(log: RunLog, world=None) -> dict[str, ObjectSummary]:
+def _objects(log: RunLog, world: World | None = None) -> dict[str, ObjectSummary]:
     if not log.ticks:
         return {}
     out = {}
@@ -337,7 +341,7 @@ def _subject_to(log: RunLog) -> SubjectTo:
     return SubjectTo(violations=found["violations"], worst=worst)
 
 
-def _note(d) -> str:
+def _note(d: Diagnostic) -> str:
     where = f"{d.span.file}:{d.span.line}:{d.span.column}: " if d.span is not None else ""
     return f"{where}{d.severity.value}: {d.message}"
 
@@ -368,16 +372,17 @@ def summary_lines(s: RunSummary) -> list[str]:
         )
     for note in s.notes:
         lines.append(f"  {note}")
-    if s.subject_to.violations:
-        w = s.subject_to.worst
+    w = s.subject_to.worst
+    if s.subject_to.violations and w is not None:
         lines.append(
             f"  ◁ violations: {s.subject_to.violations}, worst {w.excess:.3g} ({w.measure}) "
             f"at {w.time_s:.2f} s: {w.subordinate} against {w.dominant}"
         )
-    if t.count:
+    median, p99, most = t.wall_median_s, t.wall_p99_s, t.wall_max_s  # None only without ticks
+    if t.count and median is not None and p99 is not None and most is not None:
         lines.append(
-            f"  tick wall time: median {t.wall_median_s * 1e3:.1f} ms, p99 "
-            f"{t.wall_p99_s * 1e3:.1f} ms, max {t.wall_max_s * 1e3:.1f} ms; "
+            f"  tick wall time: median {median * 1e3:.1f} ms, p99 "
+            f"{p99 * 1e3:.1f} ms, max {most * 1e3:.1f} ms; "
             f"{t.deadline_misses} over the {s.period_s:g} s period"
         )
     for where, c in (("base", s.contacts.base), ("arm", s.contacts.arm)):
