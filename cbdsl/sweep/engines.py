@@ -134,10 +134,19 @@ class DaskEngine:
         from cbdsl.sweep.worker import execute
 
         self._futures = self._client.map(execute, list(tasks), key=[f"run-{t.id}" for t in tasks])
-        for future in as_completed(self._futures):
-            yield future.result()
+        # the results come with the futures, gathered off this thread: a Ctrl-C then lands
+        # in as_completed's plain wait, never inside Client.sync (whose cancel callback in
+        # distributed 2026.11 raises NameError and prints its traceback when interrupted early)
+        for _, row in as_completed(self._futures, with_results=True):
+            yield row
 
     def stop(self) -> None:
+        """Cancel what is in flight and close, quietly: distributed and tornado log the
+        connections that a deliberate teardown closes as errors, with tracebacks."""
+        import logging
+
+        for name in ("distributed", "tornado.application", "asyncio"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
         if self._futures:
             self._client.cancel(self._futures)
         self.close()
