@@ -84,3 +84,28 @@ def test_a_signal_leaves_valid_files_marked_interrupted(signum, after, tmp_path)
     assert events[0]["kind"] == "start"
     assert s["steps"][-1]["outcome"] == "interrupted"
     assert s["sim_time_s"] > 0 and s["robot"] == "pioneer2_edubot"
+
+
+def test_a_signal_inside_a_compiler_callback_is_noted_and_raised_between_ticks() -> None:
+    """Python swallows (and prints) an exception raised inside a C callback such as
+    numba's compiler: there the handler only notes the signal, and the run's next tick
+    raises it."""
+    import types
+
+    from cbdsl.running import interrupt
+
+    def frame_in(path: str) -> types.FrameType:
+        namespace: dict = {}
+        code = compile("import sys\nf = sys._getframe()", path, "exec")
+        exec(code, namespace)
+        return namespace["f"]
+
+    numba_frame = frame_in(os.path.join("site-packages", "numba", "core", "compiler.py"))
+    plain_frame = frame_in(os.path.join("cbdsl", "fields", "relax.py"))
+    with interrupt.signals_interrupt():
+        interrupt._handler(signal.SIGINT, numba_frame)  # noted, not raised
+        with pytest.raises(interrupt.RunInterrupted) as info:
+            interrupt.SignalWatch().on_tick(None)  # type: ignore[arg-type]
+        assert info.value.exit_code == 130
+        with pytest.raises(interrupt.RunInterrupted):
+            interrupt._handler(signal.SIGTERM, plain_frame)

@@ -12,6 +12,7 @@ being written) a signal is only noted, so those files are never cut short;
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -21,7 +22,14 @@ from typing import TYPE_CHECKING, TypedDict
 if TYPE_CHECKING:
     from cbdsl.report.log import Event, TickRecord
 
-__all__ = ["RunInterrupted", "SignalWatch", "deferred", "pending", "signals_interrupt"]
+__all__ = [
+    "RunInterrupted",
+    "SignalWatch",
+    "deferred",
+    "pending",
+    "raise_seen",
+    "signals_interrupt",
+]
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -48,12 +56,37 @@ class RunInterrupted(KeyboardInterrupt):
         return 128 + self.signum
 
 
+#: the packages whose compiler calls back into Python: an exception raised there is
+#: swallowed and printed ("Exception ignored in …", with a traceback)
+_COMPILERS = (f"{os.sep}numba{os.sep}", f"{os.sep}llvmlite{os.sep}")
+
+
+def _compiling(frame: FrameType | None) -> bool:
+    """Whether the interrupted code runs inside numba's or llvmlite's compiler."""
+    while frame is not None:
+        name = frame.f_code.co_filename
+        if any(part in name for part in _COMPILERS):
+            return True
+        frame = frame.f_back
+    return False
+
+
 def _handler(signum: int, frame: FrameType | None) -> None:
     _state["seen"] = _state["seen"] or signum
     if _state["deferring"]:
         _state["pending"] = _state["pending"] or signum
         return
+    if _compiling(frame):
+        return  # noted: SignalWatch raises it at the next tick
     raise RunInterrupted(signum)
+
+
+def raise_seen() -> None:
+    """Raise :class:`RunInterrupted` for a signal noted but not raised (it came while a
+    kernel was compiling), if one was and nothing defers it."""
+    signum = _state["seen"]
+    if _state["installed"] and signum is not None and not _state["deferring"]:
+        raise RunInterrupted(signum)
 
 
 @contextlib.contextmanager
@@ -82,9 +115,7 @@ class SignalWatch:
     """
 
     def on_tick(self, tick: TickRecord) -> None:
-        signum = _state["seen"]
-        if signum is not None and not _state["deferring"]:
-            raise RunInterrupted(signum)
+        raise_seen()
 
     def on_event(self, event: Event) -> None:
         pass
