@@ -58,6 +58,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
+import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -521,7 +522,8 @@ class ArmLookup:
                 self.size // prefixes,
                 prefixes // groups,
             )
-            if prefixes - int(np.count_nonzero(skip)) >= PARALLEL_MIN:
+            busy = prefixes - int(np.count_nonzero(skip))
+            if busy >= PARALLEL_MIN and nb.get_num_threads() > 1:
                 kernels.link_hits_parallel(*args, _block_stride(groups), skip, hits)
             else:
                 kernels.link_hits(*args, skip, hits)

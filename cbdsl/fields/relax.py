@@ -140,7 +140,8 @@ class Geometry:
 
     @property
     def parallel(self) -> bool:
-        return self.grid.size >= redblack.PARALLEL_MIN_CELLS
+        """Whether this grid's loops run in parallel chunks on the calling thread now."""
+        return redblack.parallel_for(self.grid.size)
 
     @property
     def nbytes(self) -> int:
@@ -176,7 +177,7 @@ class Solution:
     residual: float | None = None
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _prepare_range(
     status,
     anchored,
@@ -219,7 +220,7 @@ def _prepare_range(
             m[cc] = 1.0 if (st == _GOAL or st == _FREE) else 0.0  # noqa: SIM109
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, nogil=True, parallel=True)
 def _prepare_parallel(
     status,
     anchored,
@@ -257,7 +258,7 @@ def _prepare_parallel(
         )
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _min_relaxed(m, cnt):
     low = math.inf
     for c in range(m.size):
@@ -595,7 +596,7 @@ def default_omega(grid: GridSpec) -> float:
     return 1.0 + OMEGA_SCALE * (optimal_omega(grid.cells) - 1.0)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _residual_plain(M, cnt, bits, strides, inv, neumann, lo, hi):
     """:func:`_residual_range` for float64 values: selects, no branches in the sum."""
     n = strides.size
@@ -616,7 +617,7 @@ def _residual_plain(M, cnt, bits, strides, inv, neumann, lo, hi):
     return worst
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _residual_range(M, E, ext, cnt, bits, strides, inv, neumann, lo, hi):
     if not ext:
         return _residual_plain(M, cnt, bits, strides, inv, neumann, lo, hi)
@@ -643,7 +644,7 @@ def _residual_range(M, E, ext, cnt, bits, strides, inv, neumann, lo, hi):
     return worst
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, nogil=True, parallel=True)
 def _residual_parallel(M, E, ext, cnt, bits, strides, inv, neumann, chunks):
     size = M.size
     part = np.zeros(chunks)
