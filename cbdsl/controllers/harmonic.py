@@ -66,7 +66,7 @@ __all__ = [
 REFINE_SWEEPS = 16
 #: Off the tick, a field job submitted at a controller's tick k is adopted at its tick
 #: k + FIELD_LAG (see HarmonicController.work_off_tick).
-FIELD_LAG = 4
+FIELD_LAG = 8
 #: Refining stops once the field's largest relative residual is at most this: the
 #: potential φ = −ln V is then right to about 1e-4, far below the differences between
 #: neighbouring cells that descent acts on (docs/fields.md; the field's ``tol`` is 1e-9).

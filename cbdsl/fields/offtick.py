@@ -130,8 +130,10 @@ class Job(Generic[T]):
 class FieldWorker:
     """A thread that runs submitted jobs one at a time, in submission order.
 
-    ``threads``: the numba threads its kernels may use (1: the control tick holds
-    the other core of a two-core machine). Use as a context manager, or
+    ``threads``: the numba threads its kernels may use (1: the tick holds the other
+    core of a two-core machine; giving the worker both cores while the tick waits for
+    it was tried, and on the shared machine made the waits several times longer: a
+    parallel kernel waits for its slowest thread). Use as a context manager, or
     :meth:`close` it: the thread ends once every job submitted has run.
     """
 
@@ -139,10 +141,12 @@ class FieldWorker:
         self, threads: int = 1, name: str = "cbdsl-field-work", delay_s: float = 0.0
     ) -> None:
         """``delay_s`` [s]: sleep this long before each job (a slow worker, for tests)."""
+        import numba
+
+        self.threads = max(1, min(threads, int(numba.config.NUMBA_NUM_THREADS)))
         self.stats = WorkStats()
         self._delay = delay_s
         self._queue: queue.SimpleQueue[Job | None] = queue.SimpleQueue()
-        self._threads = threads
         self._last: Job | None = None
         self._closed = False
         self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
@@ -152,7 +156,7 @@ class FieldWorker:
     def _loop(self) -> None:
         import numba
 
-        numba.set_num_threads(min(self._threads, numba.config.NUMBA_NUM_THREADS))
+        numba.set_num_threads(self.threads)
         while True:
             job = self._queue.get()
             if job is None:
