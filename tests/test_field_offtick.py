@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cbdsl.controllers.controller import Observation
-from cbdsl.controllers.harmonic import HarmonicController, MaskPlan
+from cbdsl.controllers.harmonic import REMAP_LAG, HarmonicController, MaskPlan
 from cbdsl.errors import ParameterError
 from cbdsl.fields import HarmonicField
 from cbdsl.fields.offtick import FieldWorker
@@ -94,7 +94,7 @@ class _Shifting:
         def adopt() -> None:
             self.shift = shift
 
-        return MaskPlan(compute, adopt)
+        return MaskPlan(compute, adopt, lambda q: int(q[5]) == shift)
 
     def masks(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         plan = self.plan_masks(q)
@@ -177,46 +177,53 @@ def test_adoption_at_a_fixed_tick_gives_the_same_run_with_a_slow_worker_and_a_fa
     assert fast_adopted == slow_adopted
     assert slow_worker.stats.late > 0  # the slow one made the ticks wait...
     assert slow_worker.stats.jobs == fast_worker.stats.jobs  # ...for the same jobs
-    # the first map at activation; then a job started at each tick that adopts one, due
-    # LAG ticks later (the base's moves at ticks 4 and 14 wait for the job in flight)
-    assert fast_adopted == list(range(0, 30, LAG))
+    # the first map at activation (refined at once); the base's move at tick 4 re-maps,
+    # adopted at tick 5 (REMAP_LAG); refinements every LAG ticks from there; the move at
+    # tick 14 falls on the tick a refinement is adopted, and its re-map is adopted at 15
+    assert REMAP_LAG == 1
+    assert fast_adopted == [0, 5, 5 + LAG, 5 + 2 * LAG, 14, 15, 15 + LAG, 15 + 2 * LAG, 24, 27]
 
 
 def test_a_finished_job_is_not_read_before_its_tick() -> None:
     ctrl, cspace = _controller()
+    ctrl.remap_lag = LAG
     q = _start(cspace)
     with FieldWorker() as worker:
         ctrl.work_off_tick(worker, LAG)
         ctrl.activate(Observation(q=q))
         first = ctrl.shown
-        ctrl.evaluate(Observation(q=q))  # tick 1 starts a refinement, due at tick 1 + LAG
+        q[5] = 1  # the base moved: tick 1 starts a re-map, due at tick 1 + LAG
+        ctrl.evaluate(Observation(q=q))
         worker.drain()  # it is done...
         for _ in range(LAG - 1):
             ctrl.evaluate(Observation(q=q))
-            assert ctrl.shown is first  # ...and not read before its tick
+            assert ctrl.shown is first and cspace.shift == 0  # ...and not read before its tick
         ctrl.evaluate(Observation(q=q))
         assert ctrl.shown is not first and ctrl.shown.version > first.version
-        assert ctrl.last_report.sweeps == ctrl.refine_sweeps
+        assert cspace.shift == 1 and ctrl.last_report.complete
         ctrl.work_off_tick(None)
     assert ctrl.shown is ctrl.field  # back on the tick
 
 
-def test_off_the_tick_the_same_field_work_is_done_as_on_it_only_later() -> None:
-    """With a base that stands still, the off-tick controller's fields are the on-tick
-    controller's, each adopted LAG ticks later: on the tick, tick k reads the first map
-    refined k times; off it, ticks k·LAG … (k+1)·LAG − 1 do."""
+def test_a_first_map_off_the_tick_is_refined_at_once_as_far_as_the_on_tick_one_gets() -> None:
+    """On the tick the first map is refined over the next ticks (16 sweeps each); off it,
+    at once: from its first tick the off-tick controller reads the field the on-tick one
+    reads once refining is done, bit for bit (the same sweeps)."""
     on, cspace = _controller()
     q = _start(cspace)
     on.activate(Observation(q=q))
-    on_rows = [on.evaluate(Observation(q=q)).potential for _ in range(4)]
+    on_rows = [on.evaluate(Observation(q=q)).potential for _ in range(8)]
+    assert on.last_report.residual <= on.refine_tol
     off, cspace = _controller()
     with FieldWorker() as worker:
         off.work_off_tick(worker, LAG)
         off.activate(Observation(q=q))
-        off_rows = [off.evaluate(Observation(q=q)).potential for _ in range(4 * LAG)]
+        off_rows = [off.evaluate(Observation(q=q)).potential for _ in range(8)]
+        assert worker.stats.jobs == 1  # nothing left to refine
         off.work_off_tick(None)
-    assert len(set(on_rows)) == 4  # each refinement moved the potential here
-    assert off_rows == [p for p in on_rows for _ in range(LAG)]
+    assert len(set(on_rows[:4])) == 4  # each refinement moved the potential here
+    assert off_rows == [on_rows[-1]] * 8
+    assert np.array_equal(off.field.values, on.field.values)
 
 
 def test_a_prepared_map_is_adopted_at_activation_if_its_masks_still_hold() -> None:

@@ -64,9 +64,13 @@ __all__ = [
 
 #: Sweeps a tick may spend refining a field that is complete but not yet converged.
 REFINE_SWEEPS = 16
-#: Off the tick, a field job submitted at a controller's tick k is adopted at its tick
-#: k + FIELD_LAG (see HarmonicController.work_off_tick).
+#: Off the tick (HarmonicController.work_off_tick), a refinement started at a controller's
+#: tick k is adopted at its tick k + FIELD_LAG...
 FIELD_LAG = 8
+#: ...and a re-map (the masks went stale as the base moved) at its tick k + REMAP_LAG: a
+#: field mapped for where the base was is read only as long as on the tick, give or take
+#: a tick, while a refinement, which changes a complete field a little, may take longer.
+REMAP_LAG = 1
 #: Refining stops once the field's largest relative residual is at most this: the
 #: potential φ = −ln V is then right to about 1e-4, far below the differences between
 #: neighbouring cells that descent acts on (docs/fields.md; the field's ``tol`` is 1e-9).
@@ -144,6 +148,9 @@ class MaskPlan:
 
     compute: Callable[[], tuple[np.ndarray, np.ndarray]]
     adopt: Callable[[], None]
+    #: whether the masks at a configuration would be exactly these (the same base pose
+    #: and goal); by default never
+    holds_at: Callable[[np.ndarray], bool] = lambda q: False
 
 
 @dataclass(frozen=True)
@@ -162,6 +169,8 @@ class _Pending:
 
     job: Job[_Done]
     due: int | None
+    #: a re-map (a refinement may be superseded by one, never a re-map)
+    remap: bool = True
 
 
 class CSpaceMap(Protocol):
@@ -244,10 +253,15 @@ class HarmonicController(Controller):
         #: its step is active
         self._work: FieldWorker | None = None
         self.field_lag = FIELD_LAG
+        self.remap_lag = REMAP_LAG
         self._view: FieldSnapshot | None = None
         self._pending: _Pending | None = None
         self._ticks = 0
         self._active = False
+        #: the field was mapped for a configuration near this step's (a prepared map
+        #: adopted at activation with the base moved a little since): re-map it exactly
+        self._inexact = False
+        self._prepared: MaskPlan | None = None
         sel = np.zeros((len(cspace.coords), n))
         sel[np.arange(len(cspace.coords)), cspace.coords] = 1.0
         self._selection = sel
@@ -304,14 +318,17 @@ class HarmonicController(Controller):
 
         Only a field large enough to relax in parallel chunks (``PARALLEL_MIN_CELLS``)
         goes off the tick: a smaller one's work costs less than handing it over. Off
-        the tick, a re-map or refinement decided at this controller's tick ``k``, from
-        the configuration and the field as they are then, runs on the worker and is
-        adopted at its tick ``k + lag`` (waiting there if the worker is late, which
-        :class:`~cbdsl.fields.offtick.WorkStats` counts): runs are the same whatever
-        the timing. Until then the ticks read the last adopted field, and no other
-        job is started. A step's activation needs a valid field at once (its first
-        map, or one gone stale): that one is adopted as soon as it is done, from a job
-        :meth:`prepare` started earlier if it is still valid.
+        the tick, a refinement decided at this controller's tick ``k``, from the field
+        as it is then, runs on the worker and is adopted at its tick ``k + lag``; a
+        re-map, from the configuration at ``k``, at ``k + min(remap_lag, lag)``
+        (:data:`REMAP_LAG`). A tick waits for a job the worker has not finished by its
+        due tick (:class:`~cbdsl.fields.offtick.WorkStats` counts those waits): runs
+        are the same whatever the timing. Until then the ticks read the last adopted
+        field; one job is in flight at a time, except that a re-map falling due
+        supersedes a refinement in flight (which still runs: the re-map goes on from
+        it, and its own result is never shown). A step's activation needs a valid
+        field at once (its first map, or one gone stale): that one is adopted as soon
+        as it is done, from a job :meth:`prepare` started earlier if it still holds.
         """
         if isinstance(lag, bool) or not isinstance(lag, int) or lag < 1:
             raise ParameterError(f"{self.label}: the field lag is a whole number of ticks ≥ 1")
@@ -411,30 +428,49 @@ class HarmonicController(Controller):
             return True
         return not self.remap or not self.cspace.stale(q)
 
+    def _remap_due(self, q: np.ndarray) -> bool:
+        """Whether a tick at ``q`` re-maps (it reads the field and the masks went stale)."""
+        if self.lazy and self.field_unread(q):
+            return False
+        return self.remap and (self._inexact or self.cspace.stale(q))
+
     def _refresh_off_tick(self, q: np.ndarray) -> None:
         pending = self._pending
         if pending is not None:
             if pending.due is not None and self._ticks < pending.due:
+                if not pending.remap and self._remap_due(q):
+                    # a re-map supersedes the refinement in flight (which still runs: the
+                    # re-map goes on from it; its own result is never shown)
+                    self._submit_remap(q)
                 return  # not adopted yet: the ticks read the last adopted field
             self._pending = None
             self._adopt(pending.job.result())
         if not self._mapped:
             self._map_at_once(q)
             return
+        if self._remap_due(q):
+            self._submit_remap(q)
+            return
         if self.lazy and self.field_unread(q):
             return
-        if not self.remap or not self.cspace.stale(q):
-            last = self.last_report
-            if (last is not None and last.residual <= self.refine_tol) or not self.field.refinable:
-                return
-            job = self._submit(None)
-        else:
-            job = self._submit(self._plan(q))
-        self._pending = _Pending(job, self._ticks + self.field_lag)
+        last = self.last_report
+        if (last is not None and last.residual <= self.refine_tol) or not self.field.refinable:
+            return
+        self._pending = _Pending(self._submit(None), self._ticks + self.field_lag, remap=False)
+
+    def _submit_remap(self, q: np.ndarray) -> None:
+        self._inexact = False
+        lag = min(self.remap_lag, self.field_lag)
+        self._pending = _Pending(self._submit(self._plan(q)), self._ticks + lag)
 
     def _map_at_once(self, q: np.ndarray) -> None:
-        """A field valid at ``q`` now: a step's first map, or a re-map gone stale."""
-        self._adopt(self._submit(self._plan(q)).result(at_once=True))
+        """A field valid at ``q`` now: a step's first map, or a re-map gone stale.
+
+        Waited for at once, so it is refined at once too, as far as :attr:`refine_tol`
+        (the refinements the on-tick controller spreads over its next ticks): for the
+        first step this is start-up, before the first tick.
+        """
+        self._adopt(self._submit(self._plan(q), refined=True).result(at_once=True))
 
     def _plan(self, q: np.ndarray) -> MaskPlan:
         planner = getattr(self.cspace, "plan_masks", None)
@@ -443,29 +479,39 @@ class HarmonicController(Controller):
         masks = self.cspace.masks(q)  # a map without plans: computed here, now
         return MaskPlan(lambda: masks, lambda: None)
 
-    def _submit(self, plan: MaskPlan | None) -> Job[_Done]:
+    def _submit(self, plan: MaskPlan | None, refined: bool = False) -> Job[_Done]:
         assert self._work is not None
         shown = self._view.version if self._view is not None else -1
-        return self._work.submit(lambda: self._job(plan, shown))
+        return self._work.submit(lambda: self._job(plan, shown, refined))
 
-    def _job(self, plan: MaskPlan | None, shown: int) -> _Done:
+    def _job(self, plan: MaskPlan | None, shown: int, refined: bool = False) -> _Done:
         """On the worker: re-map for ``plan`` (``None``: refine), as :meth:`refresh` does on
-        the tick; a snapshot of the field if it changed from version ``shown``."""
+        the tick, and with ``refined`` refine on until :attr:`refine_tol`; a snapshot of
+        the field if it changed from version ``shown``."""
         field = self.field
         report: RelaxReport | None = None
-        obstacles = goals = None
         if plan is not None:
             obstacles, goals = plan.compute()
         if plan is None or (self.skip_unchanged and self._same_masks(obstacles, goals)):
-            last = self.last_report
-            if (last is None or last.residual > self.refine_tol) and field.refinable:
-                report = field.refine(self.refine_sweeps)
+            report = self._refined(self.last_report)
         else:
             self._masks = (obstacles, goals)
             field.set_masks(obstacles, goals)
             report = field.relax(warm=True, until="complete")
+        last = report if report is not None else self.last_report
+        while refined:
+            more = self._refined(last)
+            if more is None or more.sweeps == 0:
+                break
+            report = last = more
         view = field.snapshot() if field.version != shown else None
         return _Done(report, view, plan)
+
+    def _refined(self, last: RelaxReport | None) -> RelaxReport | None:
+        """One refinement of :attr:`refine_sweeps` if the field needs one after ``last``."""
+        if (last is None or last.residual > self.refine_tol) and self.field.refinable:
+            return self.field.refine(self.refine_sweeps)
+        return None
 
     def _adopt(self, done: _Done) -> None:
         if done.plan is not None:
@@ -490,7 +536,8 @@ class HarmonicController(Controller):
         self.cspace.sense(obs.objects)
         if self._valid(q):
             return
-        self._pending = _Pending(self._submit(self._plan(q)), None)
+        self._prepared = self._plan(q)
+        self._pending = _Pending(self._submit(self._prepared), None)
 
     def field_unread(self, q: np.ndarray) -> bool:
         """Whether a tick at ``q`` reads no field: within the goal's zone (the near regime)."""
@@ -506,9 +553,16 @@ class HarmonicController(Controller):
         if self._work is None:
             self.refresh(q)
             return
+        pending = self._pending
         self._settle()  # a job in flight (one prepare() started) is adopted now
         if not self._valid(q):
             self._map_at_once(q)
+        elif pending is not None and pending.due is None and self._prepared is not None:
+            # a prepared map that still holds by the re-map rule, made for the base as it
+            # was a few ticks ago: the step starts on it, and its first tick that reads
+            # the field re-maps it for where the base is
+            self._inexact = not self._prepared.holds_at(q)
+        self._prepared = None
 
     def halt(self) -> None:
         self._active = False

@@ -326,7 +326,10 @@ class ArmCSpace:
             if point is not None:
                 self._mapped_point = point
 
-        return MaskPlan(compute, adopt)
+        def holds_at(q: np.ndarray) -> bool:
+            return self.target == target and np.array_equal(self.base_pose(q), pose)
+
+        return MaskPlan(compute, adopt, holds_at)
 
     def sense(self, objects: dict[str, tuple[float, float, float]]) -> None:
         """Move a goal that follows an object by the object's sensed displacement."""
