@@ -2,35 +2,40 @@
 
 Each case binds a shipped policy, runs it on the pymunk backend at 20 Hz (seed
 0) and clocks every control period: from one ``advance`` returning to the next
-(composition, field work, activations, logging and the backend's 50 ms of
-physics; at a step transition the scheduler evaluates twice before it advances,
-and both fall into that period). Start-up — binding, which loads
-the lookup tables and maps the base — is timed apart and left out of the
-real-time factor, ``simulated s / wall s``. A warm-up run of the same case
-first loads every compiled kernel from numba's cache.
+(composition, field work and waits for the field worker, activations, logging and
+the backend's 50 ms of physics; at a step transition the scheduler evaluates twice
+before it advances, and both fall into that period). Start-up — binding, which
+loads the lookup tables and maps the base, and the first step's activation, its
+first maps — is timed apart and left out of the real-time factor,
+``simulated s / wall s``. A warm-up run of the same case first loads every compiled
+kernel from numba's cache.
 
-* ``realtime.<case>.factor``: the real-time factor of the whole run, and
-  ``…wall_per_simulated``, its inverse (target 1/30 on the thesis robot, ½ on
-  Tiago);
+* ``realtime.<case>.factor``: the real-time factor of the whole run, against the
+  same run with every field's work on the tick (``field_lag = 0``, the branch
+  point's behaviour), and ``…wall_per_simulated``, its inverse (target 1/30 on the
+  thesis robot, ½ on Tiago);
 * ``…tick_p50`` / ``tick_p99`` / ``tick_max`` [ms]: the ticks' wall times
-  (p99 target 10 ms, max target 50 ms, the control period);
+  (p99 target 10 ms, max target 50 ms, the control period), the on-tick run's as
+  reference; ``…deadline_misses``, the ticks over the period (target 0);
+  ``…tick_p99_vs_eager``, the first simulated seconds' p99 against the eager run's;
 * ``…cpu_factor``: simulated s per CPU s of the process (all threads) over the
   ticks, and ``…tick_cpu_p99`` / ``…tick_cpu_max`` [ms], the ticks' CPU times:
   a busy machine inflates them less than the wall clock (waiting for a core is
   not CPU time; numba's threads spinning at a barrier is);
-* ``…startup`` [s]; ``…simulated`` [s] and the behaviour figures the run
-  must keep (``docs/experiments.md``): hand error after reaching [mm], share of
-  ticks within tolerance, retries and arm contacts;
+* ``…field_jobs``, ``…field_busy`` [s], ``…field_late`` (ticks that waited for the
+  field worker), ``…field_late_max`` [ms], ``…field_at_once`` (maps needed at once);
+* ``…startup`` [s], of which ``…first_activation`` [s]; ``…simulated`` [s] and the
+  behaviour figures the run must keep (``docs/experiments.md``): hand error after
+  reaching [mm], share of ticks within tolerance, retries and arm contacts;
 * ``…factor_vs_eager``: the real-time factor over the first simulated
   seconds against the *same slice* run in the same process with eager
   re-mapping (every stale mask re-mapped at once, nothing skipped, every field
-  refined to its own tolerance: :func:`eager`), the behaviour before deferred and
-  skipped re-maps and H's own refining tolerance; the ratio
-  is the speed-up; the tick p99 and maximum carry the same slice's as their
-  reference.
+  refined to its own tolerance, all on the tick: :func:`eager`), the behaviour
+  before deferred and skipped re-maps and H's own refining tolerance; the ratio
+  is the speed-up.
 
 Cases: Experiment 1 and Experiment 2 on the thesis robot; in the full run also
-Experiment 1 on Tiago (7 joints, a 10⁷-cell arm grid) and the Panda's kitchen
+Experiment 1 on Tiago (7 joints, a 1.15 M-cell arm grid) and the Panda's kitchen
 pick-and-place (``policies/kitchen.cb``, target: real time).
 """
 

@@ -143,7 +143,8 @@ class FieldWorker:
         """``delay_s`` [s]: sleep this long before each job (a slow worker, for tests)."""
         import numba
 
-        self.threads = max(1, min(threads, int(numba.config.NUMBA_NUM_THREADS)))
+        top = int(getattr(numba.config, "NUMBA_NUM_THREADS", 1))  # numba's own thread count
+        self.threads = max(1, min(threads, top))
         self.stats = WorkStats()
         self._delay = delay_s
         self._queue: queue.SimpleQueue[Job | None] = queue.SimpleQueue()

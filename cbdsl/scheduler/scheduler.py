@@ -17,7 +17,7 @@ below its period.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -381,9 +381,10 @@ class Scheduler:
 
     # ------------------------------------------------------- field work off the tick
 
-    def _controllers(self, step: int):
+    def _controllers(self, step: int) -> Iterator[Controller]:
         """Every controller of ``step``, and the controllers they wrap (``inner``)."""
-        for c in self.policy.steps[step].controllers:
+        for top in self.policy.steps[step].controllers:
+            c: object = top
             while isinstance(c, Controller):
                 yield c
                 c = getattr(c, "inner", None)
