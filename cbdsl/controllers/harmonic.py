@@ -174,7 +174,12 @@ class _Pending:
 
 
 class CSpaceMap(Protocol):
-    """How one resource's grid relates to the robot (see the module docstring)."""
+    """How one resource's grid relates to the robot (see the module docstring).
+
+    A map may also offer ``plan_masks(q) -> MaskPlan`` (the arm's does): the masks as
+    a job the field worker can compute off the tick. Without it, off the tick the
+    masks are computed on the controller's thread when the job is started.
+    """
 
     grid: GridSpec
     coords: np.ndarray  # indices of q that are the grid's coordinates (σ)
