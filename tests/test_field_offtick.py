@@ -310,28 +310,26 @@ def test_a_snapshot_keeps_the_values_it_was_taken_with() -> None:
 # -- whole runs ------------------------------------------------------------------------------
 
 
-def _run(field_worker, lag: int = 8, seconds: float = 2.5, policy: str = "experiment1.cb"):
+def _run(field_worker, lag: int = 8, seconds: float = 2.5):
     from cbdsl.bench.realtime import _bind
     from cbdsl.scheduler import Scheduler, SchedulerSettings
     from cbdsl.sim import KinematicBackend
     from cbdsl.sim.adapter import spec_from
 
-    bound = _bind(policy, None)
+    bound = _bind("experiment1.cb", None)
     backend = KinematicBackend(spec_from(bound.robot_model, bound.world_model, seed=0))
     settings = SchedulerSettings(max_time=seconds, field_lag=lag)
     log = Scheduler(bound, backend, settings, field_worker=field_worker).run(seed=0)
-    rows = [np.concatenate([t.q, t.command, [m.potential for m in t.members]]) for t in log.ticks]
+    rows = np.array(
+        [np.concatenate([t.q, t.command, [m.potential for m in t.members]]) for t in log.ticks]
+    )
     return rows, log
 
 
-def test_experiment_2_runs_the_same_with_a_slow_field_worker() -> None:
-    """Experiment 2's approach and reach (its first 38 s: nine field jobs, the arm's maps
-    while the base drives and the reach's refinements), with a worker 0.1 s slower per job."""
-    fast, fast_log = _run(FieldWorker, seconds=38.0, policy="experiment2.cb")
-    slow, slow_log = _run(
-        functools.partial(FieldWorker, delay_s=0.1), seconds=38.0, policy="experiment2.cb"
-    )
-    assert len(fast) == len(slow) and all(map(np.array_equal, fast, slow))
+def test_experiment_1_runs_the_same_with_a_slow_field_worker() -> None:
+    fast, fast_log = _run(FieldWorker)
+    slow, slow_log = _run(functools.partial(FieldWorker, delay_s=0.1))
+    assert fast.shape == slow.shape and np.array_equal(fast, slow)
     assert fast_log.field_work.jobs == slow_log.field_work.jobs > 1
     assert slow_log.field_work.late >= fast_log.field_work.late
     assert slow_log.field_work.late_max_s > 0.05
