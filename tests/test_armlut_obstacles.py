@@ -261,34 +261,3 @@ def test_bad_obstacle_masks_are_parameter_errors(lookup, voxels, link_masks, mes
 def test_a_bad_base_pose_is_a_parameter_error(lookup, pose) -> None:
     with pytest.raises(ParameterError, match="a base pose is three finite numbers"):
         lookup.world_obstacle_cells(world_of(), pose)
-
-
-def test_voxel_masks_seen_lately_give_their_cells_without_marking_them_again(
-    lookup: ArmLookup,
-) -> None:
-    pose = (5.0, 5.0, 0.4)
-    seg = transform_points(
-        manip_in_world(pose, lookup.mount), lookup.link_segments((2, 1, 2, 1, 0))
-    )
-    mid = seg[2].mean(axis=0)  # a box about the forearm of one cell
-    box = Obstacle(
-        box=((mid[0] - 0.05, mid[1] - 0.05), (mid[0] + 0.05, mid[1] + 0.05)),
-        z=(mid[2] - 0.05, mid[2] + 0.05),
-    )
-    world = world_of(box)
-    lookup._memo.pop("seen", None)
-    first = lookup.world_obstacle_cells(world, pose)
-    assert (first & ~lookup.world_obstacle_cells(world_of(), pose)).any()  # the box is in reach
-    lookup._memo.pop("seen")
-    first = lookup.world_obstacle_cells(world, pose)
-    assert len(lookup._memo["seen"]) == 1
-    again = lookup.world_obstacle_cells(world, pose)
-    assert again is not first and np.array_equal(again, first)
-    assert len(lookup._memo["seen"]) == 1  # a hit notes nothing new
-    again[...] = False  # the caller's own copy
-    assert np.array_equal(lookup.world_obstacle_cells(world, pose), first)
-    lookup._memo.pop("seen")
-    assert np.array_equal(lookup.world_obstacle_cells(world, pose), first)  # marked afresh
-    for k in range(6):  # a few places more: only the latest are kept
-        lookup.world_obstacle_cells(world, (5.0 + 0.1 * k, 5.0, 0.4))
-    assert len(lookup._memo["seen"]) == 4

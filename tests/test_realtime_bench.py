@@ -31,17 +31,8 @@ def test_the_eager_reference_re_maps_every_stale_mask() -> None:
     timing = timed_run("experiment1.cb", 2.0, reference=True)
     arms = [h for h in harmonic_controllers(timing.bound) if h.cspace.grid.ndim == 5]
     assert arms and all(not h.lazy and not h.skip_unchanged for h in arms)
-    assert timing.log.field_work is None  # and all of it on the tick, as it was
     eager(timing.bound)  # idempotent
     assert all(not h.lazy for h in arms)
-
-
-def test_the_first_step_s_activation_is_start_up_and_the_field_work_is_counted() -> None:
-    timing = timed_run("experiment1.cb", 1.0)
-    assert 0.0 < timing.activation_s < timing.startup_s
-    assert len(timing.ticks_s) == len(timing.log.ticks) == 20
-    work = timing.log.field_work
-    assert work is not None and work.at_once == 1 and work.jobs >= 1
 
 
 def test_a_case_with_a_robot_named_records_the_behaviour_it_must_keep() -> None:

@@ -2,40 +2,35 @@
 
 Each case binds a shipped policy, runs it on the pymunk backend at 20 Hz (seed
 0) and clocks every control period: from one ``advance`` returning to the next
-(composition, field work and waits for the field worker, activations, logging and
-the backend's 50 ms of physics; at a step transition the scheduler evaluates twice
-before it advances, and both fall into that period). Start-up — binding, which
-loads the lookup tables and maps the base, and the first step's activation, its
-first maps — is timed apart and left out of the real-time factor,
-``simulated s / wall s``. A warm-up run of the same case first loads every compiled
-kernel from numba's cache.
+(composition, field work, activations, logging and the backend's 50 ms of
+physics; at a step transition the scheduler evaluates twice before it advances,
+and both fall into that period). Start-up — binding, which loads
+the lookup tables and maps the base — is timed apart and left out of the
+real-time factor, ``simulated s / wall s``. A warm-up run of the same case
+first loads every compiled kernel from numba's cache.
 
-* ``realtime.<case>.factor``: the real-time factor of the whole run, against the
-  same run with every field's work on the tick (``field_lag = 0``, the branch
-  point's behaviour), and ``…wall_per_simulated``, its inverse (target 1/30 on the
-  thesis robot, ½ on Tiago);
+* ``realtime.<case>.factor``: the real-time factor of the whole run, and
+  ``…wall_per_simulated``, its inverse (target 1/30 on the thesis robot, ½ on
+  Tiago);
 * ``…tick_p50`` / ``tick_p99`` / ``tick_max`` [ms]: the ticks' wall times
-  (p99 target 10 ms, max target 50 ms, the control period), the on-tick run's as
-  reference; ``…deadline_misses``, the ticks over the period (target 0);
-  ``…tick_p99_vs_eager``, the first simulated seconds' p99 against the eager run's;
+  (p99 target 10 ms, max target 50 ms, the control period);
 * ``…cpu_factor``: simulated s per CPU s of the process (all threads) over the
   ticks, and ``…tick_cpu_p99`` / ``…tick_cpu_max`` [ms], the ticks' CPU times:
   a busy machine inflates them less than the wall clock (waiting for a core is
   not CPU time; numba's threads spinning at a barrier is);
-* ``…field_jobs``, ``…field_busy`` [s], ``…field_late`` (ticks that waited for the
-  field worker), ``…field_late_max`` [ms], ``…field_at_once`` (maps needed at once);
-* ``…startup`` [s], of which ``…first_activation`` [s]; ``…simulated`` [s] and the
-  behaviour figures the run must keep (``docs/experiments.md``): hand error after
-  reaching [mm], share of ticks within tolerance, retries and arm contacts;
+* ``…startup`` [s]; ``…simulated`` [s] and the behaviour figures the run
+  must keep (``docs/experiments.md``): hand error after reaching [mm], share of
+  ticks within tolerance, retries and arm contacts;
 * ``…factor_vs_eager``: the real-time factor over the first simulated
   seconds against the *same slice* run in the same process with eager
   re-mapping (every stale mask re-mapped at once, nothing skipped, every field
-  refined to its own tolerance, all on the tick: :func:`eager`), the behaviour
-  before deferred and skipped re-maps and H's own refining tolerance; the ratio
-  is the speed-up.
+  refined to its own tolerance: :func:`eager`), the behaviour before deferred and
+  skipped re-maps and H's own refining tolerance; the ratio
+  is the speed-up; the tick p99 and maximum carry the same slice's as their
+  reference.
 
 Cases: Experiment 1 and Experiment 2 on the thesis robot; in the full run also
-Experiment 1 on Tiago (7 joints, a 1.15 M-cell arm grid) and the Panda's kitchen
+Experiment 1 on Tiago (7 joints, a 10⁷-cell arm grid) and the Panda's kitchen
 pick-and-place (``policies/kitchen.cb``, target: real time).
 """
 
@@ -60,8 +55,6 @@ MAX_TARGET_MS = 50.0
 TIAGO_FACTOR_TARGET = 2.0
 #: The Panda's kitchen pick-and-place must run at least at real time.
 KITCHEN_FACTOR_TARGET = 1.0
-#: The control period of every case [s] (the scheduler's default, 20 Hz).
-PERIOD_S = 0.05
 
 
 @dataclass
@@ -75,8 +68,6 @@ class Timing:
     ticks_s: list[float] = field(repr=False)
     #: each tick's CPU time, all threads of the process [s]
     ticks_cpu_s: list[float] = field(repr=False, default_factory=list)
-    #: the first step's activation (its first maps), part of ``startup_s`` [s]
-    activation_s: float = 0.0
 
     @property
     def simulated_s(self) -> float:
@@ -155,12 +146,8 @@ def timed_run(
     robot: str | None = None,
     reference: bool = False,
     seed: int = 0,
-    field_lag: int | None = None,
 ) -> Timing:
-    """Bind ``policy`` (a file in ``policies/``), run it up to ``max_time`` [s], clock it.
-
-    ``field_lag``: the scheduler's (``None``: its default; the eager reference: 0, field
-    work on the tick as it was)."""
+    """Bind ``policy`` (a file in ``policies/``), run it up to ``max_time`` [s], clock it."""
     from cbdsl.scheduler import Scheduler, SchedulerSettings
     from cbdsl.sim import PymunkBackend
     from cbdsl.sim.adapter import spec_from
@@ -170,30 +157,15 @@ def timed_run(
     if reference:
         eager(bound)
     backend = _Clocked(PymunkBackend(spec_from(bound.robot_model, bound.world_model, seed=seed)))
-    settings = SchedulerSettings(max_time=max_time)
-    if reference:
-        field_lag = 0
-    if field_lag is not None:
-        settings = settings.model_copy(update={"field_lag": field_lag})
-    sched = Scheduler(bound, backend, settings)
+    sched = Scheduler(bound, backend, SchedulerSettings(max_time=max_time))
     t1 = time.perf_counter()
     log = sched.run(seed=seed)
     t2 = time.perf_counter()
-    # the clock starts once the first step is active (its first maps are start-up)
-    first = log.wall_start if log.wall_start is not None else backend.stamps[0]
-    stamps = [first, *backend.stamps[1:]]
-    cpu_first = log.cpu_start if log.cpu_start is not None else backend.cpu_stamps[0]
-    cpu_stamps = [cpu_first, *backend.cpu_stamps[1:]]
+    stamps = backend.stamps
     ticks = [b - a for a, b in itertools.pairwise(stamps)]
-    cpu = [b - a for a, b in itertools.pairwise(cpu_stamps)]
+    cpu = [b - a for a, b in itertools.pairwise(backend.cpu_stamps)]
     return Timing(
-        bound=bound,
-        log=log,
-        startup_s=(t1 - t0) + (first - backend.stamps[0]),
-        wall_s=t2 - first,
-        ticks_s=ticks,
-        ticks_cpu_s=cpu,
-        activation_s=first - backend.stamps[0],
+        bound=bound, log=log, startup_s=t1 - t0, wall_s=t2 - t1, ticks_s=ticks, ticks_cpu_s=cpu
     )
 
 
@@ -228,44 +200,21 @@ def _behaviour(name: str, timing: Timing) -> list[BenchRecord]:
 
 def _slice_factor(timing: Timing, seconds: float) -> float:
     """The real-time factor over the run's first ``seconds`` simulated [s]."""
-    n = max(1, min(len(timing.ticks_s), round(seconds / PERIOD_S)))
-    return n * PERIOD_S / sum(timing.ticks_s[:n])
-
-
-def _field_records(name: str, timing: Timing) -> list[BenchRecord]:
-    """The field worker's figures: jobs, its busy time, and the ticks that waited for it."""
-    w = timing.log.field_work
-    if w is None:
-        return [BenchRecord.compare(f"{name}.field_jobs", 0.0, "jobs", note="no work off the tick")]
-    return [
-        BenchRecord.compare(f"{name}.field_jobs", float(w.jobs), "jobs"),
-        BenchRecord.compare(f"{name}.field_busy", w.busy_s, "s"),
-        BenchRecord.compare(f"{name}.field_late", float(w.late), "ticks"),
-        BenchRecord.compare(f"{name}.field_late_max", w.late_max_s * 1e3, "ms"),
-        BenchRecord.compare(f"{name}.field_at_once", float(w.at_once), "maps"),
-    ]
+    n = max(1, min(len(timing.ticks_s), round(seconds / 0.05)))
+    return n * 0.05 / sum(timing.ticks_s[:n])
 
 
 def _case(name: str, policy: str, max_time: float, ref_time: float, robot=None):
     timed_run(policy, max_time, robot=robot)  # warm-up: every compiled kernel loads from cache
     reference = timed_run(policy, ref_time, robot=robot, reference=True)
-    on_tick = timed_run(policy, max_time, robot=robot, field_lag=0)
     timing = timed_run(policy, max_time, robot=robot)
     cpu = sum(timing.ticks_cpu_s)
     ms = [t * 1e3 for t in timing.ticks_s]
     cpu_ms = [t * 1e3 for t in timing.ticks_cpu_s]
     ref_ms = [t * 1e3 for t in reference.ticks_s]
-    on_ms = [t * 1e3 for t in on_tick.ticks_s]
     label = f"eager re-maps, first {reference.simulated_s:g} simulated s"
-    on_label = "field work on the tick (field_lag = 0), whole run"
     return [
-        BenchRecord.compare(
-            f"{name}.factor",
-            timing.factor,
-            "sim s per s",
-            reference=on_label,
-            reference_value=on_tick.factor,
-        ),
+        BenchRecord.compare(f"{name}.factor", timing.factor, "sim s per s"),
         BenchRecord.compare(f"{name}.wall_per_simulated", 1.0 / timing.factor, "s per sim s"),
         BenchRecord.compare(
             f"{name}.factor_vs_eager",
@@ -279,42 +228,21 @@ def _case(name: str, policy: str, max_time: float, ref_time: float, robot=None):
         ),
         BenchRecord.compare(f"{name}.wall", timing.wall_s, "s"),
         BenchRecord.compare(f"{name}.startup", timing.startup_s, "s"),
-        BenchRecord.compare(f"{name}.first_activation", timing.activation_s, "s"),
         BenchRecord.compare(f"{name}.tick_p50", statistics.median(ms), "ms"),
         BenchRecord.compare(
             f"{name}.tick_p99",
             percentile(ms, 99),
             "ms",
-            reference=on_label,
-            reference_value=percentile(on_ms, 99),
-        ),
-        BenchRecord.compare(
-            f"{name}.tick_p99_vs_eager",
-            percentile(_slice(ms, reference.simulated_s), 99),
-            "ms",
             reference=label,
             reference_value=percentile(ref_ms, 99),
         ),
         BenchRecord.compare(
-            f"{name}.tick_max", max(ms), "ms", reference=on_label, reference_value=max(on_ms)
-        ),
-        BenchRecord.compare(
-            f"{name}.deadline_misses",
-            float(sum(t > 1e3 * PERIOD_S for t in ms)),
-            "ticks",
-            reference=on_label,
-            reference_value=float(sum(t > 1e3 * PERIOD_S for t in on_ms)) or None,
+            f"{name}.tick_max", max(ms), "ms", reference=label, reference_value=max(ref_ms)
         ),
         BenchRecord.compare(f"{name}.tick_cpu_p99", percentile(cpu_ms, 99), "ms"),
         BenchRecord.compare(f"{name}.tick_cpu_max", max(cpu_ms), "ms"),
-        *_field_records(name, timing),
         *_behaviour(name, timing),
     ]
-
-
-def _slice(ms: list[float], seconds: float) -> list[float]:
-    """The first ``seconds`` simulated [s] of a run's tick times."""
-    return ms[: max(1, min(len(ms), round(seconds / PERIOD_S)))]
 
 
 def _targets(
@@ -333,8 +261,6 @@ def _targets(
             target = P99_TARGET_MS
         elif thesis and r.name.endswith(".tick_max"):
             target = MAX_TARGET_MS
-        elif thesis and r.name.endswith(".deadline_misses"):
-            target = 0.0
         out.append(r if target is None else r.model_copy(update={"target": target}))
     return out
 

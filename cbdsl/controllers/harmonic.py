@@ -38,7 +38,6 @@ towards obstacles; the controller never seeks, it only keeps its resource clear.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -47,31 +46,14 @@ import numpy as np
 from cbdsl.controllers.constrained import damped_pinv
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 from cbdsl.errors import ParameterError
-from cbdsl.fields.field import FieldSnapshot, HarmonicField, RelaxReport
+from cbdsl.fields.field import HarmonicField
 from cbdsl.fields.grid import GridSpec
-from cbdsl.fields.offtick import FieldWorker, Job
-from cbdsl.fields.redblack import PARALLEL_MIN_CELLS
 from cbdsl.fields.topology import CellStatus
 
-__all__ = [
-    "CSpaceMap",
-    "FIELD_LAG",
-    "HarmonicController",
-    "MaskPlan",
-    "Terminal",
-    "braked_speed",
-    "braked_turn_rate",
-]
+__all__ = ["CSpaceMap", "HarmonicController", "Terminal", "braked_speed", "braked_turn_rate"]
 
 #: Sweeps a tick may spend refining a field that is complete but not yet converged.
 REFINE_SWEEPS = 16
-#: Off the tick (HarmonicController.work_off_tick), a refinement started at a controller's
-#: tick k is adopted at its tick k + FIELD_LAG...
-FIELD_LAG = 8
-#: ...and a re-map (the masks went stale as the base moved) at its tick k + REMAP_LAG: a
-#: field mapped for where the base was is read only as long as on the tick, give or take
-#: a tick, while a refinement, which changes a complete field a little, may take longer.
-REMAP_LAG = 1
 #: Refining stops once the field's largest relative residual is at most this: the
 #: potential φ = −ln V is then right to about 1e-4, far below the differences between
 #: neighbouring cells that descent acts on (docs/fields.md; the field's ``tol`` is 1e-9).
@@ -158,49 +140,8 @@ def _norm(v: np.ndarray) -> float:
     return math.sqrt(float(v @ v))
 
 
-@dataclass(frozen=True)
-class MaskPlan:
-    """The masks at one configuration, as a job: ``compute`` reads only what it copied.
-
-    ``compute()`` returns ``(obstacles, goals)`` and may run on the field worker's
-    thread; ``adopt()`` makes them the map's last (its base pose, its goal point) and
-    runs on the controller's thread when the field relaxed for them is adopted.
-    """
-
-    compute: Callable[[], tuple[np.ndarray, np.ndarray]]
-    adopt: Callable[[], None]
-    #: whether the masks at a configuration would be exactly these (the same base pose
-    #: and goal); by default never
-    holds_at: Callable[[np.ndarray], bool] = lambda q: False
-
-
-@dataclass(frozen=True)
-class _Done:
-    """What a field job left: the report and snapshot to show (``None``: unchanged)."""
-
-    report: RelaxReport | None
-    view: FieldSnapshot | None
-    plan: MaskPlan | None = None
-
-
-@dataclass(frozen=True)
-class _Pending:
-    """A submitted field job, adopted at the controller's tick ``due`` (``None``: at the
-    next refresh, a job prepared before its step's activation)."""
-
-    job: Job[_Done]
-    due: int | None
-    #: a re-map (a refinement may be superseded by one, never a re-map)
-    remap: bool = True
-
-
 class CSpaceMap(Protocol):
-    """How one resource's grid relates to the robot (see the module docstring).
-
-    A map may also offer ``plan_masks(q) -> MaskPlan`` (the arm's does): the masks as
-    a job the field worker can compute off the tick. Without it, off the tick the
-    masks are computed on the controller's thread when the job is started.
-    """
+    """How one resource's grid relates to the robot (see the module docstring)."""
 
     grid: GridSpec
     coords: np.ndarray  # indices of q that are the grid's coordinates (σ)
@@ -274,20 +215,6 @@ class HarmonicController(Controller):
         self.last_report = None
         #: the configuration of the last re-map (a refresh at the same one does nothing)
         self._mapped_at: np.ndarray | None = None
-        #: off the tick (work_off_tick): the worker, the lag [ticks], the snapshot the
-        #: ticks read, the job in flight, this controller's ticks so far, and whether
-        #: its step is active
-        self._work: FieldWorker | None = None
-        self.field_lag = FIELD_LAG
-        self.remap_lag = REMAP_LAG
-        self._view: FieldSnapshot | None = None
-        self._pending: _Pending | None = None
-        self._ticks = 0
-        self._active = False
-        #: the field was mapped for a configuration near this step's (a prepared map
-        #: adopted at activation with the base moved a little since): re-map it exactly
-        self._inexact = False
-        self._prepared: MaskPlan | None = None
         sel = np.zeros((len(cspace.coords), n))
         sel[np.arange(len(cspace.coords)), cspace.coords] = 1.0
         self._selection = sel
@@ -339,52 +266,6 @@ class HarmonicController(Controller):
             )
         self._refine_tol = float(tol)
 
-    @property
-    def shown(self) -> HarmonicField | FieldSnapshot:
-        """The field the ticks read: :attr:`field` itself, or off the tick its last adopted
-        snapshot (the worker may be relaxing :attr:`field` meanwhile)."""
-        return self._view if self._view is not None else self.field
-
-    def work_off_tick(self, worker: FieldWorker | None, lag: int = FIELD_LAG) -> bool:
-        """Do the field work on ``worker``'s thread, adopted ``lag`` ticks later; ``None``: on
-        the tick again (after adopting the job in flight). Whether the work is off the tick.
-
-        Only a field large enough to relax in parallel chunks (``PARALLEL_MIN_CELLS``)
-        goes off the tick: a smaller one's work costs less than handing it over. Off
-        the tick, a refinement decided at this controller's tick ``k``, from the field
-        as it is then, runs on the worker and is adopted at its tick ``k + lag``; a
-        re-map, from the configuration at ``k``, at ``k + min(remap_lag, lag)``
-        (:data:`REMAP_LAG`). A tick waits for a job the worker has not finished by its
-        due tick (:class:`~cbdsl.fields.offtick.WorkStats` counts those waits): runs
-        are the same whatever the timing. Until then the ticks read the last adopted
-        field; one job is in flight at a time, except that a re-map falling due
-        supersedes a refinement in flight (which still runs: the re-map goes on from
-        it, and its own result is never shown). A step's activation needs a valid
-        field at once (its first map, or one gone stale): that one is adopted as soon
-        as it is done, from a job :meth:`prepare` started earlier if it still holds.
-        """
-        if isinstance(lag, bool) or not isinstance(lag, int) or lag < 1:
-            raise ParameterError(f"{self.label}: the field lag is a whole number of ticks ≥ 1")
-        if worker is None:
-            if self._work is not None:
-                self._work.drain()  # the run is over: nothing is late
-            self._settle()
-            self._work, self._view = None, None
-            return False
-        if self.cspace.grid.size < PARALLEL_MIN_CELLS:
-            return False
-        self._settle()
-        self._work, self.field_lag = worker, lag
-        if self._mapped and self._view is None:
-            self._view = self.field.snapshot()
-        return True
-
-    def _settle(self) -> None:
-        """Adopt the job in flight, if any (waiting for it)."""
-        pending, self._pending = self._pending, None
-        if pending is not None:
-            self._adopt(pending.job.result())
-
     def refresh(self, q: np.ndarray) -> None:
         """Re-map the field when the masks no longer hold at ``q``, else refine it a little.
 
@@ -405,13 +286,7 @@ class HarmonicController(Controller):
         potential of a configuration outside the zone.) With :attr:`skip_unchanged`,
         a re-map whose masks equal the last ones keeps the field (and its
         refinement) as it is.
-
-        Off the tick (:meth:`work_off_tick`) the same decisions start jobs instead,
-        adopted :attr:`field_lag` ticks later.
         """
-        if self._work is not None:
-            self._refresh_off_tick(q)
-            return
         if self.lazy and self._mapped and self.field_unread(q):
             self._mapped_at = None
             return
@@ -451,127 +326,6 @@ class HarmonicController(Controller):
             self._masks = (obstacles, goals)
         return same
 
-    # the field work off the tick
-
-    def _valid(self, q: np.ndarray) -> bool:
-        """Whether the field as adopted serves a tick at ``q`` (no re-map due)."""
-        if not self._mapped:
-            return False
-        if self.lazy and self.field_unread(q):
-            return True
-        return not self.remap or not self.cspace.stale(q)
-
-    def _remap_due(self, q: np.ndarray) -> bool:
-        """Whether a tick at ``q`` re-maps (it reads the field and the masks went stale)."""
-        if self.lazy and self.field_unread(q):
-            return False
-        return self.remap and (self._inexact or self.cspace.stale(q))
-
-    def _refresh_off_tick(self, q: np.ndarray) -> None:
-        pending = self._pending
-        if pending is not None:
-            if pending.due is not None and self._ticks < pending.due:
-                if not pending.remap and self._remap_due(q):
-                    # a re-map supersedes the refinement in flight (which still runs: the
-                    # re-map goes on from it; its own result is never shown)
-                    self._submit_remap(q)
-                return  # not adopted yet: the ticks read the last adopted field
-            self._pending = None
-            self._adopt(pending.job.result())
-        if not self._mapped:
-            self._map_at_once(q)
-            return
-        if self._remap_due(q):
-            self._submit_remap(q)
-            return
-        if self.lazy and self.field_unread(q):
-            return
-        last = self.last_report
-        if (last is not None and last.residual <= self.refine_tol) or not self.field.refinable:
-            return
-        self._pending = _Pending(self._submit(None), self._ticks + self.field_lag, remap=False)
-
-    def _submit_remap(self, q: np.ndarray) -> None:
-        self._inexact = False
-        lag = min(self.remap_lag, self.field_lag)
-        self._pending = _Pending(self._submit(self._plan(q)), self._ticks + lag)
-
-    def _map_at_once(self, q: np.ndarray) -> None:
-        """A field valid at ``q`` now: a step's first map, or a re-map gone stale.
-
-        Waited for at once, so it is refined at once too, as far as :attr:`refine_tol`
-        (the refinements the on-tick controller spreads over its next ticks): for the
-        first step this is start-up, before the first tick.
-        """
-        self._adopt(self._submit(self._plan(q), refined=True).result(at_once=True))
-
-    def _plan(self, q: np.ndarray) -> MaskPlan:
-        planner = getattr(self.cspace, "plan_masks", None)
-        if planner is not None:
-            return planner(q)
-        masks = self.cspace.masks(q)  # a map without plans: computed here, now
-        return MaskPlan(lambda: masks, lambda: None)
-
-    def _submit(self, plan: MaskPlan | None, refined: bool = False) -> Job[_Done]:
-        assert self._work is not None
-        shown = self._view.version if self._view is not None else -1
-        return self._work.submit(lambda: self._job(plan, shown, refined))
-
-    def _job(self, plan: MaskPlan | None, shown: int, refined: bool = False) -> _Done:
-        """On the worker: re-map for ``plan`` (``None``: refine), as :meth:`refresh` does on
-        the tick, and with ``refined`` refine on until :attr:`refine_tol`; a snapshot of
-        the field if it changed from version ``shown``."""
-        field = self.field
-        report: RelaxReport | None = None
-        if plan is not None:
-            obstacles, goals = plan.compute()
-        if plan is None or (self.skip_unchanged and self._same_masks(obstacles, goals)):
-            report = self._refined(self.last_report)
-        else:
-            self._masks = (obstacles, goals)
-            field.set_masks(obstacles, goals)
-            report = field.relax(warm=True, until="complete")
-        last = report if report is not None else self.last_report
-        while refined:
-            more = self._refined(last)
-            if more is None or more.sweeps == 0:
-                break
-            report = last = more
-        view = field.snapshot() if field.version != shown else None
-        return _Done(report, view, plan)
-
-    def _refined(self, last: RelaxReport | None) -> RelaxReport | None:
-        """One refinement of :attr:`refine_sweeps` if the field needs one after ``last``."""
-        if (last is None or last.residual > self.refine_tol) and self.field.refinable:
-            return self.field.refine(self.refine_sweeps)
-        return None
-
-    def _adopt(self, done: _Done) -> None:
-        if done.plan is not None:
-            done.plan.adopt()
-            self._mapped = True
-        if done.report is not None:
-            self.last_report = done.report
-        if done.view is not None:
-            self._view = done.view
-
-    def prepare(self, obs: Observation) -> None:
-        """The step holding this controller may become active soon, from about ``obs``.
-
-        Off the tick, an inactive controller whose field would not serve a tick at
-        ``obs.q`` starts its map now, on the worker: its activation adopts it if the
-        masks still hold there (no re-map due), and otherwise maps at once. On the
-        tick, nothing.
-        """
-        if self._work is None or self._active or self._pending is not None:
-            return
-        q = np.asarray(obs.q, dtype=float)
-        self.cspace.sense(obs.objects)
-        if self._valid(q):
-            return
-        self._prepared = self._plan(q)
-        self._pending = _Pending(self._submit(self._prepared), None)
-
     def field_unread(self, q: np.ndarray) -> bool:
         """Whether a tick at ``q`` reads no field: within the goal's zone (the near regime)."""
         term = self.cspace.terminal(q)
@@ -580,25 +334,8 @@ class HarmonicController(Controller):
     def activate(self, obs: Observation) -> None:
         self._turning = False
         self._last_direction = self._discrete_cell = None
-        self._active = True
         self.cspace.sense(obs.objects)
-        q = self._onto_grid(obs.q)
-        if self._work is None:
-            self.refresh(q)
-            return
-        pending = self._pending
-        self._settle()  # a job in flight (one prepare() started) is adopted now
-        if not self._valid(q):
-            self._map_at_once(q)
-        elif pending is not None and pending.due is None and self._prepared is not None:
-            # a prepared map that still holds by the re-map rule, made for the base as it
-            # was a few ticks ago: the step starts on it, and its first tick that reads
-            # the field re-maps it for where the base is
-            self._inexact = not self._prepared.holds_at(q)
-        self._prepared = None
-
-    def halt(self) -> None:
-        self._active = False
+        self.refresh(self._onto_grid(obs.q))
 
     def _onto_grid(self, q) -> np.ndarray:
         """``q`` with σ taken onto the grid's edge where it lies outside by at most half a
@@ -619,7 +356,7 @@ class HarmonicController(Controller):
 
     def _far(self, q: np.ndarray) -> tuple[float, np.ndarray]:
         sigma = q[self.cspace.coords]
-        phi, grad = self.shown.potential_and_gradient(sigma)
+        phi, grad = self.field.potential_and_gradient(sigma)
         return float(phi) + 0.5, np.asarray(grad, dtype=float)
 
     def potential_at(self, q: np.ndarray) -> float:
@@ -638,7 +375,7 @@ class HarmonicController(Controller):
             if term.heading_error is not None and self._turning:
                 near += 0.5 * (float(term.heading_error) / np.pi) ** 2  # as evaluate() has it
             return near
-        phi, _ = self.shown.potential_and_gradient(self.cspace.equivalent(q))
+        phi, _ = self.field.potential_and_gradient(self.cspace.equivalent(q))
         return float(phi) + 0.5
 
     def residual_at(self, q: np.ndarray) -> float | None:
@@ -719,7 +456,7 @@ class HarmonicController(Controller):
         k = np.arange(n)
         pts[2 * k, k] += h
         pts[2 * k + 1, k] -= h
-        phi, _ = self.shown.potential_and_gradient(pts)
+        phi, _ = self.field.potential_and_gradient(pts)
         ahead, behind = phi[0::2], phi[1::2]
         ok = np.isfinite(ahead) & np.isfinite(behind)
         smooth = np.where(ok, (ahead - behind) / (2.0 * h), grad)
@@ -751,7 +488,7 @@ class HarmonicController(Controller):
             and float(direction @ previous) < REVERSAL
         )
         if direction is None or chatter or self._discrete_cell == cell:
-            moves = self.shown.candidate_moves_at(sigma)
+            moves = self.field.candidate_moves_at(sigma)
             if not moves or moves[0].delta >= 0:
                 return np.zeros(self._n)
             direction = np.asarray(moves[0].direction, dtype=float)
@@ -785,9 +522,8 @@ class HarmonicController(Controller):
         heads back into it rather than failing.
         """
         grid = self.cspace.grid
-        shown = self.shown
-        status = shown.status
-        phi = shown.phi_values
+        status = self.field.status
+        phi = self.field.phi_values
         soft = getattr(self.cspace, "soft_obstacles", None)
         start = grid.cell_of(q[self.cspace.coords])
         frontier, seen = [start], {start}
@@ -833,20 +569,19 @@ class HarmonicController(Controller):
         # the far regime's direction of the last tick (None after any other regime)
         previous, self._last_direction = self._last_direction, None
         q = self._onto_grid(obs.q)
-        self._ticks += 1
         self.cspace.sense(obs.objects)
         self.refresh(q)
         term = self.cspace.terminal(q)
         if term is not None and _norm(term.r) <= term.zone:
             return self._near(q, term)
-        if term is not None and not self.shown.has_goals:
+        if term is not None and not self.field.has_goals:
             if term.planar:  # a followed base goal now in an obstacle cell or off the grid
                 return self._unreachable("its point lies in no free cell of the base's map")
             # out of reach from here (the arm's goal cells move with the base): the exact
             # residual still says which way is better; the step monitor fails a stall or
             # an approach that no longer closes in (StepMonitor)
             return self._near(q, term)
-        reach = self.shown.reachability(q[self.cspace.coords])
+        reach = self.field.reachability(q[self.cspace.coords])
         if not reach.reachable and reach.status == CellStatus.OBSTACLE:
             escape = self._escape(q)
             if escape is not None:  # a conservative obstacle cell: step out, do not fail

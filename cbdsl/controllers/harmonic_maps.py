@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from cbdsl.controllers.constrained import damped_pinv
-from cbdsl.controllers.harmonic import MaskPlan, Terminal
+from cbdsl.controllers.harmonic import Terminal
 from cbdsl.cspace.approach import approach_from, approach_residual, approach_weight
 from cbdsl.cspace.arm import ArmLookup, arm_masks
 from cbdsl.cspace.base import BaseMap
@@ -349,37 +349,15 @@ class ArmCSpace:
     # -- masks ---------------------------------------------------------------------
 
     def masks(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        plan = self.plan_masks(q)
-        masks = plan.compute()
-        plan.adopt()
-        return masks
-
-    def plan_masks(self, q: np.ndarray) -> MaskPlan:
-        """The masks at ``q`` as a job: computing them reads only what it copied now.
-
-        ``compute`` may run on another thread (the field worker); ``adopt`` makes
-        them the last map's (its base pose and goal point), on the thread that reads
-        the map, when the field relaxed for them is adopted.
-        """
-        pose = self.base_pose(q).copy()
-        target = self.target
-        point = np.asarray(target.point, dtype=float) if isinstance(target, PointTarget) else None
-        lookup, world = self.lookup, self.world
-
-        def compute() -> tuple[np.ndarray, np.ndarray]:
-            m = arm_masks(lookup, world, pose, target)
-            goals = m.goals if target is not None else safe_region(m.obstacles, SAFE_CLEARANCE)
-            return m.obstacles, goals
-
-        def adopt() -> None:
-            self._pose = pose
-            if point is not None:
-                self._mapped_point = point
-
-        def holds_at(q: np.ndarray) -> bool:
-            return self.target == target and np.array_equal(self.base_pose(q), pose)
-
-        return MaskPlan(compute, adopt, holds_at)
+        pose = self.base_pose(q)
+        m = arm_masks(self.lookup, self.world, pose, self.target)
+        self._pose = pose.copy()
+        if isinstance(self.target, PointTarget):
+            self._mapped_point = np.asarray(self.target.point, dtype=float)
+        goals = m.goals
+        if self.target is None:
+            goals = safe_region(m.obstacles, SAFE_CLEARANCE)
+        return m.obstacles, goals
 
     def sense(self, objects: dict[str, tuple[float, float, float]]) -> None:
         """Move a goal that follows an object by the object's sensed displacement."""

@@ -53,13 +53,11 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
-import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -91,7 +89,6 @@ __all__ = [
     "MAX_TABLE_BYTES",
     "PARALLEL_MIN",
     "REACH_SLACK",
-    "SEEN_VOXEL_MASKS",
     "arm_chain",
     "arm_masks",
     "arm_mount",
@@ -106,13 +103,6 @@ REACH_SLACK = 1e-6
 #: one core is faster: on a shared two-core machine, waking the second thread
 #: cost up to 8 ms in our measurements.
 PARALLEL_MIN = 1 << 18
-
-#: How many of the latest voxel masks (and the obstacle cells marked for them) a lookup
-#: keeps, to give the same cells again without marking them (1 MiB of cells each for
-#: the thesis arm).
-SEEN_VOXEL_MASKS = 4
-
-_SEEN_LOCK = threading.Lock()
 
 #: The largest tables :meth:`ArmLookup.build` makes [bytes] (the thesis grid's take 80 MiB).
 MAX_TABLE_BYTES = 2 << 30
@@ -531,8 +521,7 @@ class ArmLookup:
                 self.size // prefixes,
                 prefixes // groups,
             )
-            busy = prefixes - int(np.count_nonzero(skip))
-            if busy >= PARALLEL_MIN and nb.get_num_threads() > 1:
+            if prefixes - int(np.count_nonzero(skip)) >= PARALLEL_MIN:
                 kernels.link_hits_parallel(*args, _block_stride(groups), skip, hits)
             else:
                 kernels.link_hits(*args, skip, hits)
@@ -638,34 +627,8 @@ class ArmLookup:
         ball = self._reach_ball()
         for mask in masks:
             mask &= ball
-        stacked = np.stack(masks)
-        seen = self._seen_voxels(fixed, stacked)
-        if seen is not None:
-            return seen.copy()
-        self._mark(stacked, group, out)
-        out = out.reshape(self.shape)
-        self._note_voxels(fixed, stacked, out)
-        return out
-
-    def _seen_voxels(self, fixed: np.ndarray, stacked: np.ndarray) -> np.ndarray | None:
-        """The obstacle cells marked lately for exactly these voxel masks, if any.
-
-        The cells are a function of the fixed cells and the world's voxels seen from
-        the base alone: a base that has not moved by enough to change a voxel (a
-        step after a step at the same place) gets the same cells without marking
-        them again (the drop-off's cost 20–70 ms).
-        """
-        with _SEEN_LOCK:
-            for f, m, cells in self._memo.get("seen", ()):
-                if f is fixed and m.shape == stacked.shape and np.array_equal(m, stacked):
-                    return cells
-        return None
-
-    def _note_voxels(self, fixed: np.ndarray, stacked: np.ndarray, cells: np.ndarray) -> None:
-        with _SEEN_LOCK:
-            seen = self._memo.setdefault("seen", [])
-            seen.insert(0, (fixed, stacked, cells.copy()))
-            del seen[SEEN_VOXEL_MASKS:]
+        self._mark(np.stack(masks), group, out)
+        return out.reshape(self.shape)
 
     # -- goals -----------------------------------------------------------------------
 

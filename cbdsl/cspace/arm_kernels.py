@@ -93,7 +93,7 @@ def store_table(points, start, table, lo, hi):  # pragma: no cover - numba
                     hi[a] = v
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, parallel=True)
 def voxel_indices(points, origin, size, cells, out):  # pragma: no cover - numba
     """The flat voxel index of each point (n, 3) [m], −1 outside the grid, into ``out``.
 
@@ -111,7 +111,7 @@ def voxel_indices(points, origin, size, cells, out):  # pragma: no cover - numba
         out[s] = flat if inside else -1
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, parallel=True)
 def cell_reach(ee, cells, factor, out):  # pragma: no cover - numba
     """``r_cell`` [m] of every cell: Σ_k factor[k]·|EE(c ± e_k) − EE(c)|.
 
@@ -408,7 +408,7 @@ def link_hits(
     )
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def link_hits_parallel(
     points,
     pa,

@@ -36,7 +36,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from cbdsl.fields.extended import greater
-from cbdsl.fields.redblack import parallel_for
+from cbdsl.fields.redblack import PARALLEL_MIN_CELLS
 from cbdsl.fields.topology import CellStatus
 
 __all__ = [
@@ -95,7 +95,7 @@ def neighbourhood(ndim: int, strides: tuple[int, ...]) -> tuple[np.ndarray, np.n
     return steps, flat
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, inline="always")
 def _part_diff(M, E, ext, p, a, b):
     """``V_p(a) − V_p(b)`` of part ``p`` as ``(d, x)`` meaning ``d·2^x``."""
     ma = M[p, a]
@@ -114,12 +114,12 @@ def _part_diff(M, E, ext, p, a, b):
     return math.ldexp(ma, max(ea - top, -1100)) - math.ldexp(mb, max(eb - top, -1100)), top
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, inline="always")
 def _sign(x):
     return 1 if x > 0.0 else (-1 if x < 0.0 else 0)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def blend_sign(w1, d1, x1, w2, d2, x2):
     """The sign of ``w1·d1·2^x1 + w2·d2·2^x2`` (weights ≥ 0), without underflow."""
     s1 = 0 if w1 == 0.0 else _sign(d1)
@@ -138,7 +138,7 @@ def blend_sign(w1, d1, x1, w2, d2, x2):
     return s1 if l1 > l2 else (s2 if l2 > l1 else 0)
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, inline="always")
 def _val_gt(M, E, ext, w, nparts, a, b):
     """``B(a) > B(b)`` for the field ``B = Σ w_p V_p``, exactly in sign."""
     if nparts == 1:
@@ -150,7 +150,7 @@ def _val_gt(M, E, ext, w, nparts, a, b):
     return blend_sign(w[0], d1, x1, w[1], d2, x2) > 0
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def delta_phi(M, E, ext, w, nparts, c, j):
     """``φ(j) − φ(c)`` with ``φ = −ln B``, from the parts (no rounding of ``B`` near 1)."""
     bc = 0.0
@@ -172,7 +172,7 @@ def delta_phi(M, E, ext, w, nparts, c, j):
     return -math.log1p(diff / bc)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _best_axis(M, E, ext, w, nparts, bits, strides, c):
     """The largest axis neighbour of ``c`` that is larger than ``c``, or −1."""
     n = strides.size
@@ -190,7 +190,7 @@ def _best_axis(M, E, ext, w, nparts, bits, strides, c):
     return best
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _best_any(M, E, ext, w, nparts, shape, strides, steps, flat, c):
     """The largest neighbour (diagonals included) larger than ``c``, or −1."""
     n = shape.size
@@ -213,7 +213,7 @@ def _best_any(M, E, ext, w, nparts, shape, strides, steps, flat, c):
     return best
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _any_larger(M, E, ext, w, nparts, shape, strides, steps, c):
     """Whether some neighbour of ``c``, diagonals included, is strictly larger (early exit)."""
     n = shape.size
@@ -234,7 +234,7 @@ def _any_larger(M, E, ext, w, nparts, shape, strides, steps, c):
     return False
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _any_larger_axis(M, E, ext, w, nparts, bits, strides, c):
     """Whether some axis neighbour of ``c`` is strictly larger (early exit)."""
     n = strides.size
@@ -248,7 +248,7 @@ def _any_larger_axis(M, E, ext, w, nparts, bits, strides, c):
     return False
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _any_larger_axis_float(V, bits, strides, cc):
     """:func:`_any_larger_axis` for one float64 part (the common case), unsigned indices."""
     n = strides.size
@@ -264,7 +264,7 @@ def _any_larger_axis_float(V, bits, strides, cc):
     return False
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _stuck_range(M, E, ext, w, nparts, status, bits, shape, strides, steps, flat, lo, hi):
     saddles = 0
     stuck = 0
@@ -285,7 +285,7 @@ def _stuck_range(M, E, ext, w, nparts, status, bits, shape, strides, steps, flat
     return saddles, stuck
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
+@nb.njit(cache=True, parallel=True)
 def _stuck_parallel(M, E, ext, w, nparts, status, bits, shape, strides, steps, flat, chunks):
     size = status.size
     saddles = np.zeros(chunks, np.int64)
@@ -301,7 +301,7 @@ def _stuck_parallel(M, E, ext, w, nparts, status, bits, shape, strides, steps, f
 
 def _stuck(parts: Parts, status, bits, shape, strides, steps, flat) -> tuple[int, int]:
     M, E, ext, w, nparts = parts
-    if parallel_for(status.size):
+    if status.size >= PARALLEL_MIN_CELLS:
         chunks = 32 * nb.get_num_threads()
         return _stuck_parallel(
             M, E, ext, w, nparts, status, bits, shape, strides, steps, flat, chunks
@@ -311,7 +311,7 @@ def _stuck(parts: Parts, status, bits, shape, strides, steps, flat) -> tuple[int
     )
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _descend(M, E, ext, w, nparts, status, bits, shape, strides, steps, flat):
     """For every reachable cell: does greedy descent end at a goal? Also the longest descent."""
     size = status.size

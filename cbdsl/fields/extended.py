@@ -74,7 +74,7 @@ def blend(
     return m, (e + top).astype(np.int32)
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, inline="always")
 def greater(m1: float, e1: int, m2: float, e2: int) -> bool:
     """``M₁2^E₁ > M₂2^E₂`` for normalised non-negative values."""
     if m1 == 0.0:

@@ -58,7 +58,7 @@ from cbdsl.fields.settings import RelaxSettings
 from cbdsl.fields.topology import CellStatus, anchored, classify
 from cbdsl.fields.validated import ValidatedModel
 
-__all__ = ["FieldSnapshot", "HarmonicField", "Reachability", "RelaxReport"]
+__all__ = ["HarmonicField", "Reachability", "RelaxReport"]
 
 #: How often a relaxation that is settled but not complete tightens its tolerance.
 REFINEMENTS = 6
@@ -140,202 +140,7 @@ def _as_mask(name: str, mask: np.ndarray, grid: GridSpec) -> np.ndarray:
     return np.ascontiguousarray(arr).ravel()
 
 
-class _Queries:
-    """What a controller reads of a field: values, potential, gradient, moves, reachability.
-
-    Shared by :class:`HarmonicField` and :class:`FieldSnapshot`; both hold the
-    attributes below (the snapshot holds copies of the field's values at one moment).
-    """
-
-    grid: GridSpec
-    settings: RelaxSettings
-    _geom: Geometry
-    _cls: Classification | None
-    _m: np.ndarray | None
-    _e: np.ndarray | None
-    _parts: list[tuple[float, np.ndarray, np.ndarray | None]]
-    _packed: Parts | None
-    _any_goal: bool
-
-    # ------------------------------------------------------------ the values
-
-    def _require(self) -> tuple[np.ndarray, np.ndarray | None]:
-        if self._m is None:
-            raise ParameterError("the field has not been relaxed since its masks were set")
-        return self._m, self._e
-
-    def _completeness_inputs(self) -> tuple[Parts, np.ndarray, Geometry]:
-        self._require()
-        assert self._cls is not None and self._packed is not None
-        return self._packed, self._cls.status, self._geom
-
-    @staticmethod
-    def _readonly(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-        out = a.reshape(shape).view()
-        out.flags.writeable = False
-        return out
-
-    @property
-    def status(self) -> np.ndarray:
-        """:class:`CellStatus` of every cell (read-only ``uint8`` array of the grid's shape)."""
-        if self._cls is None:
-            raise ParameterError("the field has no masks yet")
-        return self._readonly(self._cls.status, self.grid.shape)
-
-    @property
-    def values(self) -> np.ndarray:
-        """``V = 1 − U`` per cell (read-only float64; 0 where it is below float64's range)."""
-        m, e = self._require()
-        return self._readonly(extended.to_float(m, e), self.grid.shape)
-
-    @property
-    def log_values(self) -> np.ndarray:
-        """``ln V`` per cell, exact even where ``V`` underflows (``−inf`` at obstacles)."""
-        m, e = self._require()
-        return self._readonly(extended.log_values(m, e), self.grid.shape)
-
-    @property
-    def phi_values(self) -> np.ndarray:
-        """The controller potential ``φ = −ln V`` per cell (``+inf`` at obstacles).
-
-        For a blend this is ``−ln`` of the rounded blend; comparisons, moves and
-        gradients use the parts themselves (see :mod:`cbdsl.fields.completeness`).
-        """
-        return self._readonly(-self.log_values, self.grid.shape)
-
-    @property
-    def u_values(self) -> np.ndarray:
-        """The thesis's ``U = 1 − V`` per cell (rounds to 1 far from the goal)."""
-        return self._readonly(1.0 - self.values, self.grid.shape)
-
-    # ---------------------------------------------------------- the queries
-
-    def _points(self, x: np.ndarray) -> tuple[np.ndarray, bool]:
-        arr = np.asarray(x, dtype=float)
-        single = arr.ndim == 1
-        pts = arr.reshape(1, -1) if single else arr
-        if pts.ndim != 2 or pts.shape[1] != self.grid.ndim:
-            raise ParameterError(
-                f"a configuration on this grid has {self.grid.ndim} coordinates; got an array "
-                f"of shape {arr.shape}"
-            )
-        return pts, single
-
-    def potential_and_gradient(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``φ(x)`` and ``∇φ(x)`` (see :meth:`potential`), one row of ``x`` per point."""
-        self._require()
-        pts, single = self._points(x)
-        phi, grad = potential_and_gradient(
-            self._parts,
-            self._geom.shape,
-            self._geom.strides,
-            self.grid.lower_array,
-            self.grid.spacing,
-            pts,
-        )
-        if single:
-            return phi[0], grad[0]
-        return phi, grad
-
-    def potential(self, x: np.ndarray) -> float | np.ndarray:
-        """The controller potential ``φ = −ln V`` at ``x`` (grid units; rows for many points).
-
-        ``V`` is the multilinear interpolation of the cell values; ``+inf`` where it
-        is 0 (inside obstacles) and off the grid.
-        """
-        phi, _ = self.potential_and_gradient(x)
-        return float(phi) if np.ndim(phi) == 0 else phi
-
-    def gradient(self, x: np.ndarray) -> np.ndarray:
-        """``∇φ`` at ``x`` [1/m or 1/rad]; a controller descends along ``−∇φ``.
-
-        The exact gradient of the interpolated potential; 0 where ``φ`` is infinite.
-        """
-        _, grad = self.potential_and_gradient(x)
-        return grad
-
-    def deltas(self, cell: tuple[int, ...], diagonal: bool = False) -> dict[tuple[int, ...], float]:
-        """``φ(cell + step) − φ(cell)`` for the axis steps (or all ``3ⁿ − 1``).
-
-        Computed from the field's parts, so the sign is exact even where a blend
-        rounds to a constant. ``+inf`` into obstacles, cut-off cells and off the
-        grid; ``−inf`` out of an obstacle into a free cell.
-        """
-        self._require()
-        assert self._cls is not None and self._packed is not None
-        here = self._cell(cell)
-        status = self._cls.status
-        strides = self.grid.strides
-        c = sum(i * s for i, s in zip(here, strides, strict=True))
-        inside = status[c] in (CellStatus.FREE, CellStatus.GOAL)
-        out = {}
-        for step in steps(self.grid.ndim, diagonal):
-            nb = tuple(i + d for i, d in zip(here, step, strict=True))
-            if any(not 0 <= i < n for i, n in zip(nb, self.grid.cells, strict=True)):
-                out[step] = np.inf
-                continue
-            j = sum(i * s for i, s in zip(nb, strides, strict=True))
-            if status[j] not in (CellStatus.FREE, CellStatus.GOAL):
-                out[step] = np.inf
-            elif not inside:
-                out[step] = -np.inf
-            else:
-                out[step] = float(delta_phi(*self._packed, c, j))
-        return out
-
-    def node_gradient(self, cell: tuple[int, ...]) -> np.ndarray:
-        """Thesis 4.2.5's central-difference ``∇φ`` at a cell centre (one-sided at walls)."""
-        return node_gradient(self.deltas(cell), self.grid.spacing)
-
-    def candidate_moves(
-        self, cell: tuple[int, ...], diagonal: bool = False
-    ) -> tuple[CandidateMove, ...]:
-        """The moves from ``cell`` to its neighbours with their exact ``Δφ``, best first."""
-        here = self._cell(cell)
-        return candidate_moves(here, self.deltas(here, diagonal), self.grid.spacing)
-
-    def candidate_moves_at(
-        self, x: np.ndarray, diagonal: bool = False
-    ) -> tuple[CandidateMove, ...]:
-        """:meth:`candidate_moves` from the cell holding configuration ``x``."""
-        return self.candidate_moves(self.grid.cell_of(x), diagonal)
-
-    def _cell(self, cell: tuple[int, ...]) -> tuple[int, ...]:
-        idx = tuple(int(i) for i in cell)
-        if len(idx) != self.grid.ndim or any(
-            not 0 <= i < n for i, n in zip(idx, self.grid.cells, strict=False)
-        ):
-            raise ParameterError(f"cell {idx} is not on the {self.grid.shape} grid")
-        return idx
-
-    @property
-    def has_goals(self) -> bool:
-        """Whether the current masks leave any goal cell (a goal inside an obstacle is none)."""
-        return self._cls is not None and self._any_goal
-
-    def reachability(self, x: np.ndarray) -> Reachability:
-        """Whether a goal can be reached from ``x``, with the reason when it cannot."""
-        if self._cls is None:
-            raise ParameterError("the field has no masks yet")
-        x = np.asarray(x, dtype=float)
-        if not self.grid.contains(x):
-            return Reachability(
-                reachable=False, reason="the configuration is off the grid", cell=None, status=None
-            )
-        cell = self.grid.cell_of(x)
-        st = CellStatus(int(self.status[cell]))
-        if not self._any_goal:
-            reason: str | None = "the goal set is empty"
-        elif st == CellStatus.OBSTACLE:
-            reason = "the configuration is inside an obstacle"
-        elif st == CellStatus.UNREACHABLE:
-            reason = "no goal can be reached: the free region holding this cell has no goal"
-        else:
-            reason = None
-        return Reachability(reachable=reason is None, reason=reason, cell=cell, status=st)
-
-
-class HarmonicField(_Queries):
+class HarmonicField:
     """A harmonic potential over ``grid``, relaxed by SOR with ``settings``.
 
     Raises :class:`~cbdsl.errors.ParameterError` when the grid's arrays would not
@@ -366,8 +171,6 @@ class HarmonicField(_Queries):
         self._shown: RelaxReport | None = None
         self._steps: np.ndarray | None = None  # the 3ⁿ − 1 neighbour steps, for checks
         self._fresh = False  # the parts and display values are those of the runs now
-        #: counts the changes of what the queries read (masks set, values relaxed)
-        self.version = 0
 
     # ----------------------------------------------------------------- masks
 
@@ -393,7 +196,6 @@ class HarmonicField(_Queries):
         self._last = None
         self._shown = None
         self._fresh = False
-        self.version += 1
 
     # ----------------------------------------------------------------- relax
 
@@ -428,7 +230,6 @@ class HarmonicField(_Queries):
         self._run_sweeps = 0
         self._stages = 0
         self._runs = {}
-        self.version += 1
         if not self._any_goal:
             return self._no_goal(t0, was_warm)
         self._start_stage(self.settings.tol)
@@ -460,9 +261,7 @@ class HarmonicField(_Queries):
         report = self._drive("converged", self._call_budget(call.max_sweeps), t0, True)
         if report.complete or kept is None:
             self._shown = report
-            self.version += 1
             return report
-        # the values queries read are the last complete ones, as before this call
         self._m, self._e, self._parts, self._packed = kept
         self._shown = shown.model_copy(
             update={
@@ -478,35 +277,6 @@ class HarmonicField(_Queries):
             }
         )
         return self._shown
-
-    def snapshot(self) -> FieldSnapshot:
-        """What the queries read now, copied: a :class:`FieldSnapshot` later work leaves alone.
-
-        The relaxation sweeps (and unpacks into) the very arrays the field shows, and a
-        new mask set replaces them, so a reader on another thread than the one relaxing
-        the field reads a snapshot (``cbdsl.controllers.harmonic``: field work off the
-        control tick). The cell status is shared, not copied: :meth:`set_masks` makes a
-        new one rather than changing it.
-        """
-        m, e = self._require()
-        assert self._cls is not None
-        parts = [(w, pm.copy(), None if pe is None else pe.copy()) for w, pm, pe in self._parts]
-        if len(parts) == 1:
-            m, e = parts[0][1], parts[0][2]
-        else:
-            m, e = m.copy(), None if e is None else e.copy()
-        return FieldSnapshot(
-            grid=self.grid,
-            settings=self.settings,
-            geom=self._geom,
-            cls=self._cls,
-            m=m,
-            e=e,
-            parts=parts,
-            any_goal=self._any_goal,
-            report=self._shown or self._last,
-            version=self.version,
-        )
 
     def _keep(self) -> tuple:
         """Copies of the values queries read: ``(M, E, parts, packed parts)``.
@@ -733,6 +503,57 @@ class HarmonicField(_Queries):
             return f"{stuck} reachable cells have no strictly descending neighbour"
         return None
 
+    # ------------------------------------------------------------ the values
+
+    def _require(self) -> tuple[np.ndarray, np.ndarray | None]:
+        if self._m is None:
+            raise ParameterError("the field has not been relaxed since its masks were set")
+        return self._m, self._e
+
+    def _completeness_inputs(self) -> tuple[Parts, np.ndarray, Geometry]:
+        self._require()
+        assert self._cls is not None and self._packed is not None
+        return self._packed, self._cls.status, self._geom
+
+    @staticmethod
+    def _readonly(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+        out = a.reshape(shape).view()
+        out.flags.writeable = False
+        return out
+
+    @property
+    def status(self) -> np.ndarray:
+        """:class:`CellStatus` of every cell (read-only ``uint8`` array of the grid's shape)."""
+        if self._cls is None:
+            raise ParameterError("the field has no masks yet")
+        return self._readonly(self._cls.status, self.grid.shape)
+
+    @property
+    def values(self) -> np.ndarray:
+        """``V = 1 − U`` per cell (read-only float64; 0 where it is below float64's range)."""
+        m, e = self._require()
+        return self._readonly(extended.to_float(m, e), self.grid.shape)
+
+    @property
+    def log_values(self) -> np.ndarray:
+        """``ln V`` per cell, exact even where ``V`` underflows (``−inf`` at obstacles)."""
+        m, e = self._require()
+        return self._readonly(extended.log_values(m, e), self.grid.shape)
+
+    @property
+    def phi_values(self) -> np.ndarray:
+        """The controller potential ``φ = −ln V`` per cell (``+inf`` at obstacles).
+
+        For a blend this is ``−ln`` of the rounded blend; comparisons, moves and
+        gradients use the parts themselves (see :mod:`cbdsl.fields.completeness`).
+        """
+        return self._readonly(-self.log_values, self.grid.shape)
+
+    @property
+    def u_values(self) -> np.ndarray:
+        """The thesis's ``U = 1 − V`` per cell (rounds to 1 far from the goal)."""
+        return self._readonly(1.0 - self.values, self.grid.shape)
+
     @property
     def nbytes(self) -> int:
         """Bytes of the arrays the field holds now."""
@@ -751,45 +572,133 @@ class HarmonicField(_Queries):
         total += sum(r.nbytes for r in self._runs.values())
         return int(total)
 
+    # ---------------------------------------------------------- the queries
+
+    def _points(self, x: np.ndarray) -> tuple[np.ndarray, bool]:
+        arr = np.asarray(x, dtype=float)
+        single = arr.ndim == 1
+        pts = arr.reshape(1, -1) if single else arr
+        if pts.ndim != 2 or pts.shape[1] != self.grid.ndim:
+            raise ParameterError(
+                f"a configuration on this grid has {self.grid.ndim} coordinates; got an array "
+                f"of shape {arr.shape}"
+            )
+        return pts, single
+
+    def potential_and_gradient(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``φ(x)`` and ``∇φ(x)`` (see :meth:`potential`), one row of ``x`` per point."""
+        self._require()
+        pts, single = self._points(x)
+        phi, grad = potential_and_gradient(
+            self._parts,
+            self._geom.shape,
+            self._geom.strides,
+            self.grid.lower_array,
+            self.grid.spacing,
+            pts,
+        )
+        if single:
+            return phi[0], grad[0]
+        return phi, grad
+
+    def potential(self, x: np.ndarray) -> float | np.ndarray:
+        """The controller potential ``φ = −ln V`` at ``x`` (grid units; rows for many points).
+
+        ``V`` is the multilinear interpolation of the cell values; ``+inf`` where it
+        is 0 (inside obstacles) and off the grid.
+        """
+        phi, _ = self.potential_and_gradient(x)
+        return float(phi) if np.ndim(phi) == 0 else phi
+
+    def gradient(self, x: np.ndarray) -> np.ndarray:
+        """``∇φ`` at ``x`` [1/m or 1/rad]; a controller descends along ``−∇φ``.
+
+        The exact gradient of the interpolated potential; 0 where ``φ`` is infinite.
+        """
+        _, grad = self.potential_and_gradient(x)
+        return grad
+
+    def deltas(self, cell: tuple[int, ...], diagonal: bool = False) -> dict[tuple[int, ...], float]:
+        """``φ(cell + step) − φ(cell)`` for the axis steps (or all ``3ⁿ − 1``).
+
+        Computed from the field's parts, so the sign is exact even where a blend
+        rounds to a constant. ``+inf`` into obstacles, cut-off cells and off the
+        grid; ``−inf`` out of an obstacle into a free cell.
+        """
+        self._require()
+        assert self._cls is not None and self._packed is not None
+        here = self._cell(cell)
+        status = self._cls.status
+        strides = self.grid.strides
+        c = sum(i * s for i, s in zip(here, strides, strict=True))
+        inside = status[c] in (CellStatus.FREE, CellStatus.GOAL)
+        out = {}
+        for step in steps(self.grid.ndim, diagonal):
+            nb = tuple(i + d for i, d in zip(here, step, strict=True))
+            if any(not 0 <= i < n for i, n in zip(nb, self.grid.cells, strict=True)):
+                out[step] = np.inf
+                continue
+            j = sum(i * s for i, s in zip(nb, strides, strict=True))
+            if status[j] not in (CellStatus.FREE, CellStatus.GOAL):
+                out[step] = np.inf
+            elif not inside:
+                out[step] = -np.inf
+            else:
+                out[step] = float(delta_phi(*self._packed, c, j))
+        return out
+
+    def node_gradient(self, cell: tuple[int, ...]) -> np.ndarray:
+        """Thesis 4.2.5's central-difference ``∇φ`` at a cell centre (one-sided at walls)."""
+        return node_gradient(self.deltas(cell), self.grid.spacing)
+
+    def candidate_moves(
+        self, cell: tuple[int, ...], diagonal: bool = False
+    ) -> tuple[CandidateMove, ...]:
+        """The moves from ``cell`` to its neighbours with their exact ``Δφ``, best first."""
+        here = self._cell(cell)
+        return candidate_moves(here, self.deltas(here, diagonal), self.grid.spacing)
+
+    def candidate_moves_at(
+        self, x: np.ndarray, diagonal: bool = False
+    ) -> tuple[CandidateMove, ...]:
+        """:meth:`candidate_moves` from the cell holding configuration ``x``."""
+        return self.candidate_moves(self.grid.cell_of(x), diagonal)
+
+    def _cell(self, cell: tuple[int, ...]) -> tuple[int, ...]:
+        idx = tuple(int(i) for i in cell)
+        if len(idx) != self.grid.ndim or any(
+            not 0 <= i < n for i, n in zip(idx, self.grid.cells, strict=False)
+        ):
+            raise ParameterError(f"cell {idx} is not on the {self.grid.shape} grid")
+        return idx
+
+    @property
+    def has_goals(self) -> bool:
+        """Whether the current masks leave any goal cell (a goal inside an obstacle is none)."""
+        return self._cls is not None and self._any_goal
+
+    def reachability(self, x: np.ndarray) -> Reachability:
+        """Whether a goal can be reached from ``x``, with the reason when it cannot."""
+        if self._cls is None:
+            raise ParameterError("the field has no masks yet")
+        x = np.asarray(x, dtype=float)
+        if not self.grid.contains(x):
+            return Reachability(
+                reachable=False, reason="the configuration is off the grid", cell=None, status=None
+            )
+        cell = self.grid.cell_of(x)
+        st = CellStatus(int(self.status[cell]))
+        if not self._any_goal:
+            reason: str | None = "the goal set is empty"
+        elif st == CellStatus.OBSTACLE:
+            reason = "the configuration is inside an obstacle"
+        elif st == CellStatus.UNREACHABLE:
+            reason = "no goal can be reached: the free region holding this cell has no goal"
+        else:
+            reason = None
+        return Reachability(reachable=reason is None, reason=reason, cell=cell, status=st)
+
     def __repr__(self) -> str:
         cells = "×".join(str(c) for c in self.grid.cells)
         state = "relaxed" if self._m is not None else "unrelaxed"
         return f"HarmonicField({cells}, k={self.settings.boundary_k:g}, {state})"
-
-
-class FieldSnapshot(_Queries):
-    """A :class:`HarmonicField`'s values at one moment, for reading: every query, no relaxing.
-
-    Made by :meth:`HarmonicField.snapshot`; ``report`` is the relaxation report of
-    the values it holds and ``version`` the field's :attr:`HarmonicField.version`
-    when it was taken.
-    """
-
-    def __init__(
-        self,
-        *,
-        grid: GridSpec,
-        settings: RelaxSettings,
-        geom: Geometry,
-        cls: Classification,
-        m: np.ndarray,
-        e: np.ndarray | None,
-        parts: list[tuple[float, np.ndarray, np.ndarray | None]],
-        any_goal: bool,
-        report: RelaxReport | None,
-        version: int,
-    ) -> None:
-        self.grid = grid
-        self.settings = settings
-        self._geom = geom
-        self._cls = cls
-        self._m, self._e = m, e
-        self._parts = parts
-        self._packed = pack_parts(parts)
-        self._any_goal = any_goal
-        self.report = report
-        self.version = version
-
-    def __repr__(self) -> str:
-        cells = "×".join(str(c) for c in self.grid.cells)
-        return f"FieldSnapshot({cells}, version {self.version})"

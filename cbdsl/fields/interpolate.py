@@ -34,7 +34,7 @@ __all__ = ["node_gradient", "potential_and_gradient"]
 _LN2 = math.log(2.0)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _interp(M, E, ext, shape, strides, lower, spacing, X):
     """Per point: ``V(x) = v·2^top`` and ``∇V(x) = g·2^top``; ``v = 0`` off the grid."""
     q, n = X.shape

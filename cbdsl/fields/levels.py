@@ -31,7 +31,7 @@ import numpy as np
 __all__ = ["distance_order", "sweep_loop"]
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def distance_order(dist: np.ndarray, relaxed: np.ndarray, dmax: int) -> np.ndarray:
     """The relaxed cells sorted by distance to the goal, by index within a distance."""
     counts = np.zeros(dmax + 2, np.int64)
@@ -49,7 +49,7 @@ def distance_order(dist: np.ndarray, relaxed: np.ndarray, dmax: int) -> np.ndarr
     return order
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _pass(M, E, bits, strides, order, cnt, start, stop, step, omega, tol, inv, neumann, limit):
     n = strides.size
     unsettled = 0
@@ -88,7 +88,7 @@ def _pass(M, E, bits, strides, order, cnt, start, stop, step, omega, tol, inv, n
     return unsettled
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _loop(M, E, bits, strides, order, cnt, omega, tol, inv, neumann, limit, max_sweeps):
     n = order.size
     for k in range(1, max_sweeps + 1):

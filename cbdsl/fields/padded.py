@@ -52,7 +52,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from cbdsl.fields.redblack import parallel_for
+from cbdsl.fields.redblack import PARALLEL_MIN_CELLS
 
 __all__ = [
     "MAX_GROWTH",
@@ -106,7 +106,7 @@ def padded_shape(shape: tuple[int, ...]) -> tuple[int, ...]:
     return (shape[0] + 1, *rest)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _where(shape: np.ndarray, pstrides: np.ndarray) -> np.ndarray:
     n = shape.size
     size = 1
@@ -150,7 +150,7 @@ def build_layout(shape: tuple[int, ...]) -> PaddedLayout:
     )
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _pack_range(where, pad, values, counts, out_values, out_counts, lo, hi):
     for c in range(lo, hi):
         pc = where[c]
@@ -159,7 +159,7 @@ def _pack_range(where, pad, values, counts, out_values, out_counts, lo, hi):
         out_counts[pc & 1, q] = counts[c]
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
+@nb.njit(cache=True, parallel=True)
 def _pack_parallel(where, pad, values, counts, out_values, out_counts, chunks):
     n = where.size
     for t in nb.prange(chunks):
@@ -185,21 +185,21 @@ def pack(
     out_values = np.zeros((2, layout.slots))
     out_counts = np.zeros((2, layout.slots), np.uint8)
     args = (layout.where, layout.pad, values, counts, out_values, out_counts)
-    if parallel_for(values.size):
+    if values.size >= PARALLEL_MIN_CELLS:
         _pack_parallel(*args, 32 * nb.get_num_threads())
     else:
         _pack_range(*args, 0, values.size)
     return out_values, out_counts
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _unpack_range(where, pad, vals, out, lo, hi):
     for c in range(lo, hi):
         pc = where[c]
         out[c] = vals[pc & 1, pad + (pc >> 1)]
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
+@nb.njit(cache=True, parallel=True)
 def _unpack_parallel(where, pad, vals, out, chunks):
     n = where.size
     for t in nb.prange(chunks):
@@ -208,13 +208,13 @@ def _unpack_parallel(where, pad, vals, out, chunks):
 
 def unpack(layout: PaddedLayout, vals: np.ndarray, out: np.ndarray) -> None:
     """Write the compressed values back into the natural-order array ``out``."""
-    if parallel_for(out.size):
+    if out.size >= PARALLEL_MIN_CELLS:
         _unpack_parallel(layout.where, layout.pad, vals, out, 32 * nb.get_num_threads())
     else:
         _unpack_range(layout.where, layout.pad, vals, out, 0, out.size)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _colour_range(X, Y, cnt, lo, hi, halves, shift, omega, tol, inv, neumann, limit):
     """Update the slots ``lo … hi−1`` of colour array ``X`` from the other colour ``Y``.
 
@@ -248,7 +248,7 @@ def _colour_range(X, Y, cnt, lo, hi, halves, shift, omega, tol, inv, neumann, li
     return unsettled
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
+@nb.njit(cache=True, parallel=True)
 def _colour_parallel(X, Y, cnt, halves, shift, omega, tol, inv, neumann, limit, pad, chunks):
     n = X.size - 2 * pad
     part = np.zeros(chunks, np.int64)
@@ -259,7 +259,7 @@ def _colour_parallel(X, Y, cnt, halves, shift, omega, tol, inv, neumann, limit, 
     return part.sum()
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _residual_range(X, Y, cnt, lo, hi, halves, shift, inv, neumann):
     """``max |GS(V) − V| / GS(V)`` over the relaxed slots ``lo … hi−1`` of colour array ``X``."""
     worst = 0.0
@@ -278,7 +278,7 @@ def _residual_range(X, Y, cnt, lo, hi, halves, shift, inv, neumann):
     return worst
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
+@nb.njit(cache=True, parallel=True)
 def _residual_chunks(vals, cnt, halves, inv, neumann, pad, chunks):
     n = vals.shape[1] - 2 * pad
     part = np.zeros(2 * chunks)
@@ -299,7 +299,7 @@ def _residual_chunks(vals, cnt, halves, inv, neumann, pad, chunks):
     return part.max()
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _residual_serial(vals, cnt, halves, inv, neumann, pad):
     hi = vals.shape[1] - pad
     red = _residual_range(vals[0], vals[1], cnt[0], pad, hi, halves, np.uint64(0), inv, neumann)
@@ -316,12 +316,12 @@ def max_relative_residual(
     measured on the packed arrays (no unpacking, contiguous loads).
     """
     args = (vals, cnt, _halves(layout), inv, neumann, layout.pad)
-    if parallel_for(layout.where.size):
+    if layout.where.size >= PARALLEL_MIN_CELLS:
         return float(_residual_chunks(*args, 32 * nb.get_num_threads()))
     return float(_residual_serial(*args))
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _sweep_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, pad):
     hi = vals.shape[1] - pad
     u0 = np.uint64(0)
@@ -335,7 +335,7 @@ def _sweep_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, pad):
     return unsettled
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _loop_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, pad, max_sweeps):
     for k in range(1, max_sweeps + 1):
         if _sweep_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, pad) == 0:
@@ -400,7 +400,7 @@ def sweep_loop(
     return int(k), bool(ok)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _flat_range(X, Y, cnt, lo, hi, halves, shift):
     """Relaxed slots ``lo … hi−1`` of ``X`` none of whose axis neighbours is larger."""
     flat = 0
@@ -419,13 +419,13 @@ def _flat_range(X, Y, cnt, lo, hi, halves, shift):
     return flat
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _value(vals, where, pad, c):
     pc = where[c]
     return vals[pc & 1, pad + (pc >> 1)]
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _diagonal_range(vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, lo, hi, colour):
     """``(saddles, stuck)`` among the flat slots ``lo … hi−1`` of one colour (full neighbourhood).
 
@@ -482,7 +482,7 @@ def _diagonal_range(vals, cnt, where, halves, pshape, pstrides, shape, steps, pa
     return saddles, stuck
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, inline="always")
 def _flat_chunk(vals, cnt, halves, pad, chunks, i):
     """Flat cells (no strictly smaller axis neighbour) in chunk ``i // 2`` of colour ``i % 2``."""
     n = vals.shape[1] - 2 * pad
@@ -494,7 +494,7 @@ def _flat_chunk(vals, cnt, halves, pad, chunks, i):
     return _flat_range(vals[colour], vals[1 - colour], cnt[colour], lo, hi, halves, shift)
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, inline="always")
 def _diagonal_chunk(vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, chunks, i):
     """``(saddles, stuck)`` among the flat cells of chunk ``i`` (see :func:`_flat_chunk`)."""
     n = vals.shape[1] - 2 * pad
@@ -505,7 +505,7 @@ def _diagonal_chunk(vals, cnt, where, halves, pshape, pstrides, shape, steps, pa
     return _diagonal_range(*args)
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
+@nb.njit(cache=True, parallel=True)
 def _stuck_chunks(vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, chunks):
     flat = np.zeros(2 * chunks, np.int64)
     for i in nb.prange(2 * chunks):
@@ -521,7 +521,7 @@ def _stuck_chunks(vals, cnt, where, halves, pshape, pstrides, shape, steps, pad,
     return found[:, 0].sum(), found[:, 1].sum()
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _stuck_serial(vals, cnt, where, halves, pshape, pstrides, shape, steps, pad, chunks):
     saddles = stuck = 0
     for i in range(2 * chunks):
@@ -564,7 +564,7 @@ def stuck_cells(
         steps,
         layout.pad,
     )
-    if parallel_for(layout.where.size):
+    if layout.where.size >= PARALLEL_MIN_CELLS:
         saddles, stuck = _stuck_chunks(*args, 32 * nb.get_num_threads())
     else:
         saddles, stuck = _stuck_serial(*args, 1)

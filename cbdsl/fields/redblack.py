@@ -69,7 +69,6 @@ __all__ = [
     "RedBlackLayout",
     "build_layout",
     "pack",
-    "parallel_for",
     "relax_counts",
     "sweep",
     "sweep_loop",
@@ -78,14 +77,6 @@ __all__ = [
 
 #: Grids at least this large sweep in parallel chunks; smaller ones in one thread.
 PARALLEL_MIN_CELLS = 1 << 15
-
-
-def parallel_for(size: int) -> bool:
-    """Whether a loop over ``size`` cells runs in parallel chunks: at least
-    :data:`PARALLEL_MIN_CELLS`, on a thread allowed more than one numba thread (the
-    field worker's are not: ``cbdsl.fields.offtick``). Both give the same values."""
-    return size >= PARALLEL_MIN_CELLS and nb.get_num_threads() > 1
-
 
 _FREE = np.uint8(CellStatus.FREE)
 _OBSTACLE = np.uint8(CellStatus.OBSTACLE)
@@ -115,7 +106,7 @@ class RedBlackLayout:
         return int(self.perm.nbytes + self.bits.nbytes)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _layout(shape: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray]:
     n = shape.size
     L = shape[n - 1]
@@ -181,7 +172,7 @@ def build_layout(shape: tuple[int, ...]) -> RedBlackLayout:
     )
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _pack_range(perm, values, counts, out_values, out_counts, lo, hi):
     for colour in range(2):
         for q in range(lo, hi):
@@ -194,7 +185,7 @@ def _pack_range(perm, values, counts, out_values, out_counts, lo, hi):
                 out_counts[colour, q] = 0
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
+@nb.njit(cache=True, parallel=True)
 def _pack_parallel(perm, values, counts, out_values, out_counts, chunks):
     n = perm.shape[1]
     for t in nb.prange(chunks):
@@ -209,7 +200,7 @@ def pack(
     """Natural-order values and relaxation counts → ``(vals[2, slots], cnt[2, slots])``."""
     out_values = np.empty((2, layout.slots))
     out_counts = np.empty((2, layout.slots), np.uint8)
-    if parallel_for(values.size):
+    if values.size >= PARALLEL_MIN_CELLS:
         _pack_parallel(
             layout.perm, values, counts, out_values, out_counts, 32 * nb.get_num_threads()
         )
@@ -218,7 +209,7 @@ def pack(
     return out_values, out_counts
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _unpack_range(perm, vals, out, lo, hi):
     for colour in range(2):
         for q in range(lo, hi):
@@ -227,7 +218,7 @@ def _unpack_range(perm, vals, out, lo, hi):
                 out[c] = vals[colour, q]
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
+@nb.njit(cache=True, parallel=True)
 def _unpack_parallel(perm, vals, out, chunks):
     n = perm.shape[1]
     for t in nb.prange(chunks):
@@ -236,13 +227,13 @@ def _unpack_parallel(perm, vals, out, chunks):
 
 def unpack(layout: RedBlackLayout, vals: np.ndarray, out: np.ndarray) -> None:
     """Write the compressed values back into the natural-order array ``out``."""
-    if parallel_for(out.size):
+    if out.size >= PARALLEL_MIN_CELLS:
         _unpack_parallel(layout.perm, vals, out, 32 * nb.get_num_threads())
     else:
         _unpack_range(layout.perm, vals, out, 0, layout.slots)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def relax_counts(
     status: np.ndarray,
     bits: np.ndarray,
@@ -275,7 +266,7 @@ def relax_counts(
     return out
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _colour_range(X, Y, bits, cnt, lo, hi, offs, omega, tol, inv, neumann, limit):
     """Update the slots ``lo … hi−1`` of colour array ``X`` from the other colour ``Y``."""
     unsettled = 0
@@ -320,7 +311,7 @@ def _colour_range(X, Y, bits, cnt, lo, hi, offs, omega, tol, inv, neumann, limit
     return unsettled
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
+@nb.njit(cache=True, parallel=True)
 def _colour_parallel(X, Y, bits, cnt, offs, omega, tol, inv, neumann, limit, pad, chunks):
     n = X.size - 2 * pad
     part = np.zeros(chunks, np.int64)
@@ -331,7 +322,7 @@ def _colour_parallel(X, Y, bits, cnt, offs, omega, tol, inv, neumann, limit, pad
     return part.sum()
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _sweep_serial(vals, bits, cnt, offs, omega, tol, inv, neumann, limit, pad):
     hi = vals.shape[1] - pad
     unsettled = _colour_range(
@@ -343,7 +334,7 @@ def _sweep_serial(vals, bits, cnt, offs, omega, tol, inv, neumann, limit, pad):
     return unsettled
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _loop_serial(vals, bits, cnt, offs, omega, tol, inv, neumann, limit, pad, max_sweeps):
     for k in range(1, max_sweeps + 1):
         if _sweep_serial(vals, bits, cnt, offs, omega, tol, inv, neumann, limit, pad) == 0:

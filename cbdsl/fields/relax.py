@@ -140,8 +140,7 @@ class Geometry:
 
     @property
     def parallel(self) -> bool:
-        """Whether this grid's loops run in parallel chunks on the calling thread now."""
-        return redblack.parallel_for(self.grid.size)
+        return self.grid.size >= redblack.PARALLEL_MIN_CELLS
 
     @property
     def nbytes(self) -> int:
@@ -177,7 +176,7 @@ class Solution:
     residual: float | None = None
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _prepare_range(
     status,
     anchored,
@@ -220,7 +219,7 @@ def _prepare_range(
             m[cc] = 1.0 if (st == _GOAL or st == _FREE) else 0.0  # noqa: SIM109
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
+@nb.njit(cache=True, parallel=True)
 def _prepare_parallel(
     status,
     anchored,
@@ -258,7 +257,7 @@ def _prepare_parallel(
         )
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _min_relaxed(m, cnt):
     low = math.inf
     for c in range(m.size):
@@ -596,7 +595,7 @@ def default_omega(grid: GridSpec) -> float:
     return 1.0 + OMEGA_SCALE * (optimal_omega(grid.cells) - 1.0)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _residual_plain(M, cnt, bits, strides, inv, neumann, lo, hi):
     """:func:`_residual_range` for float64 values: selects, no branches in the sum."""
     n = strides.size
@@ -617,7 +616,7 @@ def _residual_plain(M, cnt, bits, strides, inv, neumann, lo, hi):
     return worst
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _residual_range(M, E, ext, cnt, bits, strides, inv, neumann, lo, hi):
     if not ext:
         return _residual_plain(M, cnt, bits, strides, inv, neumann, lo, hi)
@@ -644,7 +643,7 @@ def _residual_range(M, E, ext, cnt, bits, strides, inv, neumann, lo, hi):
     return worst
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
+@nb.njit(cache=True, parallel=True)
 def _residual_parallel(M, E, ext, cnt, bits, strides, inv, neumann, chunks):
     size = M.size
     part = np.zeros(chunks)

@@ -47,7 +47,7 @@ _FREE = np.uint8(CellStatus.FREE)
 _UNREACHABLE = np.uint8(CellStatus.UNREACHABLE)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def neighbour_bits(shape: np.ndarray) -> np.ndarray:
     """Per cell, bit ``2k`` set if the cell below along dimension ``k`` exists, ``2k+1`` above."""
     n = shape.size
@@ -77,7 +77,7 @@ def neighbour_bits(shape: np.ndarray) -> np.ndarray:
 _REACHED = np.uint8(4)  # transient mark of a free cell the search has queued
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _bfs(status: np.ndarray, bits: np.ndarray, strides: np.ndarray, dist: np.ndarray) -> int:
     """Multi-source BFS from the goals through free cells; returns the largest distance.
 
@@ -129,7 +129,7 @@ def _bfs(status: np.ndarray, bits: np.ndarray, strides: np.ndarray, dist: np.nda
     return dmax
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _from_masks(obstacles: np.ndarray, goals: np.ndarray, status: np.ndarray) -> None:
     for c in range(status.size):
         status[c] = _OBSTACLE if obstacles[c] else (_GOAL if goals[c] else _FREE)
@@ -146,7 +146,7 @@ def classify(
     return status, dist, int(dmax)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True)
 def _anchored(status: np.ndarray, bits: np.ndarray, strides: np.ndarray) -> np.ndarray:
     n = strides.size
     size = status.size

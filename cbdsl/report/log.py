@@ -97,7 +97,7 @@ class RunLog:
     when it was not interrupted by one); ``sim_time`` the simulated time [s]
     reached; ``max_lag_s`` how far a real-time run fell behind the wall clock
     [s]. ``wall_start`` and ``wall_end`` are ``time.perf_counter()`` readings at
-    the first tick (once the first step is active) and after the last.
+    the first tick and after the last.
     """
 
     coordinates: tuple[str, ...]
@@ -110,16 +110,7 @@ class RunLog:
     sim_time: float = 0.0
     wall_start: float | None = None
     wall_end: float | None = None
-    #: ``time.process_time()`` when ``wall_start`` was read [s]
-    cpu_start: float | None = None
     max_lag_s: float | None = None
-    #: with ``--realtime``, the ticks that ended after the wall clock's due time
-    overruns: int | None = None
-    #: what the field worker did (a ``cbdsl.fields.offtick.WorkStats``; ``None``: no
-    #: field work off the tick)
-    field_work: Any = None
-    #: the lag [ticks] after which the field worker's results were adopted
-    field_lag: int | None = None
     listeners: list[RunListener] = field(default_factory=list, repr=False)
 
     def add_tick(self, tick: TickRecord) -> None:

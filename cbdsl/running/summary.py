@@ -26,7 +26,6 @@ __all__ = [
     "BaseSummary",
     "ContactSummary",
     "Contacts",
-    "FieldWorkStats",
     "ObjectSummary",
     "Release",
     "RunSummary",
@@ -46,22 +45,6 @@ class _Model(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
 
-class FieldWorkStats(_Model):
-    """What the field worker did, and how long the ticks waited for it [s]."""
-
-    lag_ticks: int
-    """A job started at a tick is adopted this many of its controller's ticks later."""
-    jobs: int
-    busy_s: float
-    late: int
-    """Adoptions that had to wait: the worker had not finished by the job's due tick."""
-    late_s: float
-    late_max_s: float
-    at_once: int
-    """Fields needed at once (a step's first map, or one gone stale at its activation)."""
-    at_once_s: float
-
-
 class TickStats(_Model):
     """The control ticks: how many, and their wall times [s]."""
 
@@ -73,10 +56,6 @@ class TickStats(_Model):
     """Ticks whose wall time exceeded the control period."""
     max_lag_s: float | None = None
     """How far a ``--realtime`` run fell behind the wall clock at worst [s] (else null)."""
-    overruns: int | None = None
-    """With ``--realtime``, the ticks that ended after their due wall-clock time (else null)."""
-    field_work: FieldWorkStats | None = None
-    """The field work done off the tick (null: none was)."""
 
 
 class StepSummary(_Model):
@@ -210,24 +189,6 @@ def _tick_stats(log: RunLog, period: float) -> TickStats:
         wall_max_s=float(wall.max()),
         deadline_misses=int(np.sum(wall > period)),
         max_lag_s=log.max_lag_s,
-        overruns=log.overruns,
-        field_work=_field_work(log),
-    )
-
-
-def _field_work(log: RunLog) -> FieldWorkStats | None:
-    w = log.field_work
-    if w is None:
-        return None
-    return FieldWorkStats(
-        lag_ticks=int(log.field_lag or 0),
-        jobs=w.jobs,
-        busy_s=w.busy_s,
-        late=w.late,
-        late_s=w.late_s,
-        late_max_s=w.late_max_s,
-        at_once=w.at_once,
-        at_once_s=w.at_once_s,
     )
 
 

@@ -17,7 +17,6 @@ below its period.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,9 +26,7 @@ from cbdsl.binding.bound import BoundPolicy
 from cbdsl.composition.monitor import check_subject_to
 from cbdsl.composition.sequence import SequenceMachine, SequenceState, StepOutcome, Transition
 from cbdsl.composition.tree import CompositeResult, SubjectToTolerance, evaluate_tree
-from cbdsl.controllers.controller import Controller, Observation, Status
-from cbdsl.controllers.harmonic import FIELD_LAG
-from cbdsl.fields.offtick import FieldWorker
+from cbdsl.controllers.controller import Observation, Status
 from cbdsl.report.log import Activation, Event, MemberRecord, RunLog, TickRecord
 from cbdsl.sim.protocol import Backend, Command, State
 
@@ -60,15 +57,6 @@ class SchedulerSettings(BaseModel):
     realtime: bool = Field(False, description="pace the ticks to the wall clock")
     monitor: bool = Field(
         True, description="check every ◁ node each tick (cbdsl.composition.monitor)"
-    )
-    field_lag: int = Field(
-        FIELD_LAG,
-        ge=0,
-        le=1000,
-        description=(
-            "ticks after which an arm field's re-map or refinement, started on a worker "
-            "thread, is adopted (0: field work on the tick)"
-        ),
     )
     subject_to: SubjectToTolerance = Field(
         default_factory=SubjectToTolerance,
@@ -114,11 +102,6 @@ class StepMonitor:
     _share: dict[int, tuple[float, int]] = field(default_factory=dict)
     _closing: dict[str, tuple[float, float]] = field(default_factory=dict)
     _reached: set[str] = field(default_factory=set)
-
-    @property
-    def settling(self) -> bool:
-        """Whether the step is at equilibrium, waiting out ``settle_time`` to converge."""
-        return self._converged_since is not None
 
     def reset(self) -> None:
         self._settled_since.clear()
@@ -226,18 +209,11 @@ class Scheduler:
     """Runs a :class:`BoundPolicy` on a :class:`Backend` and records a :class:`RunLog`."""
 
     def __init__(
-        self,
-        policy: BoundPolicy,
-        backend: Backend,
-        settings: SchedulerSettings | None = None,
-        field_worker: Callable[[], FieldWorker] = FieldWorker,
+        self, policy: BoundPolicy, backend: Backend, settings: SchedulerSettings | None = None
     ) -> None:
-        """``field_worker`` makes the thread that does the field work off the tick (one per
-        run; its timing never changes a run, which the tests check with a slow one)."""
         self.policy = policy
         self.backend = backend
         self.settings = settings or SchedulerSettings()
-        self._new_worker = field_worker
         self.monitor = StepMonitor(
             self.settings.stall_time, self.settings.patience, self.settings.settle_time
         )
@@ -393,18 +369,14 @@ class Scheduler:
         )
         state = self.backend.reset(seed)
         obs = self._observe(state)
-        worker = self._field_worker()
+        log.wall_start = time.perf_counter()
         try:
             self._switch(machine.start(state.time), obs, log, machine)
-            log.wall_start = time.perf_counter()  # the first step's maps are start-up
-            log.cpu_start = time.process_time()
             state = self._loop(machine, state, obs, log)
         except KeyboardInterrupt as exc:
             log.interrupt(getattr(exc, "signum", None), log.ticks[-1].time if log.ticks else 0.0)
             log.wall_end = time.perf_counter()
             return log
-        finally:
-            self._end_field_work(worker, log)
         log.wall_end = time.perf_counter()
         if machine.state is SequenceState.RUNNING:
             log.outcome, log.reason = "timeout", f"the run exceeded {self.settings.max_time:g} s"
@@ -414,54 +386,6 @@ class Scheduler:
             log.reason = "; ".join(machine.reasons) if machine.reasons else None
         self.backend.apply(Command())
         return log
-
-    # ------------------------------------------------------- field work off the tick
-
-    def _controllers(self, step: int) -> Iterator[Controller]:
-        """Every controller of ``step``, and the controllers they wrap (``inner``)."""
-        for top in self.policy.steps[step].controllers:
-            c: object = top
-            while isinstance(c, Controller):
-                yield c
-                c = getattr(c, "inner", None)
-
-    def _field_worker(self) -> FieldWorker | None:
-        """A worker thread for the controllers whose field work goes off the tick, if any."""
-        lag = self.settings.field_lag
-        offtick = [
-            c
-            for i in range(len(self.policy.steps))
-            for c in self._controllers(i)
-            if hasattr(c, "work_off_tick")
-        ]
-        if lag == 0 or not offtick:
-            return None
-        worker = self._new_worker()
-        if not any([c.work_off_tick(worker, lag) for c in offtick]):
-            worker.close()
-            return None
-        return worker
-
-    def _end_field_work(self, worker: FieldWorker | None, log: RunLog) -> None:
-        """Let the worker finish, put the controllers' field work back on the tick, note it."""
-        if worker is None:
-            return
-        worker.drain()
-        for i in range(len(self.policy.steps)):
-            for c in self._controllers(i):
-                if hasattr(c, "work_off_tick"):
-                    c.work_off_tick(None)
-        worker.close()
-        log.field_work, log.field_lag = worker.stats, self.settings.field_lag
-
-    def _prepare(self, step: int, obs: Observation) -> None:
-        """Tell the controllers of the step after ``step`` that it may start soon."""
-        nxt = step + 1
-        if nxt < len(self.policy.steps):
-            for c in self._controllers(nxt):
-                prepare = getattr(c, "prepare", None)
-                if prepare is not None:
-                    prepare(obs)
 
     def _loop(self, machine: SequenceMachine, state: State, obs: Observation, log: RunLog):
         pol, cfg = self.policy, self.settings
@@ -483,16 +407,15 @@ class Scheduler:
             command, scale = self.command_for(result, state)
             if cfg.monitor:
                 self._monitor(step, result, obs, scale, log)
-            settling = self.monitor.settling
             outcome, reason = self.monitor.outcome(result, state.time)
-            if self.monitor.settling and not settling:
-                self._prepare(step, obs)  # the step is at equilibrium: the next may start soon
             before = state
             events = []
             if outcome is StepOutcome.RUNNING:
                 self.backend.apply(command)
                 state = self.backend.advance(cfg.period)
                 events = self.backend.events()
+            wall = time.perf_counter() - began
+            log.add_tick(self._record(before, obs, step, result, scale, wall))
             for e in events:
                 log.add_event(
                     Event(
@@ -504,26 +427,20 @@ class Scheduler:
                     )
                 )
             log.sim_time = state.time
-            seen, obs = obs, self._observe(state)
+            obs = self._observe(state)
             known = len(machine.reasons)
             t = machine.tick(outcome, state.time, reason)
             # the step's own reason: the first the machine noted this tick ("gave up …" follows)
             why = machine.reasons[known] if len(machine.reasons) > known else reason
             self._switch(t, obs, log, machine, outcome, why)
-            # the tick's wall time: its evaluation, the backend, and the next step's activation
-            wall = time.perf_counter() - began
-            log.add_tick(self._record(before, seen, step, result, scale, wall))
             if cfg.realtime:
                 self._pace(clock0 + (state.time - sim0), log)
         return state
 
     @staticmethod
     def _pace(due: float, log: RunLog) -> None:
-        """Sleep until the wall clock reads ``due``; note how late the run is [s] and count
-        the ticks that ended after their due time (overruns)."""
+        """Sleep until the wall clock reads ``due``; note how late the run is [s]."""
         late = time.perf_counter() - due
         if late < 0.0:
             time.sleep(-late)
-        else:
-            log.overruns = (log.overruns or 0) + 1
         log.max_lag_s = max(log.max_lag_s or 0.0, late)
