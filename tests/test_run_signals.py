@@ -83,7 +83,8 @@ def test_a_signal_leaves_valid_files_marked_interrupted(signum, after, tmp_path)
     events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
     assert events[0]["kind"] == "start"
     assert s["steps"][-1]["outcome"] == "interrupted"
-    assert s["sim_time_s"] > 0 and s["robot"] == "pioneer2_edubot"
+    # (a signal noted while the first tick compiled a kernel ends the run at t = 0)
+    assert s["sim_time_s"] >= 0 and s["robot"] == "pioneer2_edubot"
 
 
 def test_a_signal_inside_a_compiler_callback_is_noted_and_raised_between_ticks() -> None:

@@ -77,7 +77,7 @@ def _handler(signum: int, frame: FrameType | None) -> None:
         _state["pending"] = _state["pending"] or signum
         return
     if _compiling(frame):
-        return  # noted: SignalWatch raises it at the next tick
+        return  # noted: raised before the run's first tick, or by SignalWatch at the next
     raise RunInterrupted(signum)
 
 

@@ -157,7 +157,7 @@ def run_bound(
     """Run a bound policy with ``settings``; stream into the (claimed) folder ``out``."""
     from cbdsl.report.log import RunLog
     from cbdsl.report.writers import SUMMARY, RunFiles, write_json
-    from cbdsl.running.interrupt import SignalWatch, deferred
+    from cbdsl.running.interrupt import SignalWatch, deferred, raise_seen
     from cbdsl.running.summary import summarize
     from cbdsl.scheduler import Scheduler, SchedulerSettings
     from cbdsl.sim import KinematicBackend, PymunkBackend
@@ -178,6 +178,7 @@ def run_bound(
         scheduler_settings = SchedulerSettings(
             max_time=settings.max_time, period=settings.period, realtime=settings.realtime
         )
+        raise_seen()  # a signal noted while a kernel compiled during binding ends it here
         Scheduler(bound, backend, scheduler_settings).run(seed=settings.seed, log=log)
     except KeyboardInterrupt as exc:
         if log.outcome != "interrupted":
