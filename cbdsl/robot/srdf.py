@@ -26,9 +26,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
-from xml.parsers import expat
 
 from cbdsl.errors import RobotFileError
+from cbdsl.robot.xml_reader import RefusedError, read_xml
 from cbdsl.source import Span
 
 if TYPE_CHECKING:
@@ -89,59 +89,45 @@ class Srdf:
         )
 
 
-class _RefusedError(Exception):
-    def __init__(self, message: str, line: int, column: int) -> None:
-        super().__init__(message)
-        self.line, self.column = line, column
-
-
 def read_srdf(text: str, file: str) -> Srdf:
     """The group states and disabled pairs of the SRDF ``text``; bad XML is a located error."""
     srdf = Srdf(file)
     depth = 0
     state: GroupState | None = None
-    parser = expat.ParserCreate()
 
-    def where() -> tuple[int, int]:
-        return parser.CurrentLineNumber, parser.CurrentColumnNumber + 1
-
-    def refuse(*_: object) -> None:
-        raise _RefusedError("an SRDF may not declare a DOCTYPE (entities are not read)", *where())
-
-    def start(name: str, attrs: dict[str, str]) -> None:
+    def start(name: str, attrs: dict[str, str], line: int, col: int) -> None:
         nonlocal depth, state
-        line, col = where()
         if depth == 0 and name != "robot":
-            raise _RefusedError(f"an SRDF's root element is <robot>, not <{name}>", line, col)
+            raise RefusedError(f"an SRDF's root element is <robot>, not <{name}>", line, col)
         if len(srdf.group_states) + len(srdf.disabled_collisions) > MAX_ENTRIES:
-            raise _RefusedError(f"more than {MAX_ENTRIES:,} group states and pairs", line, col)
+            raise RefusedError(f"more than {MAX_ENTRIES:,} group states and pairs", line, col)
         if depth == 1 and name == "group_state":
             title = attrs.get("name")
             if not title:
-                raise _RefusedError("a <group_state> needs a name", line, col)
+                raise RefusedError("a <group_state> needs a name", line, col)
             if title in srdf.group_states:
                 first = srdf.group_states[title].line
-                raise _RefusedError(
+                raise RefusedError(
                     f"group state {title!r} is declared twice (first on line {first})", line, col
                 )
             state = GroupState(title, attrs.get("group", ""), {}, line, col)
         elif depth == 2 and state is not None and name == "joint":
             joint, raw = attrs.get("name"), attrs.get("value")
             if not joint or raw is None:
-                raise _RefusedError("a group state's <joint> needs a name and a value", line, col)
+                raise RefusedError("a group state's <joint> needs a name and a value", line, col)
             try:
                 value = float(raw.split()[0]) if raw.split() else math.nan
             except ValueError:
                 value = math.nan
             if not math.isfinite(value) or abs(value) > 1e3:
-                raise _RefusedError(
+                raise RefusedError(
                     f"joint {joint!r}: value {raw!r} is not a finite joint position", line, col
                 )
             state.values[joint] = value
         elif depth == 1 and name == "disable_collisions":
             a, b = attrs.get("link1"), attrs.get("link2")
             if not a or not b:
-                raise _RefusedError("<disable_collisions> needs link1 and link2", line, col)
+                raise RefusedError("<disable_collisions> needs link1 and link2", line, col)
             srdf.disabled_collisions.append(DisabledPair(a, b, attrs.get("reason", ""), line, col))
         depth += 1
 
@@ -152,19 +138,7 @@ def read_srdf(text: str, file: str) -> Srdf:
             srdf.group_states[state.name] = state
             state = None
 
-    parser.StartDoctypeDeclHandler = refuse
-    parser.EntityDeclHandler = refuse
-    parser.StartElementHandler = start
-    parser.EndElementHandler = end
-    try:
-        parser.Parse(text, True)
-    except _RefusedError as exc:
-        raise srdf.error(f"SRDF: {exc}", exc.line, exc.column) from None
-    except expat.ExpatError as exc:
-        message = expat.ErrorString(exc.code)
-        raise srdf.error(f"malformed SRDF XML: {message}", exc.lineno, exc.offset + 1) from None
-    except RecursionError:
-        raise srdf.error("the SRDF's XML is nested too deeply", 1) from None
+    read_xml(text, "SRDF", "an SRDF", start, end, srdf.error)
     return srdf
 
 

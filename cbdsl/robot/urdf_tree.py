@@ -15,9 +15,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from xml.parsers import expat
 
 from cbdsl.errors import RobotFileError
+from cbdsl.robot.xml_reader import RefusedError, read_xml
 from cbdsl.source import Span
 
 __all__ = ["UrdfJoint", "UrdfTree", "check_meshes", "check_tree", "read_tree", "resolve_mesh"]
@@ -50,37 +50,23 @@ class UrdfTree:
         )
 
 
-class _RefusedError(Exception):
-    def __init__(self, message: str, line: int, column: int) -> None:
-        super().__init__(message)
-        self.line, self.column = line, column
-
-
 def read_tree(text: str, file: str) -> UrdfTree:
     """The links, joints and meshes of the URDF ``text``; malformed XML is a located error."""
     tree = UrdfTree(file)
     stack: list[str] = []
     joint: dict[str, str | int | None] | None = None
-    parser = expat.ParserCreate()
 
-    def where() -> tuple[int, int]:
-        return parser.CurrentLineNumber, parser.CurrentColumnNumber + 1
-
-    def doctype(*_: object) -> None:
-        raise _RefusedError("a URDF may not declare a DOCTYPE (entities are not read)", *where())
-
-    def start(name: str, attrs: dict[str, str]) -> None:
+    def start(name: str, attrs: dict[str, str], line: int, col: int) -> None:
         nonlocal joint
-        line, col = where()
         if not stack and name != "robot":
-            raise _RefusedError(f"a URDF's root element is <robot>, not <{name}>", line, col)
+            raise RefusedError(f"a URDF's root element is <robot>, not <{name}>", line, col)
         if len(stack) == 1 and name == "link":
             link = attrs.get("name")
             if not link:
-                raise _RefusedError("a <link> needs a name", line, col)
+                raise RefusedError("a <link> needs a name", line, col)
             if link in tree.links:
                 first = tree.links[link][0]
-                raise _RefusedError(
+                raise RefusedError(
                     f"link {link!r} is declared twice (first on line {first})", line, col
                 )
             tree.links[link] = (line, col)
@@ -108,19 +94,7 @@ def read_tree(text: str, file: str) -> UrdfTree:
             )
             joint = None
 
-    parser.StartDoctypeDeclHandler = doctype
-    parser.EntityDeclHandler = doctype
-    parser.StartElementHandler = start
-    parser.EndElementHandler = end
-    try:
-        parser.Parse(text, True)
-    except _RefusedError as exc:
-        raise tree.error(f"URDF: {exc}", exc.line, exc.column) from None
-    except expat.ExpatError as exc:
-        message = expat.ErrorString(exc.code)
-        raise tree.error(f"malformed URDF XML: {message}", exc.lineno, exc.offset + 1) from None
-    except RecursionError:
-        raise tree.error("the URDF's XML is nested too deeply", 1) from None
+    read_xml(text, "URDF", "a URDF", start, end, tree.error)
     if not stack and not tree.links and not tree.joints and "<robot" not in text:
         raise tree.error("URDF: no <robot> element", 1)
     return tree
