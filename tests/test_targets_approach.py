@@ -42,6 +42,17 @@ ABOVE = "approach = [0.0, 0.0, -1.0]\napproach_tolerance_deg = 10.0"
 DOWN = np.array([0.0, 0.0, -1.0])
 
 
+def approach_angle(robot, q: np.ndarray, ee: str, from_frame: str, approach: np.ndarray) -> float:
+    """The angle [rad] between the hand's approach axis at ``q`` (``from_frame`` → ``ee``)
+    and ``approach`` (unit), from the frames' positions alone: an oracle independent of
+    the residual's Jacobian."""
+    d = np.asarray(robot.frame_position(q, ee), dtype=float) - np.asarray(
+        robot.frame_position(q, from_frame), dtype=float
+    )
+    cos = float(d @ approach) / float(np.linalg.norm(d))
+    return math.acos(max(-1.0, min(1.0, cos)))
+
+
 def _world(tmp_path, approach: str = ABOVE) -> str:
     path = tmp_path / "w.toml"
     path.write_text(WORLD.format(approach=approach), encoding="utf-8")
@@ -92,13 +103,17 @@ def test_the_approach_residuals_jacobian_matches_finite_differences(robot, seed)
     q[:3] = rng.uniform([-1.0, -1.0, -math.pi], [1.0, 1.0, math.pi])
     axis = rng.normal(size=3)
     axis /= np.linalg.norm(axis)
-    r, J = approach_residual(robot, q, "ee", "joint5", axis, 0.3)
+
+    def residual(q):
+        return approach_residual(robot, q, robot.frame_kinematics(q, "ee"), "joint5", axis, 0.3)
+
+    r, J = residual(q)
     h = 1e-6
     for k in range(robot.nq):
         dq = np.zeros(robot.nq)
         dq[k] = h
-        plus, _ = approach_residual(robot, q + dq, "ee", "joint5", axis, 0.3)
-        minus, _ = approach_residual(robot, q - dq, "ee", "joint5", axis, 0.3)
+        plus, _ = residual(q + dq)
+        minus, _ = residual(q - dq)
         np.testing.assert_allclose(J[:, k], (plus - minus) / (2 * h), atol=1e-6)
     assert np.linalg.norm(r / 0.3 + axis) == pytest.approx(1.0)  # a − a*, a unit
 
@@ -130,7 +145,6 @@ def test_the_hand_reaches_the_point_from_above_where_a_point_alone_comes_in_asla
     """The same point: alone, the hand ends 30° off the vertical; with ``approach`` from
     above within 10°, the hand ends within 10° of it (and within 1 cm of the point)."""
     import cbdsl
-    from cbdsl.cspace.approach import approach_angle
 
     world = _world(tmp_path)
     angles = {}
@@ -190,7 +204,8 @@ def test_hold_keeps_the_approach_axis_as_well_as_the_point(robot) -> None:
         q[:3] = rng.uniform([-1.0, -1.0, -math.pi], [1.0, 1.0, math.pi])
         step = np.zeros(robot.nq)
         step[:2] = rng.normal(size=2)  # a base translation [m/s]
-        _, Ja = approach_residual(robot, q, "ee", "joint5", np.zeros(3), 1.0)
+        fk = robot.frame_kinematics(q, "ee")
+        _, Ja = approach_residual(robot, q, fk, "joint5", np.zeros(3), 1.0)
         J = np.vstack([robot.jacobian(q, "ee")[:3], Ja])
         if np.linalg.svd(J[:, arm], compute_uv=False)[4] < 0.05:  # near a singularity
             continue

@@ -98,7 +98,7 @@ class HoldFrame(Controller):
         P = _EYE3 if self.projector is None else self.projector(fk.position)
         J = fk.jacobian[:3]
         if self.approach_from is not None:
-            _, Ja = approach_residual(self.robot, q, self.frame, self.approach_from, _ZERO3, 1.0)
+            _, Ja = approach_residual(self.robot, q, fk, self.approach_from, _ZERO3, 1.0)
             J = np.vstack([J, Ja])
             P = np.block([[P, np.zeros((3, 3))], [np.zeros((3, 3)), _EYE3]])
         return _compensate(

@@ -437,7 +437,7 @@ class ArmCSpace:
         J = fk.jacobian[:3] if self._projector is None else self._projector(p) @ fk.jacobian[:3]
         if self._approach is not None:  # the approach axis too (cbdsl.cspace.approach)
             frame, axis, weight = self._approach
-            ra, Ja = approach_residual(self.robot, q, self.ee, frame, axis, weight)
+            ra, Ja = approach_residual(self.robot, q, fk, frame, axis, weight)
             r, J = np.concatenate([r, ra]), np.vstack([J, Ja])
         return Terminal(r, J, self.tolerance, self.tolerance + self._cell_reach(q))
 

@@ -40,7 +40,6 @@ from cbdsl.errors import BindingError
 from cbdsl.fields.grid import GridSpec
 
 __all__ = [
-    "approach_angle",
     "approach_cells",
     "approach_from",
     "approach_heights",
@@ -98,25 +97,19 @@ def approach_weight(tolerance: float, angle_tolerance: float) -> float:
 
 
 def approach_residual(
-    robot, q: np.ndarray, ee: str, from_frame: str, approach: np.ndarray, weight: float
+    robot, q: np.ndarray, ee_kinematics, from_frame: str, approach: np.ndarray, weight: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(w (a − a*), w ∂a/∂q)`` at ``q``: the approach part of H's exact residual."""
-    fk = robot.frame_kinematics(q, ee)
+    """``(w (a − a*), w ∂a/∂q)`` at ``q``: the approach part of H's exact residual.
+
+    ``ee_kinematics`` is the end effector's :meth:`RobotModel.frame_kinematics` at ``q``
+    (the caller has it already, for the point's residual).
+    """
     fr = robot.frame_kinematics(q, from_frame)
-    d = np.asarray(fk.position, dtype=float) - np.asarray(fr.position, dtype=float)
+    d = np.asarray(ee_kinematics.position, dtype=float) - np.asarray(fr.position, dtype=float)
     length = float(np.linalg.norm(d))
     a = d / length
-    J = (np.eye(3) - np.outer(a, a)) @ (fk.jacobian[:3] - fr.jacobian[:3]) / length
+    J = (np.eye(3) - np.outer(a, a)) @ (ee_kinematics.jacobian[:3] - fr.jacobian[:3]) / length
     return weight * (a - approach), weight * J
-
-
-def approach_angle(robot, q: np.ndarray, ee: str, from_frame: str, approach: np.ndarray) -> float:
-    """The angle [rad] between the hand's approach axis at ``q`` and ``approach`` (unit)."""
-    d = np.asarray(robot.frame_position(q, ee), dtype=float) - np.asarray(
-        robot.frame_position(q, from_frame), dtype=float
-    )
-    cos = float(d @ approach) / float(np.linalg.norm(d))
-    return math.acos(max(-1.0, min(1.0, cos)))
 
 
 def approach_heights(
