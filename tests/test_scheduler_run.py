@@ -220,3 +220,39 @@ def test_a_subordinate_descending_a_flat_field_freely_is_not_at_equilibrium() ->
     assert free == {StepOutcome.RUNNING}
     held = [o for o, _ in _outcomes(flat, holding=False, dominants=(0,), kept=0.1)]
     assert StepOutcome.CONVERGED in held
+
+
+def test_a_constrained_equilibrium_names_who_holds_whom_back() -> None:
+    """A step that converges with a goal seeker short of its goal says which dominant
+    holds it back; one whose goal seekers all reached their goals says nothing."""
+    from cbdsl.composition.tree import CompositeResult
+    from cbdsl.controllers.controller import Status
+    from cbdsl.scheduler.scheduler import explain_equilibrium
+
+    top = _member(0.01, True, status=Status.CONVERGED)
+    held = _member(1.3, False, dominants=(0,), kept=0.1)
+    why = explain_equilibrium(CompositeResult(np.zeros(3), (top, held), Status.RUNNING))
+    assert why is not None and why.startswith("constrained equilibrium: ")
+    assert "H^<Manip>φ(grasp) held back by H^<Manip>φ(grasp)" in why
+    assert "potential 1.3;" in why and "keeps 10% of its own decrease" in why
+    peers = _member(1.3, False, kept=0.0)
+    why = explain_equilibrium(CompositeResult(np.zeros(3), (peers,), Status.RUNNING))
+    assert why is not None and "held by its concurrent peers" in why
+    done = CompositeResult(np.zeros(3), (top,), Status.CONVERGED)
+    assert explain_equilibrium(done) is None
+
+
+def test_a_run_that_stops_short_of_an_unreachable_goal_explains_it(tmp_path) -> None:
+    """A generated line that ends before B can be held (``line_short``): the base stops
+    where holding blocks it, and the event log and the step's reason say so."""
+    from cbdsl.scenarios.generate import generate
+    from cbdsl.scenarios.suite import run_scenario
+
+    sc = generate("line_short", "pioneer2_edubot", 100)
+    assert not sc.reachable
+    row = run_scenario(sc, "projection", tmp_path)
+    assert row["outcome"] == "converged" and not row["at_goal"]
+    assert row["equilibrium_ok"] and row["explained"]
+    events = (tmp_path / "runs" / f"{sc.name}-projection-kinematic" / "events.jsonl").read_text()
+    assert '"kind": "equilibrium"' in events
+    assert "H^<Base>φ(B, hold=ee) held back by H^<Manip>φ(line)" in events

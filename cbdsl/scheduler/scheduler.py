@@ -30,7 +30,7 @@ from cbdsl.controllers.controller import Observation, Status
 from cbdsl.report.log import Activation, Event, MemberRecord, RunLog, TickRecord
 from cbdsl.sim.protocol import Backend, Command, State
 
-__all__ = ["Scheduler", "SchedulerSettings", "StepMonitor"]
+__all__ = ["Scheduler", "SchedulerSettings", "StepMonitor", "explain_equilibrium"]
 
 
 class SchedulerSettings(BaseModel):
@@ -83,6 +83,27 @@ def _kept_share(m) -> float:
     return min(1.0, max(0.0, float(m.improvement) / preferred))
 
 
+def explain_equilibrium(result: CompositeResult) -> str | None:
+    """Which goal seekers a converging composite leaves short of their goals, and what
+    holds each back: its dominants (a constrained equilibrium of ◁), or its concurrent
+    peers; ``None`` when every goal seeker converged on its own."""
+    members = result.members
+    parts = []
+    for m in members:
+        if not m.controller.seeks_goal or m.evaluation.status is not Status.RUNNING:
+            continue
+        doms = [members[d].controller.label for d in m.dominants]
+        by = "held back by " + ", ".join(doms) if doms else "held by its concurrent peers"
+        share = _kept_share(m)
+        parts.append(
+            f"{m.controller.label} {by} (potential {float(m.evaluation.potential):.4g}; "
+            f"its allowed step keeps {share:.0%} of its own decrease)"
+        )
+    if not parts:
+        return None
+    return "constrained equilibrium: " + "; ".join(parts)
+
+
 @dataclass
 class StepMonitor:
     """Detects the failures a single tick cannot see: a stalled or a non-improving goal seeker."""
@@ -102,6 +123,9 @@ class StepMonitor:
     _share: dict[int, tuple[float, int]] = field(default_factory=dict)
     _closing: dict[str, tuple[float, float]] = field(default_factory=dict)
     _reached: set[str] = field(default_factory=set)
+    #: why the step converged with a goal seeker short of its goal (a constrained
+    #: equilibrium: which dominants hold which subordinate back), else ``None``
+    equilibrium: str | None = None
 
     def reset(self) -> None:
         self._settled_since.clear()
@@ -112,6 +136,7 @@ class StepMonitor:
         self._share.clear()
         self._closing.clear()
         self._reached.clear()
+        self.equilibrium = None
 
     def _not_closing_in(self, label: str, evaluation, now: float) -> bool:
         """A member approaching on its exact residual (``holding``) whose potential fell by
@@ -175,6 +200,7 @@ class StepMonitor:
             if self._converged_since is None:
                 self._converged_since = now
             if now - self._converged_since >= self.settle_time:
+                self.equilibrium = explain_equilibrium(result)
                 return StepOutcome.CONVERGED, None
             return StepOutcome.RUNNING, None
         self._converged_since = None
@@ -273,9 +299,7 @@ class Scheduler:
             for c in self.policy.steps[t.halt].controllers:
                 c.halt()
             ended = "timeout" if outcome is StepOutcome.RUNNING else outcome.value
-            log.close_activation(
-                obs.time, ended, None if outcome is StepOutcome.CONVERGED else reason
-            )
+            log.close_activation(obs.time, ended, reason)
         if t.activate is not None:
             self.monitor.reset()
             for c in self.policy.steps[t.activate].controllers:
@@ -408,6 +432,9 @@ class Scheduler:
             if cfg.monitor:
                 self._monitor(step, result, obs, scale, log)
             outcome, reason = self.monitor.outcome(result, state.time)
+            if outcome is StepOutcome.CONVERGED and self.monitor.equilibrium is not None:
+                reason = self.monitor.equilibrium
+                log.add_event(Event(state.time, "equilibrium", step=step, detail=reason))
             before = state
             events = []
             if outcome is StepOutcome.RUNNING:
