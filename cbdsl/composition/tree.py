@@ -460,6 +460,70 @@ def _coast(doms: Sequence[MemberResult], tick: _Tick, box: _Box | None) -> np.nd
     return zero
 
 
+#: Newton corrections of a coast's joint part (:func:`_kept_exactly`)
+COAST_CORRECTIONS = 2
+#: the largest joint displacement one correction makes [rad]: it fixes a remainder of
+#: second order, not the coast itself
+COAST_SHIFT = 0.02
+#: the probe of a coast correction along one task direction [m or rad]
+PROBE = 1e-4
+
+
+def _kept_exactly(
+    coast: np.ndarray, doms: Sequence[MemberResult], tick: _Tick, outputs: np.ndarray
+) -> np.ndarray:
+    """``coast`` with its joint part corrected so that no dominant's exact figure is worse.
+
+    A coast is forced (the base cannot stop within the tick) and keeps the dominants'
+    tasks to first order only: the joints that compensate a braking, turning base can
+    move fast near a singular pose, and the second-order remainder then worsens a held
+    hand by more than the tolerance. The correction is a Gauss-Newton step in the
+    dominant's task space: with ``T`` its task Jacobian over the member's non-base
+    outputs, the exact residual ``f`` at ``q + dt·(Σ u_d + coast)`` is probed along
+    ``T⁺ h eᵢ`` for each task direction, which gives the task error ``r`` (``f² ≈ ‖r + c‖²``),
+    and the joints move by ``−T⁺ r`` (at most :data:`COAST_SHIFT`); the base's braking is
+    not touched. A correction that would push a coordinate past a position limit row,
+    or that does not lower the exact figure, is not made. Only a dominant judged by its
+    exact residual, with a task Jacobian, is corrected for.
+    """
+    if not doms or tick.motion is None or not np.any(coast):
+        return coast
+    free = np.setdiff1d(np.asarray(outputs, dtype=int), np.asarray(tick.base, dtype=int))
+    if free.size == 0:
+        return coast
+    q_dom = tick.q + tick.dt * sum((d.step for d in doms), np.zeros_like(coast))
+    out = np.array(coast, dtype=float)
+    for d in doms:
+        T = d.evaluation.task_jacobian
+        measure, without = dominant_figure(d.controller, d.evaluation, q_dom)
+        if T is None or measure != "residual":
+            continue
+        inverse = np.linalg.pinv(np.asarray(T, dtype=float)[:, free])  # n_free × k
+        for _ in range(COAST_CORRECTIONS):
+            q_with = q_dom + tick.dt * out
+            f_with = dominant_figure(d.controller, d.evaluation, q_with)[1]
+            if f_with <= without:
+                break
+            error = np.empty(inverse.shape[1])
+            for k in range(len(error)):
+                probe = np.zeros_like(out)
+                probe[free] = inverse[:, k] * PROBE
+                f_k = dominant_figure(d.controller, d.evaluation, q_with + probe)[1]
+                error[k] = (f_k**2 - f_with**2 - PROBE**2) / (2.0 * PROBE)
+            shift = np.zeros_like(out)
+            shift[free] = -inverse @ error
+            size = float(np.linalg.norm(shift))
+            if not size > 0.0:
+                break
+            trial = out + shift * min(1.0, COAST_SHIFT / size) / tick.dt
+            if tick.limit_rows.size and np.any(tick.limit_rows @ trial > tick.limit_bounds):
+                break
+            if not dominant_figure(d.controller, d.evaluation, q_dom + tick.dt * trial)[1] < f_with:
+                break
+            out = trial
+    return out
+
+
 def _restrict(
     ctrl: Controller,
     ev: Evaluation,
@@ -586,7 +650,7 @@ def _visit(
         idle = tick.motion is not None and not np.any(tick.motion @ ev.step)
         if mine is not None and not last and idle:
             mine = mine.with_rest()
-        coast = _coast(dominants, tick, mine)
+        coast = _kept_exactly(_coast(dominants, tick, mine), dominants, tick, ctrl.outputs)
         step = _restrict(ctrl, ev, dominants, tick, mine, coast)
         if not _inside(step, mine, tick):
             step = coast  # no step the base can make keeps the constraints: it coasts
