@@ -13,6 +13,7 @@ from cbdsl.scenarios.suite import (
     CHATTER_WINDOW,
     DEAD_W,
     figures,
+    missed_bars,
     reproduce_command,
     reversals,
     table,
@@ -104,7 +105,26 @@ def test_figures_group_per_robot_mode_kind_and_count_against_the_bar() -> None:
     assert s["goal_ok"] is None and s["equilibrium_ok"] == 0.0 and s["explained"] == 0.0
     assert f["all"]["runs"] == 5
     assert "| r | projection | line_hold | kinematic | 4 (1 errors) |" in table(rows)
+    # every bar: only the first row of this group meets them all (the last stopped short)
+    assert g["every_bar"] == 0.25 and s["every_bar"] == 0.0
     json.dumps(f)
+
+
+def test_missed_bars_names_each_bar_a_row_misses() -> None:
+    assert missed_bars(_row()) == []
+    bad = _row(violations=1, hand_share=0.5, contacts=2, chatter=1, path_ratio=1.4, goal_ok=False)
+    assert missed_bars(bad) == [
+        "violations",
+        "hand_share",
+        "contacts",
+        "chatter",
+        "path_ratio",
+        "goal_ok",
+    ]
+    assert missed_bars(_row(hand_reached=False, hand_share=None)) == ["hand_share"]
+    short = _row(reachable=False, goal_ok=None, equilibrium_ok=True, explained=False)
+    assert missed_bars(short) == ["equilibrium"]
+    assert missed_bars(_row(outcome="error")) == ["error"]
 
 
 def test_the_command_runs_a_base_scenario_and_measures_it_end_to_end(tmp_path, capsys) -> None:

@@ -58,6 +58,7 @@ __all__ = [
     "hand_figures",
     "max_time_for",
     "measure",
+    "missed_bars",
     "reproduce_command",
     "reversals",
     "run_scenario",
@@ -286,6 +287,35 @@ def run_spec(item: tuple[tuple[str, str, int, str], Path, str]) -> dict[str, Any
     return run_scenario(generate(kind, robot, seed), mode, out, backend=backend)
 
 
+def missed_bars(row: dict[str, Any]) -> list[str]:
+    """The bars of :data:`BAR` that one row misses (empty: it meets every one).
+
+    The path bar applies where a path ratio means something: a reachable scenario
+    that ended at B, or one not expected to reach B. An unreachable scenario must end
+    at a constrained equilibrium that its summary or events explain.
+    """
+    if row.get("outcome") == "error":
+        return ["error"]
+    missed = []
+    if row["violations"]:
+        missed.append("violations")
+    if row.get("hand_reached") is False or (
+        row.get("hand_share") is not None and row["hand_share"] < 0.99
+    ):
+        missed.append("hand_share")
+    if row["contacts"]:
+        missed.append("contacts")
+    if row["chatter"]:
+        missed.append("chatter")
+    if row.get("path_ratio") is not None and row["path_ratio"] > 1.3:
+        missed.append("path_ratio")
+    if row["reachable"] and not row.get("goal_ok"):
+        missed.append("goal_ok")
+    if not row["reachable"] and not (row.get("equilibrium_ok") and row.get("explained")):
+        missed.append("equilibrium")
+    return missed
+
+
 def _share(values: Iterable[float | None]) -> float | None:
     vals = [v for v in values if v is not None]
     return round(sum(vals) / len(vals), 3) if vals else None
@@ -330,6 +360,7 @@ def _group(rows: list[dict]) -> dict:
         "goal_ok": _share([r["goal_ok"] for r in reach] + [False] * n_bind_errors),
         "equilibrium_ok": _share([r["equilibrium_ok"] for r in unreach]),
         "explained": _share([r["explained"] for r in unreach]),
+        "every_bar": _share([not missed_bars(r) for r in rows]),
         "outcomes": {o: sum(r.get("outcome") == o for r in rows) for o in _outcomes(rows)},
     }
 
@@ -351,9 +382,9 @@ def table(rows: list[dict]) -> str:
     head = (
         "| robot | mode | kind | backend | runs | 0 violations | worst excess | hand ≥ 99 % "
         "| min hand share | 0 contacts | no chatter | path ≤ 1.3 | max path ratio "
-        "| goal converged | equilibrium (explained) |"
+        "| goal converged | equilibrium (explained) | every bar |"
     )
-    lines = [head, "|" + " --- |" * 15]
+    lines = [head, "|" + " --- |" * 16]
     f = figures(rows)
     for key, g in f["groups"].items():
         robot, mode, kind, backend = key.split(" ")
@@ -365,6 +396,7 @@ def table(rows: list[dict]) -> str:
             f"| {robot} | {mode} | {kind} | {backend} | {runs} | {_pct(g['zero_violations'])} "
             f"| {_num(g['worst_excess'])} | {_pct(g['hand_ok'])} | {_num(g['hand_share_min'])} "
             f"| {_pct(g['zero_contacts'])} | {_pct(g['no_chatter'])} | {_pct(g['path_ok'])} "
-            f"| {_num(g['path_ratio_max'])} | {_pct(g['goal_ok'])} | {eq} |"
+            f"| {_num(g['path_ratio_max'])} | {_pct(g['goal_ok'])} | {eq} "
+            f"| {_pct(g['every_bar'])} |"
         )
     return "\n".join(lines)
