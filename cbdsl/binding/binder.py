@@ -26,7 +26,7 @@ import numpy as np
 from cbdsl.binding.bound import Actuation, BoundPolicy, BoundStep
 from cbdsl.binding.checks import check_context, top_level_steps
 from cbdsl.binding.controller_type import build_atom
-from cbdsl.binding.factories import BindEnv
+from cbdsl.binding.factories import BindEnv, name_argument
 from cbdsl.composition.sequence import Link
 from cbdsl.composition.tree import (
     BaseAcceleration,
@@ -184,11 +184,11 @@ def _coarse_arm_notes(env: BindEnv, main: ast.Expr) -> list[Diagnostic]:
     notes, seen = [], set()
     for step in top_level_steps(main):
         for atom in _atoms(step):
-            if atom.type.text != "H" or not atom.args or atom.args[0].text in seen:
+            if atom.type.text != "H" or not atom.args or name_argument(atom, 0) in seen:
                 continue
             if env.robot.resource(atom.resources[0].text).kind != "arm":
                 continue
-            name = atom.args[0].text
+            name = name_argument(atom, 0)
             target = env.world.targets.get(name)
             if target is None or isinstance(target, PostureTarget):
                 continue
@@ -223,7 +223,9 @@ def _unseen_notes(env: BindEnv) -> list[Diagnostic]:
     from cbdsl.cspace.arm_coverage import unseen_obstacles
 
     lookup = env.cache.get(("arm_lookup",))
-    setting = env.robot.manip.voxels if lookup is not None else None
+    if lookup is None:
+        return []
+    setting = env.robot.manip.voxels
     if setting is None or setting.lower is None or len(lookup.link_radii) == 0:
         return []
     vg = lookup.voxel_grid

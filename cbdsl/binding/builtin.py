@@ -31,7 +31,7 @@ from cbdsl.binding.factories import (
     resource_names,
 )
 from cbdsl.controllers.controller import Controller
-from cbdsl.errors import CbdslError
+from cbdsl.errors import BindingError, CbdslError
 from cbdsl.syntax import ast
 from cbdsl.syntax.registry import register_controller
 from cbdsl.world.targets import (
@@ -226,13 +226,10 @@ def _check_m(site: AtomSite) -> Task | None:
 def build_m(atom: ast.Controller, env: BindEnv) -> Controller:
     from cbdsl.controllers.manipulability import ManipulabilityController  # Pinocchio
 
-    frame = keyword_name(atom, "frame")
-    return ManipulabilityController(
-        env.robot,
-        resource_names(atom, env),
-        label_of(atom),
-        frame=frame if frame is not None else env.robot.manip.ee,
-    )
+    frame = keyword_name(atom, "frame") or env.robot.manip.ee
+    if frame is None:
+        raise BindingError(f"{label_of(atom)}: the arm has no end-effector frame", span=atom.span)
+    return ManipulabilityController(env.robot, resource_names(atom, env), label_of(atom), frame)
 
 
 MANIPULABILITY = ControllerType(

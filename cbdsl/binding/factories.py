@@ -11,12 +11,17 @@ file-level checks could not see.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from cbdsl.binding.options import PolicyOptions
 from cbdsl.errors import BindingError, Diagnostic
 from cbdsl.syntax import ast
 from cbdsl.syntax.formatter import format_expression
+
+if TYPE_CHECKING:  # RobotModel imports Pinocchio: loaded only where a build runs
+    from cbdsl.robot.model import RobotModel
+    from cbdsl.world.targets import Target
+    from cbdsl.world.world import World
 
 __all__ = [
     "BindEnv",
@@ -36,8 +41,8 @@ _V = TypeVar("_V", ast.Name, ast.Number, ast.String)
 class BindEnv:
     """What a build may use: the robot model, the world, options and shared caches."""
 
-    robot: Any  # cbdsl.robot.model.RobotModel (imported lazily: Pinocchio)
-    world: Any  # cbdsl.world.world.World
+    robot: RobotModel
+    world: World
     options: PolicyOptions
     dominants: tuple[ast.Controller, ...] = ()
     cache: dict[object, Any] = field(default_factory=dict)
@@ -50,7 +55,7 @@ def label_of(atom: ast.Controller) -> str:
     return format_expression(atom)
 
 
-def goal_of(atom: ast.Controller, world: Any):
+def goal_of(atom: ast.Controller, world: World) -> Target | None:
     """The world target an atom names as its goal, with the atom's ``approach=`` and
     ``approach_tolerance=`` keywords applied to a point (``None`` without a goal)."""
     from cbdsl.world.targets import PointTarget

@@ -11,10 +11,19 @@ the base can go (:mod:`cbdsl.cspace.reach`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cbdsl.binding.factories import BindEnv, goal_of, keyword, label_of
+from cbdsl.binding.factories import (
+    BindEnv,
+    goal_of,
+    keyword,
+    keyword_name,
+    keyword_number,
+    label_of,
+    name_argument,
+)
 from cbdsl.controllers.constrained import HoldFrame
 from cbdsl.controllers.controller import Controller
 from cbdsl.controllers.harmonic import HarmonicController
@@ -24,11 +33,26 @@ from cbdsl.fields.field import HarmonicField
 from cbdsl.syntax import ast
 from cbdsl.world.targets import BaseTarget, LineTarget, PointTarget, PostureTarget
 
+if TYPE_CHECKING:
+    from cbdsl.robot.description import BaseSpec
+    from cbdsl.robot.model import RobotModel
+    from cbdsl.robot.resource import Resource
+
 __all__ = ["BASE_SPEED_FRACTION", "CarriedArm", "build_harmonic", "hold_projector"]
 
 #: The far regime's nominal speed as a fraction of the resource's velocity limits.
 BASE_SPEED_FRACTION = 0.4
 ARM_SPEED_FRACTION = 0.5
+
+
+def _mobile_base(robot: RobotModel) -> tuple[Resource, BaseSpec, tuple[int, int]]:
+    """The base's resource, its description and its grid's (x, y) cells (an ``H^<Base>``
+    atom's checks ensured all three)."""
+    resource, spec = robot.base_resource, robot.base
+    if resource is None or spec is None or resource.grid_cells is None:
+        raise BindingError(f"robot {robot.name} has no mobile base with a C-space grid")
+    nx, ny = resource.grid_cells
+    return resource, spec, (nx, ny)
 
 
 def _base_map(env: BindEnv):
@@ -38,9 +62,8 @@ def _base_map(env: BindEnv):
 
     key = ("base_map",)
     if key not in env.cache:
-        robot = env.robot
-        cells = tuple(robot.base_resource.grid_cells)
-        chosen = choose_base_map(env.world, robot.base.swing_radius, robot.base.height, cells)
+        _, spec, cells = _mobile_base(env.robot)
+        chosen = choose_base_map(env.world, spec.swing_radius, spec.height, cells)
         if chosen.refined:
             grid = chosen.bmap.grid
             env.notes.append(
@@ -74,8 +97,7 @@ def _target(atom: ast.Controller, env: BindEnv):
 
 
 def _tolerance(atom: ast.Controller) -> float | None:
-    kw = keyword(atom, "tolerance")
-    return float(kw.value.value) if kw is not None else None
+    return keyword_number(atom, "tolerance")
 
 
 def _dominant_arm_goals(env: BindEnv):
@@ -84,7 +106,7 @@ def _dominant_arm_goals(env: BindEnv):
         if dom.type.text != "H" or not dom.args:
             continue
         if env.robot.resource(dom.resources[0].text).kind == "arm":
-            yield dom.args[0].text, goal_of(dom, env.world)
+            yield name_argument(dom, 0), goal_of(dom, env.world)
 
 
 def _dominant_arm_targets(env: BindEnv):
@@ -205,7 +227,7 @@ def _check_carried_goal(atom: ast.Controller, env: BindEnv, plain, target) -> No
         key=lambda item: item[0],
     )
     d, ob_name, ob = near
-    name = atom.args[0].text
+    name = name_argument(atom, 0)
     message = (
         f"{label_of(atom)}: base target {name!r} at ({point[0]:g}, {point[1]:g}) is "
         f"unreachable with the arm held in posture {carried.posture!r}: the held arm reaches "
@@ -266,6 +288,7 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
     if found is None or robot.base is None or robot.find_resource("Manip") is None:
         return bmap, None, None, None
     held_name, held = found
+    name = name_argument(atom, 0)
     lookup = _lookup(env)
     tol = held.tolerance or 0.0
     profile = _workspace(env, lookup, tol, tol)
@@ -297,10 +320,10 @@ def _holding(atom: ast.Controller, env: BindEnv, bmap, target, tolerance):
         Diagnostic(
             severity=Severity.NOTE,
             message=(
-                f"{label_of(atom)}: {atom.args[0].text!r} lies where the hand cannot hold "
+                f"{label_of(atom)}: {name!r} lies where the hand cannot hold "
                 f"{held_name!r}; the base heads for the nearest places that hold it, round "
                 f"({best[0]:.2f}, {best[1]:.2f}), {float(dist.min()):.2f} m from "
-                f"{atom.args[0].text!r}, and stops where holding blocks it (a constrained "
+                f"{name!r}, and stops where holding blocks it (a constrained "
                 "equilibrium)"
             ),
             span=atom.args[0].span,
@@ -362,20 +385,19 @@ def _build_base(atom: ast.Controller, env: BindEnv, target) -> Controller:
     if not report.complete or not reach.reachable:
         why = reach.reason or report.reason
         raise BindingError(
-            f"{label_of(atom)}: the base cannot reach {atom.args[0].text!r} from the world's "
+            f"{label_of(atom)}: the base cannot reach {name_argument(atom, 0)!r} from the world's "
             f"start: {why}",
             span=atom.args[0].span,
         )
-    base = robot.base_resource
+    base, spec, _ = _mobile_base(robot)
     outputs = np.asarray(base.indices)
-    speed = np.full(len(outputs), BASE_SPEED_FRACTION * robot.base.max_linear_velocity)
-    speed[2] = BASE_SPEED_FRACTION * robot.base.max_angular_velocity
+    speed = np.full(len(outputs), BASE_SPEED_FRACTION * spec.max_linear_velocity)
+    speed[2] = BASE_SPEED_FRACTION * spec.max_angular_velocity
     ctrl: Controller = HarmonicController(
         label_of(atom), cspace, field, outputs, speed, robot.nq, seeks_goal=True
     )
-    hold = keyword(atom, "hold")
-    if hold is not None:
-        frame = hold.value.text
+    hold, frame = keyword(atom, "hold"), keyword_name(atom, "hold")
+    if hold is not None and frame is not None:
         try:
             ctrl = HoldFrame(
                 ctrl,
@@ -441,7 +463,7 @@ def _check_reach(atom: ast.Controller, env: BindEnv, target, lookup) -> None:
     if verdict.reachable:
         _check_approach(atom, env, target, lookup)
         return
-    name = atom.args[0].text
+    name = name_argument(atom, 0)
     (lo, hi), (zlo, zhi) = verdict.heights, verdict.target_heights
     if zhi < lo or zlo > hi:
         why = (
@@ -467,7 +489,10 @@ def _check_approach(atom: ast.Controller, env: BindEnv, target, lookup) -> None:
     here (:func:`~cbdsl.cspace.approach.approach_heights`: a necessary condition)."""
     from cbdsl.cspace.approach import approach_from, approach_heights
 
-    if not isinstance(target, PointTarget) or target.approach is None:
+    if not isinstance(target, PointTarget):
+        return
+    approach, axis, angle = target.approach, target.approach_axis, target.approach_tolerance
+    if approach is None or axis is None:
         return
     try:
         approach_from(lookup)
@@ -477,12 +502,11 @@ def _check_approach(atom: ast.Controller, env: BindEnv, target, lookup) -> None:
     tol = target.tolerance or 0.0
     floor, ceiling = env.world.bounds.z
     blocked = lookup.fixed_obstacle_cells(floor, ceiling)
-    axis, angle = target.approach_axis, target.approach_tolerance
     if approach_heights(lookup, z, tol, axis, angle, blocked):
         return
-    a = ", ".join(f"{v:g}" for v in target.approach)
+    a = ", ".join(f"{v:g}" for v in approach)
     raise BindingError(
-        f"{label_of(atom)}: no arm configuration puts the hand at {atom.args[0].text!r}'s "
+        f"{label_of(atom)}: no arm configuration puts the hand at {name_argument(atom, 0)!r}'s "
         f"height ({z:g} m) coming in along ({a}) within {target.approach_tolerance_deg:g}°",
         span=atom.args[0].span,
         hint="widen approach_tolerance_deg, or choose an approach the arm can take there",
@@ -499,8 +523,16 @@ def _build_arm(atom: ast.Controller, env: BindEnv, target) -> Controller:
     field = HarmonicField(cspace.grid)
     outputs = np.asarray(robot.manip.indices)
     speed = ARM_SPEED_FRACTION * robot.velocity[outputs]
+    # ArmCSpace has no CSpaceMap.turn, which HarmonicController calls only for a goal with a
+    # heading (a base's); the fix belongs in controllers/harmonic_maps.py
     return HarmonicController(
-        label_of(atom), cspace, field, outputs, speed, robot.nq, seeks_goal=target is not None
+        label_of(atom),
+        cspace,  # type: ignore[arg-type]
+        field,
+        outputs,
+        speed,
+        robot.nq,
+        seeks_goal=target is not None,
     )
 
 

@@ -26,7 +26,7 @@ docs/semantics.md (the tests check the compiled restriction against NumPy refere
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
@@ -474,7 +474,7 @@ def _restrict(
     n = len(u)
     if doms and tick.mode is Mode.SEARCH:
         here = [d.controller.potential_at(tick.q) for d in doms]
-        changes = [
+        changes: list[Callable[..., float]] = [  # step → change; defaults bind the loop
             (lambda s, d=d, base=base: d.controller.potential_at(tick.q + s * tick.dt) - base)
             for d, base in zip(doms, here, strict=True)
         ]

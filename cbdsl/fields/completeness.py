@@ -360,7 +360,7 @@ def _descend(M, E, ext, w, nparts, status, bits, shape, strides, steps, flat):
 
 
 #: A field as the kernels see it: ``(M[p, cell], E[p, cell], ext[p], w[p], parts)``.
-Parts = tuple
+Parts = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]
 
 
 def pack_parts(parts: list[tuple[float, np.ndarray, np.ndarray | None]]) -> Parts:
@@ -394,7 +394,10 @@ def check_completeness(field: object) -> CompletenessReport:
     parts, status, geom = field._completeness_inputs()  # type: ignore[attr-defined]
     steps, flat = neighbourhood(geom.ndim, geom.grid.strides)
     saddles, stuck = _stuck(parts, status, geom.bits, geom.shape, geom.strides, steps, flat)
-    reaches, longest = _descend(*parts, status, geom.bits, geom.shape, geom.strides, steps, flat)
+    M, E, ext, w, nparts = parts
+    reaches, longest = _descend(
+        M, E, ext, w, nparts, status, geom.bits, geom.shape, geom.strides, steps, flat
+    )
     counts = np.bincount(status, minlength=4)
     return CompletenessReport(
         cells=int(status.size),

@@ -98,21 +98,21 @@ def _bfs(status: np.ndarray, bits: np.ndarray, strides: np.ndarray, dist: np.nda
     head = 0
     dmax = 0
     while head < tail:
-        c = np.uint64(queue[head])
+        cell = np.uint64(queue[head])
         head += 1
-        m = bits[c]
-        d = dist[c] + 1
+        m = bits[cell]
+        d = dist[cell] + 1
         for k in range(n):
             st = np.uint64(strides[k])
             if m & (1 << (2 * k)):
-                j = c - st
+                j = cell - st
                 if status[j] == _FREE:
                     status[j] = _REACHED
                     dist[j] = d
                     queue[tail] = j
                     tail += 1
             if m & (1 << (2 * k + 1)):
-                j = c + st
+                j = cell + st
                 if status[j] == _FREE:
                     status[j] = _REACHED
                     dist[j] = d
@@ -161,19 +161,19 @@ def _anchored(status: np.ndarray, bits: np.ndarray, strides: np.ndarray) -> np.n
             tail += 1
     head = 0
     while head < tail:
-        c = np.uint64(queue[head])
+        cell = np.uint64(queue[head])
         head += 1
-        m = bits[c]
+        m = bits[cell]
         for k in range(n):
             st = np.uint64(strides[k])
             if m & (1 << (2 * k)):
-                j = c - st
+                j = cell - st
                 if not out[j] and status[j] == _FREE:
                     out[j] = True
                     queue[tail] = j
                     tail += 1
             if m & (1 << (2 * k + 1)):
-                j = c + st
+                j = cell + st
                 if not out[j] and status[j] == _FREE:
                     out[j] = True
                     queue[tail] = j

@@ -56,7 +56,7 @@ class ValidatedModel(BaseModel):
             raise parameter_error(exc, type(self).__name__) from None
 
     @classmethod
-    def model_validate(cls, obj: Any, **kwargs: Any) -> Any:  # type: ignore[override]
+    def model_validate(cls, obj: Any, **kwargs: Any) -> Any:
         """Pydantic's validation, raising pydantic's ``ValidationError`` (for file loaders)."""
         token = _VALIDATING.set(True)
         try:

@@ -183,8 +183,8 @@ class RobotModel:
 
     def configuration(
         self,
-        base: Sequence[float] | None = None,
-        arm: Sequence[float] | None = None,
+        base: Sequence[float] | np.ndarray | None = None,
+        arm: Sequence[float] | np.ndarray | None = None,
         gripper: float | None = None,
     ) -> np.ndarray:
         """Control coordinates from parts; each missing part is taken from :attr:`neutral`."""
@@ -202,7 +202,7 @@ class RobotModel:
             q[g.indices[0]] = gripper
         return q
 
-    def _part(self, name: str, values: Sequence[float], n: int) -> list[int]:
+    def _part(self, name: str, values: Sequence[float] | np.ndarray, n: int) -> list[int]:
         r = self.find_resource(name)
         if r is None:
             raise BindingError(f"robot {self.name} has no {name} resource")
