@@ -51,11 +51,6 @@ class GraspObject(BaseModel):
         return self
 
     @property
-    def yaw(self) -> float:
-        """Rotation about the vertical [rad]."""
-        return math.radians(self.yaw_deg)
-
-    @property
     def vertical_extent(self) -> float:
         """Height of the object [m]."""
         if self.size is not None:

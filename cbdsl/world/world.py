@@ -470,10 +470,6 @@ class World(BaseModel):
         out._added = {**self._added, **{n: span for n, (_, span) in new.items()}}
         return out
 
-    def added_postures(self) -> tuple[str, ...]:
-        """The names :meth:`with_postures` added (the robot's, not the world file's)."""
-        return tuple(self._added)
-
     # -- lookups ---------------------------------------------------------------------
 
     @property
