@@ -28,6 +28,8 @@ import math
 import numba as nb
 import numpy as np
 
+from cbdsl.fields.redblack import sor_step
+
 __all__ = ["distance_order", "sweep_loop"]
 
 
@@ -74,12 +76,7 @@ def _pass(M, E, bits, strides, order, cnt, start, stop, step, omega, tol, inv, n
                         s += a
                         mx = a if a > mx else mx
         gs = s / cnt[c] if neumann else s * inv
-        old = M[c]
-        r = gs - old
-        om = omega if (omega * mx <= s or not limit) else 1.0
-        new = old + om * r
-        floor = 0.5 * gs
-        new = new if new > floor else floor
+        new, r = sor_step(M[c], gs, s, mx, True, omega, limit)
         mant, ex = math.frexp(new)
         M[c] = mant
         E[c] = ec + ex

@@ -52,7 +52,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from cbdsl.fields.redblack import PARALLEL_MIN_CELLS
+from cbdsl.fields.redblack import PARALLEL_MIN_CELLS, gauss_seidel, sor_step
 
 __all__ = [
     "MAX_GROWTH",
@@ -214,6 +214,24 @@ def unpack(layout: PaddedLayout, vals: np.ndarray, out: np.ndarray) -> None:
         _unpack_range(layout.where, layout.pad, vals, out, 0, out.size)
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _axis_neighbours(Y, q, halves):
+    """``(sum, largest)`` of the axis neighbours in ``Y`` of the slot whose shifted index
+    is ``q`` (``q + h`` and ``q − h − 1`` for each half-stride ``h``)."""
+    u1 = np.uint64(1)
+    s = 0.0
+    mx = 0.0
+    for k in range(len(halves)):
+        h = halves[k]
+        a = Y[q + h]
+        s += a
+        mx = a if a > mx else mx
+        a = Y[q - h - u1]
+        s += a
+        mx = a if a > mx else mx
+    return s, mx
+
+
 @nb.njit(cache=True, error_model="numpy")
 def _colour_range(X, Y, cnt, lo, hi, halves, shift, omega, tol, inv, neumann, limit):
     """Update the slots ``lo … hi−1`` of colour array ``X`` from the other colour ``Y``.
@@ -221,29 +239,13 @@ def _colour_range(X, Y, cnt, lo, hi, halves, shift, omega, tol, inv, neumann, li
     ``shift`` is 0 for red (neighbours at ``q + h`` and ``q − h − 1``), 1 for black.
     """
     unsettled = 0
-    u1 = np.uint64(1)
     for qq in range(lo, hi):
         p = np.uint64(qq)
-        q = p + shift
-        s = 0.0
-        mx = 0.0
-        for k in range(len(halves)):
-            h = halves[k]
-            a = Y[q + h]
-            s += a
-            mx = a if a > mx else mx
-            a = Y[q - h - u1]
-            s += a
-            mx = a if a > mx else mx
+        s, mx = _axis_neighbours(Y, p + shift, halves)
         c = cnt[p]
         relaxed = c != 0
-        gs = s / np.float64(c + np.uint8(c == 0)) if neumann else s * inv
-        old = X[p]
-        r = gs - old if relaxed else 0.0
-        om = omega if (omega * mx <= s or not limit) else 1.0
-        new = old + om * r
-        floor = 0.5 * gs
-        X[p] = new if (new > floor or not relaxed) else floor
+        gs = gauss_seidel(s, c, inv, neumann)
+        X[p], r = sor_step(X[p], gs, s, mx, relaxed, omega, limit)
         unsettled += np.int64(abs(r) > tol * gs)
     return unsettled
 
@@ -272,7 +274,7 @@ def _residual_range(X, Y, cnt, lo, hi, halves, shift, inv, neumann):
             h = halves[k]
             s += Y[q + h] + Y[q - h - u1]
         c = cnt[p]
-        gs = s / np.float64(c + np.uint8(c == 0)) if neumann else s * inv
+        gs = gauss_seidel(s, c, inv, neumann)
         r = abs(gs - X[p]) / gs if c != 0 else 0.0
         worst = r if r > worst else worst
     return worst
@@ -404,17 +406,9 @@ def sweep_loop(
 def _flat_range(X, Y, cnt, lo, hi, halves, shift):
     """Relaxed slots ``lo … hi−1`` of ``X`` none of whose axis neighbours is larger."""
     flat = 0
-    u1 = np.uint64(1)
     for qq in range(lo, hi):
         p = np.uint64(qq)
-        q = p + shift
-        mx = 0.0
-        for k in range(len(halves)):
-            h = halves[k]
-            a = Y[q + h]
-            mx = a if a > mx else mx
-            a = Y[q - h - u1]
-            mx = a if a > mx else mx
+        _, mx = _axis_neighbours(Y, p + shift, halves)
         flat += np.int64((cnt[p] != 0) & (not mx > X[p]))
     return flat
 

@@ -1,7 +1,8 @@
 """The fast path: red-black SOR on a compressed layout, vectorised and parallel.
 
 This module holds the *compact* layout, with a neighbour mask per slot, and the
-pieces both layouts share (:data:`PARALLEL_MIN_CELLS`, :func:`relax_counts`).
+pieces every sweep shares (:data:`PARALLEL_MIN_CELLS`, :func:`relax_counts`, the
+update :func:`sor_step`).
 Grids whose padding is cheap use the mask-free padded layout of
 :mod:`cbdsl.fields.padded` instead (see :func:`cbdsl.fields.padded.suits`):
 the masks cost about half of the update where the values sit in cache (the arm
@@ -68,8 +69,10 @@ __all__ = [
     "PARALLEL_MIN_CELLS",
     "RedBlackLayout",
     "build_layout",
+    "gauss_seidel",
     "pack",
     "relax_counts",
+    "sor_step",
     "sweep",
     "sweep_loop",
     "unpack",
@@ -266,6 +269,27 @@ def relax_counts(
     return out
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def gauss_seidel(s, c, inv, neumann):
+    """The Gauss–Seidel value of a cell whose neighbours sum to ``s``: the mean of its ``c``
+    terms (Neumann), or ``s · inv`` with ``inv = 1/2n`` (Dirichlet). 0 where ``c`` is 0."""
+    return s / np.float64(c + np.uint8(c == 0)) if neumann else s * inv
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def sor_step(old, gs, s, mx, relaxed, omega, limit):
+    """``(new value, residual)`` of a cell at ``old`` whose Gauss–Seidel value is ``gs``:
+    SOR at ``omega``, a plain Gauss–Seidel step where the largest neighbour ``mx`` carries
+    more than ``1/omega`` of the neighbour sum ``s`` (the drift limit, when ``limit``),
+    never below ``gs / 2`` (the positivity floor); ``old`` and 0 where not ``relaxed``.
+    Selects, not branches, so that the sweeps' loops vectorise. See the module docstring."""
+    r = gs - old if relaxed else 0.0
+    om = omega if (omega * mx <= s or not limit) else 1.0
+    new = old + om * r
+    floor = 0.5 * gs
+    return (new if (new > floor or not relaxed) else floor), r
+
+
 @nb.njit(cache=True, error_model="numpy")
 def _colour_range(X, Y, bits, cnt, lo, hi, offs, omega, tol, inv, neumann, limit):
     """Update the slots ``lo … hi−1`` of colour array ``X`` from the other colour ``Y``."""
@@ -300,13 +324,8 @@ def _colour_range(X, Y, bits, cnt, lo, hi, offs, omega, tol, inv, neumann, limit
         mx = a if a > mx else mx
         c = cnt[q]
         relaxed = c != 0
-        gs = s / np.float64(c + np.uint8(c == 0)) if neumann else s * inv
-        old = X[q]
-        r = gs - old if relaxed else 0.0
-        om = omega if (omega * mx <= s or not limit) else 1.0
-        new = old + om * r
-        floor = 0.5 * gs
-        X[q] = new if (new > floor or not relaxed) else floor
+        gs = gauss_seidel(s, c, inv, neumann)
+        X[q], r = sor_step(X[q], gs, s, mx, relaxed, omega, limit)
         unsettled += np.int64(abs(r) > tol * gs)
     return unsettled
 
