@@ -53,6 +53,7 @@ import numba as nb
 import numpy as np
 
 from cbdsl.fields.redblack import PARALLEL_MIN_CELLS, gauss_seidel, sor_step
+from cbdsl.fields.topology import advance
 
 __all__ = [
     "MAX_GROWTH",
@@ -119,13 +120,7 @@ def _where(shape: np.ndarray, pstrides: np.ndarray) -> np.ndarray:
         for k in range(n):
             pc += coord[k] * pstrides[k]
         out[c] = pc
-        k = n - 1
-        while k >= 0:
-            coord[k] += 1
-            if coord[k] < shape[k]:
-                break
-            coord[k] = 0
-            k -= 1
+        advance(coord, shape, n - 1)
     return out
 
 

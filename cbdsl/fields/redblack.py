@@ -63,7 +63,7 @@ if "OMP_WAIT_POLICY" not in os.environ:
 import numba as nb
 import numpy as np
 
-from cbdsl.fields.topology import CellStatus
+from cbdsl.fields.topology import CellStatus, advance, axis_bits
 
 __all__ = [
     "PARALLEL_MIN_CELLS",
@@ -124,14 +124,10 @@ def _layout(shape: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray]:
     coord = np.zeros(max(n - 1, 1), np.int64)
     for line in range(nlines):
         parity = 0
-        line_mask = 0
         for k in range(n - 1):
             parity += coord[k]
-            if coord[k] > 0:
-                line_mask |= 1 << (2 * k)
-            if coord[k] < shape[k] - 1:
-                line_mask |= 1 << (2 * k + 1)
         parity &= 1
+        line_mask = axis_bits(coord, shape, n - 1)
         for j in range(L):
             colour = (parity + j) & 1
             q = pad + line * H + j // 2
@@ -144,13 +140,7 @@ def _layout(shape: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray]:
                 m |= 1 << (_LINE_BITS + sigma + 2)
             perm[colour, q] = line * L + j
             bits[colour, q] = m
-        k = n - 2
-        while k >= 0:
-            coord[k] += 1
-            if coord[k] < shape[k]:
-                break
-            coord[k] = 0
-            k -= 1
+        advance(coord, shape, n - 2)
     return perm, bits
 
 

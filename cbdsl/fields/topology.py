@@ -29,7 +29,7 @@ from enum import IntEnum
 import numba as nb
 import numpy as np
 
-__all__ = ["CellStatus", "anchored", "classify", "neighbour_bits"]
+__all__ = ["CellStatus", "advance", "anchored", "axis_bits", "classify", "neighbour_bits"]
 
 
 class CellStatus(IntEnum):
@@ -47,6 +47,31 @@ _FREE = np.uint8(CellStatus.FREE)
 _UNREACHABLE = np.uint8(CellStatus.UNREACHABLE)
 
 
+@nb.njit(cache=True, inline="always")
+def advance(coord: np.ndarray, shape: np.ndarray, last: int) -> None:
+    """Step ``coord`` to the next cell in row-major order over dimensions ``0 … last``."""
+    k = last
+    while k >= 0:
+        coord[k] += 1
+        if coord[k] < shape[k]:
+            return
+        coord[k] = 0
+        k -= 1
+
+
+@nb.njit(cache=True, inline="always")
+def axis_bits(coord: np.ndarray, shape: np.ndarray, dims: int) -> int:
+    """Bit ``2k`` if the cell at ``coord`` has a neighbour below along dimension ``k``,
+    bit ``2k+1`` if one above, for ``k < dims``."""
+    m = 0
+    for k in range(dims):
+        if coord[k] > 0:
+            m |= 1 << (2 * k)
+        if coord[k] < shape[k] - 1:
+            m |= 1 << (2 * k + 1)
+    return m
+
+
 @nb.njit(cache=True)
 def neighbour_bits(shape: np.ndarray) -> np.ndarray:
     """Per cell, bit ``2k`` set if the cell below along dimension ``k`` exists, ``2k+1`` above."""
@@ -57,24 +82,41 @@ def neighbour_bits(shape: np.ndarray) -> np.ndarray:
     out = np.empty(size, np.uint16)
     coord = np.zeros(n, np.int64)
     for c in range(size):
-        m = 0
-        for k in range(n):
-            if coord[k] > 0:
-                m |= 1 << (2 * k)
-            if coord[k] < shape[k] - 1:
-                m |= 1 << (2 * k + 1)
-        out[c] = m
-        k = n - 1
-        while k >= 0:
-            coord[k] += 1
-            if coord[k] < shape[k]:
-                break
-            coord[k] = 0
-            k -= 1
+        out[c] = axis_bits(coord, shape, n)
+        advance(coord, shape, n - 1)
     return out
 
 
 _REACHED = np.uint8(4)  # transient mark of a free cell the search has queued
+
+
+@nb.njit(cache=True)
+def _spread(status, bits, strides, queue, tail, dist) -> int:
+    """Breadth-first from the cells ``queue[:tail]`` through FREE cells along the axes.
+
+    Each free cell reached is marked REACHED and gets ``dist`` one more than the cell
+    it was reached from; returns the largest distance reached (0 if none).
+    """
+    n = strides.size
+    head = 0
+    dmax = 0
+    while head < tail:
+        cell = np.uint64(queue[head])
+        head += 1
+        m = bits[cell]
+        d = dist[cell] + 1
+        for k in range(n):
+            st = np.uint64(strides[k])
+            for side in range(2):
+                if m & (1 << (2 * k + side)):
+                    j = cell + st if side else cell - st
+                    if status[j] == _FREE:
+                        status[j] = _REACHED
+                        dist[j] = d
+                        queue[tail] = j
+                        tail += 1
+                        dmax = d if d > dmax else dmax
+    return dmax
 
 
 @nb.njit(cache=True)
@@ -85,7 +127,6 @@ def _bfs(status: np.ndarray, bits: np.ndarray, strides: np.ndarray, dist: np.nda
     not reach become UNREACHABLE. ``dist`` gets the distance in axis steps (−1
     for obstacles and unreachable cells).
     """
-    n = strides.size
     size = status.size
     queue = np.empty(size, np.int64)
     tail = 0
@@ -95,31 +136,7 @@ def _bfs(status: np.ndarray, bits: np.ndarray, strides: np.ndarray, dist: np.nda
             dist[c] = 0
             queue[tail] = c
             tail += 1
-    head = 0
-    dmax = 0
-    while head < tail:
-        cell = np.uint64(queue[head])
-        head += 1
-        m = bits[cell]
-        d = dist[cell] + 1
-        for k in range(n):
-            st = np.uint64(strides[k])
-            if m & (1 << (2 * k)):
-                j = cell - st
-                if status[j] == _FREE:
-                    status[j] = _REACHED
-                    dist[j] = d
-                    queue[tail] = j
-                    tail += 1
-            if m & (1 << (2 * k + 1)):
-                j = cell + st
-                if status[j] == _FREE:
-                    status[j] = _REACHED
-                    dist[j] = d
-                    queue[tail] = j
-                    tail += 1
-        if d - 1 > dmax:
-            dmax = d - 1
+    dmax = _spread(status, bits, strides, queue, tail, dist)
     for c in range(size):
         s = status[c]
         if s == _REACHED:
@@ -148,37 +165,18 @@ def classify(
 
 @nb.njit(cache=True)
 def _anchored(status: np.ndarray, bits: np.ndarray, strides: np.ndarray) -> np.ndarray:
-    n = strides.size
-    size = status.size
-    full = np.uint16((1 << (2 * n)) - 1)
-    out = np.zeros(size, np.bool_)
-    queue = np.empty(size, np.int64)
+    full = np.uint16((1 << (2 * strides.size)) - 1)
+    marks = status.copy()
+    dist = np.zeros(status.size, np.int32)
+    queue = np.empty(status.size, np.int64)
     tail = 0
-    for c in range(size):
+    for c in range(status.size):
         if status[c] == _FREE and bits[c] != full:
-            out[c] = True
+            marks[c] = _REACHED
             queue[tail] = c
             tail += 1
-    head = 0
-    while head < tail:
-        cell = np.uint64(queue[head])
-        head += 1
-        m = bits[cell]
-        for k in range(n):
-            st = np.uint64(strides[k])
-            if m & (1 << (2 * k)):
-                j = cell - st
-                if not out[j] and status[j] == _FREE:
-                    out[j] = True
-                    queue[tail] = j
-                    tail += 1
-            if m & (1 << (2 * k + 1)):
-                j = cell + st
-                if not out[j] and status[j] == _FREE:
-                    out[j] = True
-                    queue[tail] = j
-                    tail += 1
-    return out
+    _spread(marks, bits, strides, queue, tail, dist)
+    return marks == _REACHED
 
 
 def anchored(status: np.ndarray, bits: np.ndarray, strides: np.ndarray) -> np.ndarray:
