@@ -66,31 +66,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     ls = wsub.add_parser("list", help="list the shipped worlds")
     ls.set_defaults(handler=run_list)
 
-    show = wsub.add_parser("show", help="print a summary of a world")
-    show.add_argument("world", metavar="FILE|NAME", help="a world file or a shipped world's name")
+    show = _world_action(wsub, "show", "print a summary of a world")
     show.add_argument("--json", action="store_true", help="print the validated world as JSON")
-    show.add_argument(
-        "--base-height",
-        type=_positive,
-        default=None,
-        metavar="M",
-        help=f"height of the robot base [m], decides what obstacles stop "
-        f"(default: --robot's, else {DEFAULT_BASE_HEIGHT})",
-    )
     _robot_option(show)
     show.set_defaults(handler=run_show)
 
-    plot = wsub.add_parser("plot", help="draw a world from above")
-    plot.add_argument("world", metavar="FILE|NAME", help="a world file or a shipped world's name")
+    plot = _world_action(wsub, "plot", "draw a world from above")
     plot.add_argument(
         "-o", "--output", required=True, metavar="OUT", help="image file (.png, .svg, .pdf …)"
-    )
-    plot.add_argument(
-        "--base-height",
-        type=_positive,
-        default=None,
-        metavar="M",
-        help=f"height of the robot base [m] (default: --robot's, else {DEFAULT_BASE_HEIGHT})",
     )
     plot.add_argument(
         "--footprint",
@@ -102,6 +85,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     _robot_option(plot)
     plot.set_defaults(handler=run_plot)
+
+
+def _world_action(
+    wsub: argparse._SubParsersAction, name: str, help: str
+) -> argparse.ArgumentParser:
+    """A ``world`` action taking a world and the robot base's height (``--base-height``)."""
+    p = wsub.add_parser(name, help=help)
+    p.add_argument("world", metavar="FILE|NAME", help="a world file or a shipped world's name")
+    p.add_argument(
+        "--base-height",
+        type=_positive,
+        default=None,
+        metavar="M",
+        help=f"height of the robot base [m], decides what obstacles stop "
+        f"(default: --robot's, else {DEFAULT_BASE_HEIGHT})",
+    )
+    return p
 
 
 def run_list(args: argparse.Namespace) -> int:

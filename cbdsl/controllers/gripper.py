@@ -73,7 +73,8 @@ class GripperController(Controller):
         gradient[self.index] = np.sign(error)
         step = np.zeros(self._n)
         step[self.index] = float(np.clip(-error / self.tau, -self.speed, self.speed))
-        if self.action == "close" and obs.holding is not None:
+        closing = self.action == "close"
+        if closing and obs.holding is not None:
             return Evaluation(
                 0.0,
                 np.zeros(self._n),
@@ -82,7 +83,8 @@ class GripperController(Controller):
                 task_jacobian=self._jacobian,
                 holding=True,
             )
-        if self.action == "close" and self.expect_grasp and obs.closed_on_nothing:
+        reached = abs(error) < REACHED
+        if closing and self.expect_grasp and (obs.closed_on_nothing or reached):
             return Evaluation(
                 abs(error),
                 gradient,
@@ -91,16 +93,7 @@ class GripperController(Controller):
                 "closed on nothing",
                 task_jacobian=self._jacobian,
             )
-        if abs(error) < REACHED:
-            if self.action == "close" and self.expect_grasp:
-                return Evaluation(
-                    abs(error),
-                    gradient,
-                    np.zeros(self._n),
-                    Status.FAILED,
-                    "closed on nothing",
-                    task_jacobian=self._jacobian,
-                )
+        if reached:
             return Evaluation(
                 abs(error),
                 gradient,

@@ -109,32 +109,27 @@ def _time_rows(runs: Sequence[Run]) -> list[tuple[str, Any, float]]:
     t = log.times()
     rows: list[tuple[str, Any, float]] = []
     pots = series.potentials(log)
-    if pots:
-        rows.append(
-            (
-                "potential φ of each controller (axis to the 99th percentile; double-click: all)",
-                lambda f, r: _potentials(f, r, t, pots),
-                230,
-            )
-        )
     errors = series.hand_errors(bound, log)
-    if errors:
-        rows.append(
-            (
-                "hand error [m] against its tolerance (dashed)",
-                lambda f, r: _errors(f, r, t, errors),
-                230,
-            )
-        )
     joints = series.joint_fractions(bound, log)
-    if joints:
-        rows.append(
-            (
-                "arm joints within their limits (0: lower, 1: upper)",
-                lambda f, r: _joints(f, r, t, joints),
-                230,
-            )
-        )
+    for title, present, draw in (
+        (
+            "potential φ of each controller (axis to the 99th percentile; double-click: all)",
+            pots,
+            lambda f, r: _potentials(f, r, t, pots),
+        ),
+        (
+            "hand error [m] against its tolerance (dashed)",
+            errors,
+            lambda f, r: _errors(f, r, t, errors),
+        ),
+        (
+            "arm joints within their limits (0: lower, 1: upper)",
+            joints,
+            lambda f, r: _joints(f, r, t, joints),
+        ),
+    ):
+        if present:
+            rows.append((title, draw, 230))
     if any(series.base_speed(b, lg) is not None for _, b, lg, _ in runs):
         rows.append(("base speed [m/s]", lambda f, r: _speeds(f, r, runs), 180))
     wall = series.wall_times(log)

@@ -88,14 +88,18 @@ def claim_out_dir(out: str | Path, *, force: bool = False, flag: str = "--out") 
     return folder
 
 
+def _file_named(given: str | Path, flag: str, in_folder: str) -> Path:
+    """``given`` as a file's path, or ``given/in_folder`` where ``given`` is a folder."""
+    if str(given) == "":
+        raise UsageError(f"{flag} needs a file name (got an empty one)")
+    path = Path(given)
+    return path / in_folder if path.is_dir() else path
+
+
 def plot_destination(plot: str | Path, *, flag: str = "--plot") -> Path:
     """The figure's file: ``plot`` itself, or ``plot/plot.png`` for an existing folder."""
-    if str(plot) == "":
-        raise UsageError(f"{flag} needs a file name (got an empty one)")
-    path = Path(plot)
-    if path.is_dir():
-        path = path / "plot.png"
-    elif str(plot).endswith(("/", os.sep)):
+    path = _file_named(plot, flag, "plot.png")
+    if path == Path(plot) and str(plot).endswith(("/", os.sep)):
         raise CbdslIOError(f"{flag}: no such folder: {plot}")
     if path.suffix.lower() not in PLOT_SUFFIXES:
         raise UsageError(
@@ -111,10 +115,6 @@ def plot_destination(plot: str | Path, *, flag: str = "--plot") -> Path:
 
 def report_destination(report: str | Path, *, flag: str = "--report") -> Path:
     """The HTML report's file: ``report`` itself, or ``report/report.html`` for a folder."""
-    if str(report) == "":
-        raise UsageError(f"{flag} needs a file name (got an empty one)")
-    path = Path(report)
-    if path.is_dir():
-        path = path / "report.html"
+    path = _file_named(report, flag, "report.html")
     _writable(path.parent, flag)
     return path
