@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import tempfile
 import tracemalloc
-from collections.abc import Callable
 from functools import partial
 from typing import TYPE_CHECKING
 
@@ -38,6 +37,8 @@ if TYPE_CHECKING:
     from cbdsl.fields.grid import GridSpec
     from cbdsl.robot.model import RobotModel
     from cbdsl.world.world import World
+
+_ms = partial(ms_record, warmup=1)
 
 __all__ = ["run"]
 
@@ -131,15 +132,6 @@ def _bare_fk(robot: RobotModel, grid: GridSpec, repeats: int) -> float:
         q,
     )
     return median_time(lambda: robot.link_points_batch(q), repeats, 1)
-
-
-def _ms(
-    name: str,
-    fn: Callable[[], object],
-    repeats: int,
-    reference: tuple[str, float] | None = None,
-) -> BenchRecord:
-    return ms_record(name, fn, repeats, reference, warmup=1)
 
 
 def _memory(lookup: ArmLookup) -> list[BenchRecord]:

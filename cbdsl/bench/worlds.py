@@ -18,7 +18,6 @@ windowed numba kernels replace.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from functools import partial
 from typing import TYPE_CHECKING
 
@@ -29,6 +28,8 @@ from cbdsl.bench.record import BenchRecord, median_time, ms_record
 if TYPE_CHECKING:
     from cbdsl.cspace import VoxelGrid
     from cbdsl.world.world import World
+
+_ms = partial(ms_record, warmup=2)
 
 __all__ = ["run"]
 
@@ -87,15 +88,6 @@ def run(quick: bool) -> list[BenchRecord]:
         )
     )
     return records
-
-
-def _ms(
-    name: str,
-    fn: Callable[[], object],
-    repeats: int,
-    reference: tuple[str, float] | None = None,
-) -> BenchRecord:
-    return ms_record(name, fn, repeats, reference, warmup=2)
 
 
 def _numpy_base_map(

@@ -26,7 +26,7 @@ from cbdsl.binding.factories import (
 )
 from cbdsl.controllers.constrained import HoldFrame
 from cbdsl.controllers.controller import Controller
-from cbdsl.controllers.harmonic import HarmonicController
+from cbdsl.controllers.harmonic import CSpaceMap, HarmonicController
 from cbdsl.controllers.harmonic_maps import ArmCSpace, BaseCSpace, line_projector
 from cbdsl.errors import BindingError, Diagnostic, Severity
 from cbdsl.fields.field import HarmonicField
@@ -519,20 +519,14 @@ def _build_arm(atom: ast.Controller, env: BindEnv, target) -> Controller:
         raise BindingError("an arm H needs a hand target or a posture", span=atom.span)
     lookup = _lookup(env)
     _check_reach(atom, env, target, lookup)
-    cspace = ArmCSpace(robot, env.world, lookup, target, _tolerance(atom))
+    # ArmCSpace lacks CSpaceMap.turn, which HarmonicController calls only for a goal with a
+    # heading (a base's); the fix belongs in controllers/harmonic_maps.py
+    cspace: CSpaceMap = ArmCSpace(robot, env.world, lookup, target, _tolerance(atom))  # type: ignore[assignment]
     field = HarmonicField(cspace.grid)
     outputs = np.asarray(robot.manip.indices)
     speed = ARM_SPEED_FRACTION * robot.velocity[outputs]
-    # ArmCSpace has no CSpaceMap.turn, which HarmonicController calls only for a goal with a
-    # heading (a base's); the fix belongs in controllers/harmonic_maps.py
     return HarmonicController(
-        label_of(atom),
-        cspace,  # type: ignore[arg-type]
-        field,
-        outputs,
-        speed,
-        robot.nq,
-        seeks_goal=target is not None,
+        label_of(atom), cspace, field, outputs, speed, robot.nq, seeks_goal=target is not None
     )
 
 

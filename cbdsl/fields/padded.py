@@ -356,27 +356,18 @@ def sweep(
     chunks: int,
 ) -> int:
     """One red-black sweep (red then black) in place; returns the unsettled count."""
-    halves = _halves(layout)
-    if chunks > 1:
-        # one parallel region per colour: the red cells must all be done before any black one
-        unsettled = 0
-        for colour in (0, 1):
-            unsettled += _colour_parallel(
-                vals[colour],
-                vals[1 - colour],
-                cnt[colour],
-                halves,
-                np.uint64(colour),
-                omega,
-                tol,
-                inv,
-                neumann,
-                limit,
-                layout.pad,
-                chunks,
+    halves, settings = _halves(layout), (omega, tol, inv, neumann, limit)
+    if chunks <= 1:
+        return int(_sweep_serial(vals, cnt, halves, *settings, layout.pad))
+    # one parallel region per colour: the red cells must all be done before any black one
+    return sum(
+        int(
+            _colour_parallel(
+                vals[c], vals[1 - c], cnt[c], halves, np.uint64(c), *settings, layout.pad, chunks
             )
-        return int(unsettled)
-    return int(_sweep_serial(vals, cnt, halves, omega, tol, inv, neumann, limit, layout.pad))
+        )
+        for c in (0, 1)
+    )
 
 
 def sweep_loop(

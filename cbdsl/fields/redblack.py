@@ -367,28 +367,17 @@ def sweep(
     chunks: int,
 ) -> int:
     """One red-black sweep (red then black) in place; returns the unsettled count."""
-    offs = _offsets(layout)
-    if chunks > 1:
-        # one parallel region per colour: the red cells must all be done before any black one
-        unsettled = 0
-        for colour in (0, 1):
-            unsettled += _colour_parallel(
-                vals[colour],
-                vals[1 - colour],
-                layout.bits[colour],
-                cnt[colour],
-                offs,
-                omega,
-                tol,
-                inv,
-                neumann,
-                limit,
-                layout.pad,
-                chunks,
+    offs, settings, bits = _offsets(layout), (omega, tol, inv, neumann, limit), layout.bits
+    if chunks <= 1:
+        return int(_sweep_serial(vals, bits, cnt, offs, *settings, layout.pad))
+    # one parallel region per colour: the red cells must all be done before any black one
+    return sum(
+        int(
+            _colour_parallel(
+                vals[c], vals[1 - c], bits[c], cnt[c], offs, *settings, layout.pad, chunks
             )
-        return int(unsettled)
-    return int(
-        _sweep_serial(vals, layout.bits, cnt, offs, omega, tol, inv, neumann, limit, layout.pad)
+        )
+        for c in (0, 1)
     )
 
 
