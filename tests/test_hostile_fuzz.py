@@ -1,6 +1,6 @@
 """A few hundred fuzz cases of each kind (``fuzz/``), run against the real CLI in a worker.
 
-The campaign's figures (10,000+ inputs) are in docs/security.md; these cases are the
+The campaigns' figures (10,000+ inputs) are in docs/benchmarks.md; these cases are the
 regression guard: fixed seeds, so the same inputs on every run. A case fails on a
 traceback, exit 70, a signal, a hang (60 s) or an error about a file's content
 that points at no line. Failures that belong to parts of cbdsl other than the

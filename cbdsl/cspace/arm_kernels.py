@@ -29,8 +29,8 @@ C order of the grid's shape (the last joint varies fastest), as
 ``cache=True`` throughout, ``nogil`` where the kernel runs per base pose. Only
 the build's :func:`cell_reach`, :func:`voxel_indices` and :func:`link_hits_parallel` (for calls that
 test more than :data:`~cbdsl.cspace.arm.PARALLEL_MIN` links) are ``parallel``:
-on the shared two-core machine a parallel call costs up to 8 ms just to wake
-the second thread, more than most of these calls take on one core. No
+on a shared two-core machine waking the second thread can cost more than most
+of these calls take on one core. No
 ``fastmath``: the traversal's comparisons must be exact for its no-miss
 guarantee.
 """

@@ -14,10 +14,10 @@ half a voxel diagonal for conservative obstacles, see
 All kernels are ``cache=True`` (compiled once per machine) and ``nogil`` (a
 simulator thread can voxelise while another steps physics). They are not
 ``parallel``: a call takes well under a millisecond, and on a shared two-core
-machine waking a second thread cost more than it saved (8 ms instead of 0.7 ms
-in our measurements). No ``fastmath``: the exact tests must compare exactly for
-the conservativeness guarantees the tests check; the interval is widened by a
-voxel on each side so rounding cannot drop a voxel from it.
+machine waking a second thread costs more than it saves. No ``fastmath``: the
+exact tests must compare exactly for the conservativeness guarantees the tests
+check; the interval is widened by a voxel on each side so rounding cannot drop a
+voxel from it.
 """
 
 from __future__ import annotations

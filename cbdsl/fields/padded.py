@@ -26,8 +26,7 @@ update loop free of masks and branches:
 
 The padding costs memory (``×1.39`` slots for the thesis arm grid, ``×1.06``
 for 49 × 49, ``×1.95`` for 10⁷ cells over seven dimensions), but the masked
-loads it replaces cost about half of the update (measured: 2.9 ms against 1.5
-ms per arm sweep on one core).
+loads it replaces cost about half of the update (``docs/fields.md``).
 
 The update is SOR on ``V = 1 − U`` (goals 1, obstacles and boundary 0), with
 two safeguards that leave the fixed point unchanged and keep relative precision

@@ -53,8 +53,8 @@ from dataclasses import dataclass
 
 # The parallel sweep enters two short parallel regions per sweep. GNU OpenMP's
 # default spin-wait (300,000 spins) makes a waiting thread hold its core, and on a
-# machine shared with other processes the thread it waits for then cannot run: we
-# measured 30 times slower sweeps. A short spin keeps the back-to-back regions
+# machine shared with other processes the thread it waits for then cannot run, and
+# sweeps get many times slower (docs/fields.md). A short spin keeps the back-to-back regions
 # fast on an idle machine and yields the core otherwise. Only a default: an
 # explicit GOMP_SPINCOUNT or OMP_WAIT_POLICY is respected.
 if "OMP_WAIT_POLICY" not in os.environ:
