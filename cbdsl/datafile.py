@@ -134,6 +134,11 @@ def locate(
     return None
 
 
+def _key_span(text: str, loc: Sequence[str | int], file: str | None) -> Span | None:
+    """Where the key at ``loc`` is written, else the file's first line."""
+    return locate(key_index(text), loc, file) or _first_line(text, file)
+
+
 def _first_line(text: str, file: str | None) -> Span | None:
     """The file's first line with something on it (what a top-level problem points at)."""
     for lineno, line in enumerate(text.splitlines(), start=1):
@@ -403,7 +408,7 @@ def parse_toml(text: str, file: str | None, error: type[DataFileError] = DataFil
     if deep is not None:
         raise error(
             f"{_dotted(deep)}: nested more than {MAX_NESTING} deep (the limit for data files)",
-            span=locate(key_index(text), deep, file) or _first_line(text, file),
+            span=_key_span(text, deep, file),
             file=file,
         )
     return data
@@ -443,7 +448,7 @@ def model_from_text(
     if bad is not None:
         raise error(
             f"{_dotted(bad)}: must be a finite number, not nan or inf",
-            span=locate(key_index(text), bad, file) or _first_line(text, file),
+            span=_key_span(text, bad, file),
             file=file,
         )
     try:
