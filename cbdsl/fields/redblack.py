@@ -1,7 +1,8 @@
 """The fast path: red-black SOR on a compressed layout, vectorised and parallel.
 
 This module holds the *compact* layout, with a neighbour mask per slot, and the
-pieces both layouts share (:data:`PARALLEL_MIN_CELLS`, :func:`relax_counts`).
+pieces every sweep shares (:data:`PARALLEL_MIN_CELLS`, :func:`relax_counts`, the
+update :func:`sor_step`).
 Grids whose padding is cheap use the mask-free padded layout of
 :mod:`cbdsl.fields.padded` instead (see :func:`cbdsl.fields.padded.suits`):
 the masks cost about half of the update where the values sit in cache (the arm
@@ -52,8 +53,8 @@ from dataclasses import dataclass
 
 # The parallel sweep enters two short parallel regions per sweep. GNU OpenMP's
 # default spin-wait (300,000 spins) makes a waiting thread hold its core, and on a
-# machine shared with other processes the thread it waits for then cannot run: we
-# measured 30 times slower sweeps. A short spin keeps the back-to-back regions
+# machine shared with other processes the thread it waits for then cannot run, and
+# sweeps get many times slower (docs/fields.md). A short spin keeps the back-to-back regions
 # fast on an idle machine and yields the core otherwise. Only a default: an
 # explicit GOMP_SPINCOUNT or OMP_WAIT_POLICY is respected.
 if "OMP_WAIT_POLICY" not in os.environ:
@@ -62,14 +63,16 @@ if "OMP_WAIT_POLICY" not in os.environ:
 import numba as nb
 import numpy as np
 
-from cbdsl.fields.topology import CellStatus
+from cbdsl.fields.topology import CellStatus, advance, axis_bits
 
 __all__ = [
     "PARALLEL_MIN_CELLS",
     "RedBlackLayout",
     "build_layout",
+    "gauss_seidel",
     "pack",
     "relax_counts",
+    "sor_step",
     "sweep",
     "sweep_loop",
     "unpack",
@@ -121,14 +124,10 @@ def _layout(shape: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray]:
     coord = np.zeros(max(n - 1, 1), np.int64)
     for line in range(nlines):
         parity = 0
-        line_mask = 0
         for k in range(n - 1):
             parity += coord[k]
-            if coord[k] > 0:
-                line_mask |= 1 << (2 * k)
-            if coord[k] < shape[k] - 1:
-                line_mask |= 1 << (2 * k + 1)
         parity &= 1
+        line_mask = axis_bits(coord, shape, n - 1)
         for j in range(L):
             colour = (parity + j) & 1
             q = pad + line * H + j // 2
@@ -141,13 +140,7 @@ def _layout(shape: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray]:
                 m |= 1 << (_LINE_BITS + sigma + 2)
             perm[colour, q] = line * L + j
             bits[colour, q] = m
-        k = n - 2
-        while k >= 0:
-            coord[k] += 1
-            if coord[k] < shape[k]:
-                break
-            coord[k] = 0
-            k -= 1
+        advance(coord, shape, n - 2)
     return perm, bits
 
 
@@ -266,6 +259,27 @@ def relax_counts(
     return out
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def gauss_seidel(s, c, inv, neumann):
+    """The Gauss–Seidel value of a cell whose neighbours sum to ``s``: the mean of its ``c``
+    terms (Neumann), or ``s · inv`` with ``inv = 1/2n`` (Dirichlet). 0 where ``c`` is 0."""
+    return s / np.float64(c + np.uint8(c == 0)) if neumann else s * inv
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def sor_step(old, gs, s, mx, relaxed, omega, limit):
+    """``(new value, residual)`` of a cell at ``old`` whose Gauss–Seidel value is ``gs``:
+    SOR at ``omega``, a plain Gauss–Seidel step where the largest neighbour ``mx`` carries
+    more than ``1/omega`` of the neighbour sum ``s`` (the drift limit, when ``limit``),
+    never below ``gs / 2`` (the positivity floor); ``old`` and 0 where not ``relaxed``.
+    Selects, not branches, so that the sweeps' loops vectorise. See the module docstring."""
+    r = gs - old if relaxed else 0.0
+    om = omega if (omega * mx <= s or not limit) else 1.0
+    new = old + om * r
+    floor = 0.5 * gs
+    return (new if (new > floor or not relaxed) else floor), r
+
+
 @nb.njit(cache=True, error_model="numpy")
 def _colour_range(X, Y, bits, cnt, lo, hi, offs, omega, tol, inv, neumann, limit):
     """Update the slots ``lo … hi−1`` of colour array ``X`` from the other colour ``Y``."""
@@ -300,13 +314,8 @@ def _colour_range(X, Y, bits, cnt, lo, hi, offs, omega, tol, inv, neumann, limit
         mx = a if a > mx else mx
         c = cnt[q]
         relaxed = c != 0
-        gs = s / np.float64(c + np.uint8(c == 0)) if neumann else s * inv
-        old = X[q]
-        r = gs - old if relaxed else 0.0
-        om = omega if (omega * mx <= s or not limit) else 1.0
-        new = old + om * r
-        floor = 0.5 * gs
-        X[q] = new if (new > floor or not relaxed) else floor
+        gs = gauss_seidel(s, c, inv, neumann)
+        X[q], r = sor_step(X[q], gs, s, mx, relaxed, omega, limit)
         unsettled += np.int64(abs(r) > tol * gs)
     return unsettled
 
@@ -358,28 +367,17 @@ def sweep(
     chunks: int,
 ) -> int:
     """One red-black sweep (red then black) in place; returns the unsettled count."""
-    offs = _offsets(layout)
-    if chunks > 1:
-        # one parallel region per colour: the red cells must all be done before any black one
-        unsettled = 0
-        for colour in (0, 1):
-            unsettled += _colour_parallel(
-                vals[colour],
-                vals[1 - colour],
-                layout.bits[colour],
-                cnt[colour],
-                offs,
-                omega,
-                tol,
-                inv,
-                neumann,
-                limit,
-                layout.pad,
-                chunks,
+    offs, settings, bits = _offsets(layout), (omega, tol, inv, neumann, limit), layout.bits
+    if chunks <= 1:
+        return int(_sweep_serial(vals, bits, cnt, offs, *settings, layout.pad))
+    # one parallel region per colour: the red cells must all be done before any black one
+    return sum(
+        int(
+            _colour_parallel(
+                vals[c], vals[1 - c], bits[c], cnt[c], offs, *settings, layout.pad, chunks
             )
-        return int(unsettled)
-    return int(
-        _sweep_serial(vals, layout.bits, cnt, offs, omega, tol, inv, neumann, limit, layout.pad)
+        )
+        for c in (0, 1)
     )
 
 
