@@ -216,10 +216,11 @@ def test_a_remap_relaxes_until_complete_and_later_ticks_refine_it() -> None:
     field.set_masks(cspace.scenario.obstacles, cspace.scenario.goals)
     field.relax(warm=False)
     ctrl = HarmonicController("H", cspace, field, np.arange(5), np.ones(5), 5)
-    q = np.zeros(5)
-    ctrl.refresh(q)  # the first map
+    ctrl.piecewise = False  # maps at once, refining by calls of refine_sweeps
     ctrl.refine_sweeps = 8
     ctrl.refine_tol = 0.0  # refine to the field's own tolerance
+    q = np.zeros(5)
+    ctrl.refresh(q)  # the first map
     while field.refinable:
         ctrl.refresh(q)
     q[0] = 1.0  # the base moved one cell
@@ -283,6 +284,11 @@ def test_a_joint_read_just_past_its_end_stop_is_at_the_grids_edge() -> None:
     arm = list(robot.dofs("Manip"))
     q[arm] = np.radians([30.0, 0.0, 30.0, 0.0, 90.0])
     h.activate(Observation(q=q, time=0.0))
+    for tick in range(1, 50):  # the map is made in pieces, a few ticks
+        if not h.mapping:
+            break
+        h.refresh(q, time=-0.05 * tick)
+    assert not h.mapping
     lower = float(h.cspace.grid.lower[1])
     assert lower == pytest.approx(0.0, abs=1e-9)
     noisy = q.copy()

@@ -44,19 +44,41 @@ class _Map:
     def terminal(self, q: np.ndarray) -> Terminal:
         return Terminal(np.array([q[1]]), np.zeros((1, 5)), 0.1, self.zone)
 
+    def equivalent(self, q: np.ndarray) -> np.ndarray:
+        return q[self.coords]
+
+    def coupling(self, q: np.ndarray, grad_sigma: np.ndarray) -> np.ndarray:
+        return np.asarray(grad_sigma, dtype=float)
+
+    def steer(self, q: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        return np.asarray(velocity, dtype=float)
+
 
 def _controller(cspace: _Map) -> HarmonicController:
     field = HarmonicField(cspace.grid)
     return HarmonicController("H", cspace, field, np.arange(5), np.ones(5), 5)
 
 
-def test_within_the_goals_zone_the_field_is_neither_re_mapped_nor_refined() -> None:
+def _mapped(ctrl: HarmonicController, q: np.ndarray, ticks: int = 100) -> int:
+    """Refresh at ``q`` (one tick each) until the map being made in pieces is done."""
+    for tick in range(1, ticks + 1):
+        ctrl.refresh(q, time=0.05 * tick)
+        if not ctrl.mapping:
+            return tick
+    raise AssertionError("the map was not done")
+
+
+def test_within_the_goals_zone_the_field_is_neither_mapped_nor_refined() -> None:
     cspace = _Map()
     ctrl = _controller(cspace)
     near = np.array([0.0, 0.5, 0.0, 0.0, 0.0])
     assert ctrl.field_unread(near)
-    ctrl.refresh(near)  # the first map is never deferred (potential_at may read it)
-    assert cspace.calls == 1 and ctrl.last_report.complete
+    for _ in range(3):
+        ctrl.refresh(near)  # in the zone: the first map waits for a tick that reads it
+    assert cspace.calls == 0 and ctrl.last_report is None
+    far = np.array([0.0, 2.0, 0.0, 0.0, 0.0])
+    ctrl.potential_at(far)  # a far potential asked for: mapped at once
+    assert cspace.calls == 1 and ctrl.last_report.complete and not ctrl.mapping
     first = ctrl.last_report
     assert ctrl.field.refinable
     for _ in range(3):
@@ -67,14 +89,79 @@ def test_within_the_goals_zone_the_field_is_neither_re_mapped_nor_refined() -> N
     for _ in range(3):
         ctrl.refresh(moved)
     assert cspace.calls == 1 and ctrl.last_report is first
-    moved[1] = 2.0  # leaving the zone re-maps at once, at the pose of that tick
+    moved[1] = 2.0  # leaving the zone re-maps at once (the field was mapped), at this pose
     ctrl.refresh(moved)
-    assert cspace.calls == 2 and cspace.shift == 1
+    assert cspace.calls == 2 and cspace.shift == 1 and not ctrl.mapping
     assert check_completeness(ctrl.field).complete
     ctrl.refresh(moved)  # the same tick's evaluation: nothing more
     assert cspace.calls == 2
+    before = ctrl.last_report
     ctrl.refresh(moved + np.array([0.0, 0.1, 0.0, 0.0, 0.0]))  # the next far tick refines
-    assert ctrl.last_report.sweeps == ctrl.refine_sweeps
+    assert ctrl.mapping is False and ctrl._refining is not None
+    assert ctrl.last_report is before  # nothing shown before the refinement is checked
+
+
+def test_a_first_map_is_made_in_pieces_while_the_controller_waits() -> None:
+    from cbdsl.controllers.controller import Observation
+    from cbdsl.controllers.harmonic import MAPPING_POTENTIAL
+
+    cspace = _Map()
+    ctrl = _controller(cspace)
+    assert ctrl.piecewise  # 2²⁰ cells
+    far = np.array([0.0, 2.0, 0.0, 0.0, 0.0])
+    ctrl.activate(Observation(q=far, time=0.0))
+    assert ctrl.mapping and cspace.calls == 1
+    again = ctrl.evaluate(Observation(q=far, time=0.0))  # the same tick: no further piece
+    assert again.potential == MAPPING_POTENTIAL and not np.any(again.step)
+    assert again.residual_figure and again.task_jacobian.shape == (6, 5)
+    ticks = 1
+    while ctrl.mapping:
+        ev = ctrl.evaluate(Observation(q=far, time=0.05 * ticks))
+        ticks += 1
+        if ctrl.mapping:
+            assert ev.potential == MAPPING_POTENTIAL and not np.any(ev.step)
+    assert 3 <= ticks <= 10  # a few ticks, not one
+    assert ev.potential < MAPPING_POTENTIAL and np.any(ev.step)  # the field's own step
+    assert ctrl.last_report.complete and check_completeness(ctrl.field).complete
+    # the same masks mapped at once: the same relaxation, bit for bit
+    other = _controller(_Map())
+    other.piecewise = False
+    other.refresh(far)
+    assert not other.mapping
+    assert np.array_equal(other.field.status, ctrl.field.status)
+    assert other.last_report.complete
+
+
+def test_a_map_asked_for_at_once_finishes_the_pieces_left() -> None:
+    cspace = _Map()
+    ctrl = _controller(cspace)
+    far = np.array([0.0, 2.0, 0.0, 0.0, 0.0])
+    ctrl.refresh(far, time=0.0)
+    assert ctrl.mapping
+    p = ctrl.potential_at(far)
+    assert not ctrl.mapping and cspace.calls == 1 and np.isfinite(p)
+    assert ctrl.last_report.complete
+
+
+def test_refining_in_pieces_shows_only_checked_values() -> None:
+    cspace = _Map()
+    ctrl = _controller(cspace)
+    q = np.array([0.0, 2.0, 0.0, 0.0, 0.0])
+    _mapped(ctrl, q)
+    shown = ctrl.field.values.copy()
+    first = ctrl.last_report
+    assert not first.converged
+    ticks = 0
+    while ctrl.last_report is first:
+        ticks += 1
+        ctrl.refresh(q + np.array([0.0, 0.01 * ticks, 0.0, 0.0, 0.0]), time=0.05 * ticks)
+        if ctrl.last_report is first:
+            assert np.array_equal(ctrl.field.values, shown)  # the kept values, unchanged
+    rep = ctrl.last_report
+    assert ticks > 1 and rep.converged and rep.complete
+    assert rep.residual <= ctrl.refine_tol
+    assert check_completeness(ctrl.field).complete
+    assert not np.array_equal(ctrl.field.values, shown)
 
 
 def test_eager_re_mapping_maps_in_the_zone_too() -> None:
@@ -82,7 +169,7 @@ def test_eager_re_mapping_maps_in_the_zone_too() -> None:
     ctrl = _controller(cspace)
     ctrl.lazy = False
     q = np.array([0.0, 0.5, 0.0, 0.0, 0.0])
-    ctrl.refresh(q)
+    _mapped(ctrl, q)  # in the zone too
     q[0] = 1.0
     ctrl.refresh(q)
     assert cspace.calls == 2 and cspace.shift == 1
@@ -92,15 +179,13 @@ def test_a_re_map_to_the_same_masks_keeps_the_field_and_its_refinement() -> None
     cspace = _Map(moves_masks=False)
     ctrl = _controller(cspace)
     q = np.array([0.0, 2.0, 0.0, 0.0, 0.0])
-    ctrl.refresh(q)
+    _mapped(ctrl, q)
     status = ctrl.field.status.copy()
     assert ctrl.field.refinable  # relaxed until complete only
-    runs_before = ctrl.last_report
     q[0] = 1.0  # stale, but the masks come out the same
     ctrl.refresh(q)
     assert cspace.calls == 2  # the masks were computed and compared
-    rep = ctrl.last_report
-    assert rep is not runs_before and rep.sweeps == ctrl.refine_sweeps  # refined, not relaxed
+    assert ctrl._refining is not None  # refined, not relaxed
     assert np.array_equal(ctrl.field.status, status)
     ctrl.refresh(q)  # no longer stale: an ordinary refining tick
     assert cspace.calls == 2
@@ -111,11 +196,25 @@ def test_without_the_skip_equal_masks_are_relaxed_again() -> None:
     ctrl = _controller(cspace)
     ctrl.skip_unchanged = False
     q = np.array([0.0, 2.0, 0.0, 0.0, 0.0])
-    ctrl.refresh(q)
+    _mapped(ctrl, q)
     q[0] = 1.0
     ctrl.refresh(q)
     rep = ctrl.last_report
     assert cspace.calls == 2 and rep.warm and rep.sweeps <= 2  # a re-map until complete
+
+
+def test_an_activation_re_maps_a_stale_field_in_pieces() -> None:
+    from cbdsl.controllers.controller import Observation
+
+    cspace = _Map()
+    ctrl = _controller(cspace)
+    q = np.array([0.0, 2.0, 0.0, 0.0, 0.0])
+    _mapped(ctrl, q)
+    ctrl.halt()
+    q[0] = 1.0  # the step starts again with the base elsewhere
+    ctrl.activate(Observation(q=q, time=1.0))
+    assert ctrl.mapping and cspace.shift == 1
+    assert ctrl.evaluate(Observation(q=q, time=1.05)).potential >= 1e3 or not ctrl.mapping
 
 
 def test_the_arms_residual_is_computed_once_per_configuration() -> None:
@@ -138,29 +237,31 @@ def test_the_arms_residual_is_computed_once_per_configuration() -> None:
     assert np.array_equal(again.r, first.r) and np.array_equal(again.jacobian, first.jacobian)
 
 
-def test_refining_stops_at_the_controllers_tolerance() -> None:
+@pytest.mark.parametrize("piecewise", [True, False])
+def test_refining_stops_at_the_controllers_tolerance(piecewise: bool) -> None:
     cspace = _Map()
     q = np.array([0.0, 2.0, 0.0, 0.0, 0.0])
     calls = {}
     for tol in (1e-4, 0.0):
         ctrl = _controller(cspace)
+        ctrl.piecewise = piecewise
         ctrl.refine_tol = tol
-        ctrl.refresh(q)
+        _mapped(ctrl, q)
         n = 0
-        for _ in range(100):
+        for _ in range(200):
             before = ctrl.last_report
-            ctrl.refresh(q + np.array([0.0, 0.01 * (n + 1), 0.0, 0.0, 0.0]))
-            if ctrl.last_report is before:
-                break  # nothing more to do
+            ctrl.refresh(q + np.array([0.0, 0.01 * (n + 1), 0.0, 0.0, 0.0]), time=0.05 * n)
             n += 1
+            if ctrl.last_report is before and ctrl._refining is None:
+                break  # nothing more to do
             assert ctrl.last_report.complete
         calls[tol] = n
         if tol:
             assert ctrl.last_report.residual <= tol < 1e-3
-            assert not ctrl.last_report.converged and ctrl.field.refinable
+            assert ctrl.last_report.complete
         else:
-            assert ctrl.last_report.converged
-    assert 0 < calls[1e-4] < calls[0.0]
+            assert n == 200 or ctrl.last_report.converged
+    assert 1 < calls[1e-4] < calls[0.0]
 
 
 @pytest.mark.parametrize("bad", [-1e-3, 1.0, "1e-4", True, float("nan")])

@@ -118,11 +118,12 @@ def harmonic_controllers(bound) -> list:
 
 def eager(bound) -> None:
     """The reference setting: re-map whenever the masks go stale, recompute everything,
-    refine every field to its own tolerance."""
+    map at once (not in pieces), refine every field to its own tolerance."""
     for h in harmonic_controllers(bound):
         h.lazy = False
         h.skip_unchanged = False
         h.refine_tol = 0.0
+        h.piecewise = False
 
 
 def _bind(policy: str, robot: str | None):

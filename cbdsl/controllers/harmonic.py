@@ -46,14 +46,33 @@ import numpy as np
 from cbdsl.controllers.constrained import damped_pinv
 from cbdsl.controllers.controller import Controller, Evaluation, Observation, Status
 from cbdsl.errors import ParameterError
-from cbdsl.fields.field import HarmonicField
+from cbdsl.fields.field import HarmonicField, RelaxReport, Steps, finish
 from cbdsl.fields.grid import GridSpec
+from cbdsl.fields.redblack import PARALLEL_MIN_CELLS
 from cbdsl.fields.topology import CellStatus
 
 __all__ = ["CSpaceMap", "HarmonicController", "Terminal", "braked_speed", "braked_turn_rate"]
 
-#: Sweeps a tick may spend refining a field that is complete but not yet converged.
+#: Sweeps a tick may spend refining a field that is complete but not yet converged (a
+#: field not made in pieces: ``HarmonicController.piecewise`` off).
 REFINE_SWEEPS = 16
+#: The field work a tick does in pieces (maps and refining, see
+#: ``HarmonicController.refresh``), in sweeps of the grid: pieces are done while they fit
+#: (at least one a tick). A sweep of the thesis arm's grid takes 2.6–3.5 ms, its costliest
+#: piece (a completeness check) about 20 sweeps.
+PIECE_BUDGET = 12.0
+#: Sweeps per piece of relaxing or refining in pieces.
+SLICE_SWEEPS = 4
+#: The cost of the masks' first piece, and of classifying them [sweep-equivalents].
+MASKS_COST = 3.0
+CLASSIFY_COST = 6.0
+#: The sweeps before a cold relaxation (no earlier values) first checks completeness.
+COLD_FIRST_CHECK = 4
+#: A map is made in pieces, one a tick, on a grid of at least this many cells (a smaller
+#: one, the base's, is mapped at once: its whole relaxation costs less than a piece).
+PIECEWISE_CELLS = PARALLEL_MIN_CELLS
+#: The potential reported while the ticks wait for a map made in pieces (no field yet).
+MAPPING_POTENTIAL = 1e3
 #: Refining stops once the field's largest relative residual is at most this: the
 #: potential φ = −ln V is then right to about 1e-4, far below the differences between
 #: neighbouring cells that descent acts on (docs/fields.md; the field's ``tol`` is 1e-9).
@@ -140,6 +159,14 @@ def _norm(v: np.ndarray) -> float:
     return math.sqrt(float(v @ v))
 
 
+@dataclass
+class _Job:
+    """Field work in pieces: its steps, and the cost of the piece it announced last."""
+
+    steps: Steps
+    announced: float | None = None
+
+
 class CSpaceMap(Protocol):
     """How one resource's grid relates to the robot (see the module docstring)."""
 
@@ -150,7 +177,12 @@ class CSpaceMap(Protocol):
     steers_smoothly: bool
 
     def masks(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Obstacle and goal cells at configuration ``q``."""
+        """Obstacle and goal cells at configuration ``q``.
+
+        A map may also offer ``mask_steps(q)``: the same in pieces (a generator whose
+        return value is the pair, :data:`~cbdsl.fields.field.Steps`), which a map made in
+        pieces uses.
+        """
 
     def stale(self, q: np.ndarray) -> bool:
         """Whether the masks last given no longer hold at ``q`` (the base has moved, or
@@ -215,6 +247,17 @@ class HarmonicController(Controller):
         self.last_report = None
         #: the configuration of the last re-map (a refresh at the same one does nothing)
         self._mapped_at: np.ndarray | None = None
+        #: field work in pieces: the map being made (the ticks wait for it) and the
+        #: refinement under way (the ticks read the field as it was), one piece a tick
+        self._mapping: _Job | None = None
+        self._refining: _Job | None = None
+        #: the field work a tick may do in pieces [sweep-equivalents of the grid]
+        self.piece_budget = PIECE_BUDGET
+        #: the time [s] of the tick that did the last piece (activation and evaluation
+        #: refresh at the same tick: one piece)
+        self._piece_time: float | None = None
+        #: make maps in pieces (a large grid); off: every map at once
+        self.piecewise = cspace.grid.size >= PIECEWISE_CELLS
         sel = np.zeros((len(cspace.coords), n))
         sel[np.arange(len(cspace.coords)), cspace.coords] = 1.0
         self._selection = sel
@@ -266,31 +309,51 @@ class HarmonicController(Controller):
             )
         self._refine_tol = float(tol)
 
-    def refresh(self, q: np.ndarray) -> None:
-        """Re-map the field when the masks no longer hold at ``q``, else refine it a little.
+    def refresh(self, q: np.ndarray, time: float | None = None) -> None:
+        """Map the field when it is read and not mapped, re-map it when its masks no
+        longer hold at ``q``, else refine it a little.
 
-        A re-map relaxes warm only until the field is complete (``until="complete"``:
-        one or two sweeps after a small base move); later ticks refine it towards the
-        tolerance, at most :attr:`refine_sweeps` sweeps each, until its relative
-        residual is at most :attr:`refine_tol`. While the refined values
-        are not complete yet the field keeps its last complete ones
-        (:meth:`~cbdsl.fields.field.HarmonicField.refine`), so the controller acts on
-        a complete field and no tick pays for a whole relaxation. A refresh at the
-        configuration, right after a re-map there (activation, then the same
-        tick's evaluation), does nothing.
+        Field work is bounded per tick and removed where nothing is read:
 
-        With :attr:`lazy`, once the field has been mapped, nothing is done while ``q``
-        lies within the goal's zone (:meth:`field_unread`): the step there is the
-        exact residual's, so a re-map waits for the first tick that reads the field.
-        (The first map is never deferred: :meth:`potential_at` may ask for the far
-        potential of a configuration outside the zone.) With :attr:`skip_unchanged`,
-        a re-map whose masks equal the last ones keeps the field (and its
-        refinement) as it is.
+        - With :attr:`lazy`, nothing is done while ``q`` lies within the goal's zone
+          (:meth:`field_unread`): the step there is the exact residual's, so a map or
+          re-map waits for the first tick that reads the field (a field never read, e.g.
+          an arm holding its posture while the base drives, is never mapped).
+        - A field that is read but not mapped (a step's first map, or a map gone stale
+          at the step's activation) is made in pieces, one a tick (:data:`PIECEWISE_CELLS`
+          and up: the masks, their classification, the starting values, at most
+          :attr:`refine_sweeps` sweeps, one completeness check, the report;
+          :meth:`~cbdsl.fields.field.HarmonicField.relax_steps`), and relaxed only until
+          complete, to :attr:`refine_tol`. Until it is done the controller waits
+          (:meth:`evaluate`: no step); what a tick does depends only on the piece count,
+          so runs stay reproducible.
+        - A mapped field whose masks went stale while the step runs is re-mapped at once
+          (warm, until complete: one or two sweeps after a small base move); with
+          :attr:`skip_unchanged`, a re-map whose masks equal the last ones keeps the field.
+        - A complete field not yet at :attr:`refine_tol` is refined by
+          :attr:`refine_sweeps` sweeps a tick, nothing checked until the relaxation's
+          stage has settled; the ticks read the field as it was until the refined
+          values are checked complete
+          (:meth:`~cbdsl.fields.field.HarmonicField.refine_steps`).
+
+        ``time`` [s]: the tick's time; a second refresh at the same time (activation,
+        then the same tick's evaluation) does no further piece of a map, and a refresh at
+        the configuration of the re-map just made does nothing.
         """
-        if self.lazy and self._mapped and self.field_unread(q):
+        if self._mapping is not None:
+            if time is None or time != self._piece_time:
+                self._piece_time = time
+                self._step_map()
+            return
+        if self.lazy and self.field_unread(q):
             self._mapped_at = None
             return
-        if self._mapped and (not self.remap or not self.cspace.stale(q)):
+        if not self._mapped:
+            self._piece_time = time
+            self._mapping = _Job(self._map_steps(np.array(q, dtype=float)))
+            self._step_map()
+            return
+        if not self.remap or not self.cspace.stale(q):
             same = self._mapped_at is not None and np.array_equal(q, self._mapped_at)
             self._mapped_at = None
             if same:
@@ -298,22 +361,107 @@ class HarmonicController(Controller):
             self._refine()
             return
         obstacles, goals = self.cspace.masks(q)
-        if self._mapped and self.skip_unchanged and self._same_masks(obstacles, goals):
+        if self.skip_unchanged and self._same_masks(obstacles, goals):
             self._refine()
             self._mapped_at = np.array(q, dtype=float)  # as after a re-map: once a tick
             return
+        self._refining = None  # the runs start again from the new masks
         self._masks = (obstacles, goals)
         self.field.set_masks(obstacles, goals)
-        self.last_report = self.field.relax(warm=True, until="complete")
-        self._mapped = True
+        self.last_report = self.field.relax(warm=True, until="complete", tol=self._stage_tol)
         self._mapped_at = np.array(q, dtype=float)
 
+    @property
+    def _stage_tol(self) -> float | None:
+        """The tolerance the field's relaxation settles at: :attr:`refine_tol` (0: the
+        field's own)."""
+        return self.refine_tol if self.refine_tol > 0.0 else None
+
+    def _map_steps(self, q: np.ndarray) -> Steps[RelaxReport | None]:
+        """Map the field at ``q`` in pieces, each announced by its cost (see :meth:`refresh`
+        and :meth:`~cbdsl.fields.field.HarmonicField.relax_steps`); the report, ``None``
+        when the masks came out as the field's own (it is valid as it is)."""
+        self._refining = None
+        steps = getattr(self.cspace, "mask_steps", None)
+        piecewise = self.piecewise
+        if piecewise:
+            yield MASKS_COST
+        if steps is not None and piecewise:
+            obstacles, goals = yield from steps(q)
+        else:
+            obstacles, goals = self.cspace.masks(q)
+        if self.skip_unchanged and self._same_masks(obstacles, goals):
+            return None
+        if piecewise:
+            yield CLASSIFY_COST
+        cold = self.last_report is None  # nothing to start from: not complete at once
+        self._masks = None  # the field holds no masks' complete values until the end
+        self.field.set_masks(obstacles, goals)
+        report = yield from self.field.relax_steps(
+            warm=True,
+            until="complete",
+            tol=self._stage_tol,
+            slice_sweeps=SLICE_SWEEPS if piecewise else None,
+            first_check=COLD_FIRST_CHECK if cold and piecewise else 1,
+        )
+        self._masks = (obstacles, goals)
+        return report
+
+    def _pieces(self, job: _Job) -> tuple[bool, object]:
+        """Do ``job``'s pieces within :attr:`piece_budget` (at least one); ``(done, value)``."""
+        spent = 0.0
+        while True:
+            cost = job.announced
+            if cost is not None and spent > 0.0 and spent + cost > self.piece_budget:
+                return False, None
+            try:
+                job.announced = next(job.steps)
+            except StopIteration as done:
+                return True, done.value
+            spent += cost or 0.0
+
+    def _step_map(self, at_once: bool = False) -> None:
+        """This tick's pieces of the map being made (``at_once``: all that is left)."""
+        assert self._mapping is not None
+        if at_once:
+            report = finish(self._mapping.steps)
+        else:
+            done, report = self._pieces(self._mapping)
+            if not done:
+                return
+        self._mapping = None
+        if report is not None:
+            assert isinstance(report, RelaxReport)
+            self.last_report = report
+        self._mapped = True
+
+    def _map_now(self, q: np.ndarray) -> None:
+        """A field to read at once (``potential_at`` outside the zone): finish the map."""
+        if self._mapping is None:
+            self._mapping = _Job(self._map_steps(np.array(q, dtype=float)))
+        self._step_map(at_once=True)
+
     def _refine(self) -> None:
+        """Refine: one call of :attr:`refine_sweeps` sweeps, or this tick's pieces of
+        refining in pieces (:attr:`piecewise`)."""
         last = self.last_report
-        if last is not None and last.residual <= self.refine_tol:
+        if not self.piecewise:
+            if last is not None and last.residual <= self.refine_tol:
+                return
+            if self.field.refinable:
+                self.last_report = self.field.refine(self.refine_sweeps)
             return
-        if self.field.refinable:
-            self.last_report = self.field.refine(self.refine_sweeps)
+        if self._refining is None:
+            if last is not None and (last.converged or last.residual <= self.refine_tol):
+                return
+            if not self.field.refinable:
+                return
+            self._refining = _Job(self.field.refine_steps(SLICE_SWEEPS))
+        done, report = self._pieces(self._refining)
+        if done:
+            self._refining = None
+            assert isinstance(report, RelaxReport)
+            self.last_report = report
 
     def _same_masks(self, obstacles: np.ndarray, goals: np.ndarray) -> bool:
         last = self._masks
@@ -331,11 +479,23 @@ class HarmonicController(Controller):
         term = self.cspace.terminal(q)
         return term is not None and _norm(term.r) <= term.zone
 
+    @property
+    def mapping(self) -> bool:
+        """Whether a map is being made in pieces (the ticks wait for it)."""
+        return self._mapping is not None
+
     def activate(self, obs: Observation) -> None:
+        """Start the step: a field mapped for another base pose (or goal) is not read again
+        before it is re-mapped, in pieces like a first map (see :meth:`refresh`)."""
         self._turning = False
         self._last_direction = self._discrete_cell = None
         self.cspace.sense(obs.objects)
-        self.refresh(self._onto_grid(obs.q))
+        q = self._onto_grid(obs.q)
+        self._mapping = None  # a map left unfinished by an earlier activation starts again
+        if self._mapped and self.remap and self.cspace.stale(q):
+            self._mapped = False
+            self._refining = None
+        self.refresh(q, obs.time)
 
     def _onto_grid(self, q) -> np.ndarray:
         """``q`` with σ taken onto the grid's edge where it lies outside by at most half a
@@ -375,6 +535,8 @@ class HarmonicController(Controller):
             if term.heading_error is not None and self._turning:
                 near += 0.5 * (float(term.heading_error) / np.pi) ** 2  # as evaluate() has it
             return near
+        if not self._mapped:
+            self._map_now(q)
         phi, _ = self.field.potential_and_gradient(self.cspace.equivalent(q))
         return float(phi) + 0.5
 
@@ -553,6 +715,24 @@ class HarmonicController(Controller):
             frontier = nxt
         return None
 
+    def _waiting(self, term: Terminal | None) -> Evaluation:
+        """No step while the field is being mapped in pieces (:meth:`refresh`).
+
+        Its task is σ and, where it has a goal, the goal's exact residual: a strict
+        null-space subordinate moves neither, and as a dominant it is judged by that
+        residual (its field cannot say yet what a subordinate does to it).
+        """
+        zero = np.zeros(self._n)
+        task = self._selection if term is None else np.vstack([self._selection, term.jacobian])
+        return Evaluation(
+            MAPPING_POTENTIAL,
+            zero,
+            zero,
+            Status.RUNNING,
+            task_jacobian=task,
+            residual_figure=term is not None,
+        )
+
     def _unreachable(self, why: str) -> Evaluation:
         """A failed evaluation: "goal unreachable: ``why``", no step."""
         zero = np.zeros(self._n)
@@ -570,10 +750,12 @@ class HarmonicController(Controller):
         previous, self._last_direction = self._last_direction, None
         q = self._onto_grid(obs.q)
         self.cspace.sense(obs.objects)
-        self.refresh(q)
+        self.refresh(q, obs.time)
         term = self.cspace.terminal(q)
         if term is not None and _norm(term.r) <= term.zone:
             return self._near(q, term)
+        if not self._mapped:
+            return self._waiting(term)
         if term is not None and not self.field.has_goals:
             if term.planar:  # a followed base goal now in an obstacle cell or off the grid
                 return self._unreachable("its point lies in no free cell of the base's map")

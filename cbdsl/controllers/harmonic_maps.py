@@ -25,6 +25,7 @@ from cbdsl.cspace.arm import ArmLookup, arm_masks
 from cbdsl.cspace.base import BaseMap
 from cbdsl.cspace.distance import closest_point_fn
 from cbdsl.errors import CbdslError
+from cbdsl.fields.field import Steps, finish
 from cbdsl.fields.safe import safe_region
 from cbdsl.robot.model import RobotModel
 from cbdsl.world.targets import BaseTarget, LineTarget, PointTarget, PostureTarget
@@ -51,6 +52,9 @@ REMAP_ANGLE = math.radians(3.0)
 FOLLOW_REMAP = 0.01
 #: A goal-free arm field's safe region: cells at least this many cells from any obstacle.
 SAFE_CLEARANCE = 2
+#: What the goal cells cost to compute, in sweeps of the arm's field (a line's: 15 ms
+#: against a sweep's 3 ms on the thesis arm's grid)
+GOALS_COST = 5.0
 
 
 def lookahead_of(robot: RobotModel) -> float:
@@ -339,6 +343,9 @@ class ArmCSpace:
         #: the goal point the masks were last made for [m] (a followed target moves)
         self._mapped_point: np.ndarray | None = None
         self._flat_cell = _FlatCell(self.grid)
+        # the cells the floor, ceiling and base body block at any pose: loaded (or built)
+        # with the tables at start-up, not by the first map's tick
+        lookup.fixed_obstacle_cells(*(float(z) for z in world.bounds.z))
         #: the last configuration asked for and its residual (a tick asks twice: H's
         #: refresh, then its evaluation)
         self._last_terminal: tuple[np.ndarray, Terminal | None] | None = None
@@ -349,15 +356,27 @@ class ArmCSpace:
     # -- masks ---------------------------------------------------------------------
 
     def masks(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return finish(self.mask_steps(q))
+
+    def mask_steps(self, q: np.ndarray) -> Steps[tuple[np.ndarray, np.ndarray]]:
+        """:meth:`masks` in two pieces: the obstacle cells, then the goal cells (announced at
+        :data:`GOALS_COST`, see :data:`~cbdsl.fields.field.Steps`).
+
+        The map is the one at ``q`` from the start (its base pose and goal point), what
+        :func:`~cbdsl.cspace.arm.arm_masks` gives.
+        """
         pose = self.base_pose(q)
-        m = arm_masks(self.lookup, self.world, pose, self.target)
+        target = self.target
         self._pose = pose.copy()
-        if isinstance(self.target, PointTarget):
-            self._mapped_point = np.asarray(self.target.point, dtype=float)
-        goals = m.goals
-        if self.target is None:
-            goals = safe_region(m.obstacles, SAFE_CLEARANCE)
-        return m.obstacles, goals
+        if isinstance(target, PointTarget):
+            self._mapped_point = np.asarray(target.point, dtype=float)
+        obstacles = arm_masks(self.lookup, self.world, pose, None).obstacles
+        yield GOALS_COST
+        if target is None:
+            return obstacles, safe_region(obstacles, SAFE_CLEARANCE)
+        goals = self.lookup.goal_cells(target, pose, None)
+        goals &= ~obstacles
+        return obstacles, goals
 
     def sense(self, objects: dict[str, tuple[float, float, float]]) -> None:
         """Move a goal that follows an object by the object's sensed displacement."""

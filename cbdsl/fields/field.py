@@ -40,8 +40,9 @@ values, which is all descent needs, is right after a sweep or two.
 from __future__ import annotations
 
 import time
+from collections.abc import Generator
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -58,7 +59,16 @@ from cbdsl.fields.settings import RelaxSettings
 from cbdsl.fields.topology import CellStatus, anchored, classify
 from cbdsl.fields.validated import ValidatedModel
 
-__all__ = ["HarmonicField", "Reachability", "RelaxReport"]
+__all__ = [
+    "CHECK_COST",
+    "HarmonicField",
+    "REPORT_COST",
+    "Reachability",
+    "RelaxReport",
+    "STAGE_COST",
+    "Steps",
+    "finish",
+]
 
 #: How often a relaxation that is settled but not complete tightens its tolerance.
 REFINEMENTS = 6
@@ -74,12 +84,45 @@ class _RelaxCall(ValidatedModel):
     warm: bool
     until: Until
     max_sweeps: int | None = Field(ge=1)
+    tol: float | None = Field(default=None, ge=_TOL_FLOOR, lt=1.0)
+    slice_sweeps: int | None = Field(default=None, ge=1)
+    first_check: int = Field(default=1, ge=1)
 
 
 class _RefineCall(ValidatedModel):
     """The arguments of :meth:`HarmonicField.refine`, checked."""
 
     max_sweeps: int = Field(ge=1)
+
+
+class _StepsCall(ValidatedModel):
+    """The arguments of :meth:`HarmonicField.refine_steps`, checked."""
+
+    slice_sweeps: int = Field(ge=1)
+
+
+#: the report a generator of field work returns
+_R = TypeVar("_R")
+#: field work in bounded pieces: each ``next()`` does the piece announced last and yields
+#: the next one's cost [sweep-equivalents]; the report comes back as the generator's
+#: return value (:func:`finish` runs the rest at once)
+Steps = Generator[float, None, _R]
+
+#: What the pieces of :meth:`HarmonicField.relax_steps` cost, in sweeps of the same grid
+#: (measured on the thesis arm's 2²⁰ cells: a sweep 2.6–3.5 ms, starting a relaxation's
+#: values 20 ms, a completeness check 68 ms, the report's residual and unpacking 40 ms).
+STAGE_COST = 6.0
+CHECK_COST = 20.0
+REPORT_COST = 12.0
+
+
+def finish(steps: Steps[_R]) -> _R:
+    """Run field work given in pieces (:meth:`HarmonicField.relax_steps`, …) to its end."""
+    while True:
+        try:
+            next(steps)
+        except StopIteration as done:
+            return done.value
 
 
 class RelaxReport(BaseModel):
@@ -204,6 +247,7 @@ class HarmonicField:
         warm: bool = True,
         until: Until = "converged",
         max_sweeps: int | None = None,
+        tol: float | None = None,
     ) -> RelaxReport:
         """Relax the field from its previous values (``warm``) or from the initial guess.
 
@@ -217,9 +261,43 @@ class HarmonicField:
         before it is complete, an anytime relaxation goes on as ``"converged"`` does.
 
         ``max_sweeps`` bounds this call's sweeps (default and at most the settings'
-        ``max_sweeps``, which bounds a relaxation with all its refinements).
+        ``max_sweeps``, which bounds a relaxation with all its refinements). ``tol``:
+        the relative residual this relaxation settles at (default the settings' ``tol``;
+        an H controller relaxes to its own refining tolerance, far coarser).
         """
-        call = _RelaxCall(warm=warm, until=until, max_sweeps=max_sweeps)
+        return finish(self.relax_steps(warm, until, max_sweeps, tol))
+
+    def relax_steps(
+        self,
+        warm: bool = True,
+        until: Until = "converged",
+        max_sweeps: int | None = None,
+        tol: float | None = None,
+        slice_sweeps: int | None = None,
+        first_check: int = 1,
+    ) -> Steps[RelaxReport]:
+        """:meth:`relax` in bounded pieces, each announced before it is done.
+
+        With ``slice_sweeps``, each ``next()`` does the piece the previous one announced
+        and returns the cost of the next [sweep-equivalents of this grid] (the first
+        ``next()`` only announces): the start of the relaxation (its starting values,
+        :data:`STAGE_COST`), at most ``slice_sweeps`` sweeps (their number), one
+        completeness check (:data:`CHECK_COST`) or the final report
+        (:data:`REPORT_COST`). The pieces together do exactly what :meth:`relax` does,
+        bit for bit. Between pieces the field must not be read (its masks are set, its
+        values are those being relaxed); :func:`finish` runs the rest at once.
+        ``first_check``: the sweeps before an anytime relaxation first checks
+        completeness (chunks of ``first_check``, twice that, …; a cold start is not
+        complete after one sweep, and a check costs many).
+        """
+        call = _RelaxCall(
+            warm=warm,
+            until=until,
+            max_sweeps=max_sweeps,
+            tol=tol,
+            slice_sweeps=slice_sweeps,
+            first_check=first_check,
+        )
         if self._cls is None:
             raise ParameterError("set the obstacle and goal masks before relaxing the field")
         t0 = time.perf_counter()
@@ -232,8 +310,13 @@ class HarmonicField:
         self._runs = {}
         if not self._any_goal:
             return self._no_goal(t0, was_warm)
-        self._start_stage(self.settings.tol)
-        self._shown = self._drive(call.until, self._call_budget(call.max_sweeps), t0, was_warm)
+        if call.slice_sweeps is not None:
+            yield STAGE_COST
+        self._start_stage(self.settings.tol if call.tol is None else call.tol)
+        budget = self._call_budget(call.max_sweeps)
+        self._shown = yield from self._drive(
+            call.until, budget, t0, was_warm, call.slice_sweeps, first_check=call.first_check
+        )
         return self._shown
 
     def refine(self, max_sweeps: int) -> RelaxReport:
@@ -258,7 +341,40 @@ class HarmonicField:
                 update={"sweeps": 0, "seconds": time.perf_counter() - t0, "warm": True}
             )
         kept = self._keep() if shown.complete else None
-        report = self._drive("converged", self._call_budget(call.max_sweeps), t0, True)
+        report = finish(self._drive("converged", self._call_budget(call.max_sweeps), t0, True))
+        return self._refined(report, kept, shown, t0)
+
+    def refine_steps(self, slice_sweeps: int) -> Steps[RelaxReport]:
+        """Refine until the relaxation's stage ends, in pieces of ``slice_sweeps`` sweeps.
+
+        Unlike repeated :meth:`refine` calls, nothing is checked or measured while the
+        relaxation is inside its stage: the field shows its values as they were (kept
+        apart, so every query between pieces reads them) until the stage has settled
+        or run out of sweeps; then one piece checks completeness and the next reports,
+        showing the refined values if they are complete (else the kept ones, and
+        :attr:`refinable` says whether to go on). Nothing to do: the report of the
+        field as it is, with ``sweeps=0``, and no piece.
+        """
+        call = _StepsCall(slice_sweeps=slice_sweeps)
+        if self._last is None:
+            raise ParameterError("relax the field before refining it")
+        t0 = time.perf_counter()
+        shown = self._shown or self._last
+        if not self.refinable:
+            return shown.model_copy(
+                update={"sweeps": 0, "seconds": time.perf_counter() - t0, "warm": True}
+            )
+        kept = self._keep() if shown.complete else None
+        if kept is not None:  # queries read the copies while the runs sweep
+            self._m, self._e, self._parts, self._packed = kept
+        budget = self._call_budget(None)
+        report = yield from self._drive(
+            "converged", budget, t0, True, call.slice_sweeps, quiet=True, kept=kept
+        )
+        return self._refined(report, kept, shown, t0)
+
+    def _refined(self, report: RelaxReport, kept: tuple | None, shown, t0: float) -> RelaxReport:
+        """After refining: show ``report``'s values if complete, else the ``kept`` ones."""
         if report.complete or kept is None:
             self._shown = report
             return report
@@ -331,10 +447,30 @@ class HarmonicField:
     def _may_tighten(self) -> bool:
         return self._stages <= REFINEMENTS and self._tol > _TOL_FLOOR
 
-    def _drive(self, until: str, budget: int, t0: float, was_warm: bool) -> RelaxReport:
-        """Sweep the current stage within ``budget`` sweeps until ``until`` holds; report."""
+    def _drive(
+        self,
+        until: str,
+        budget: int,
+        t0: float,
+        was_warm: bool,
+        slice_sweeps: int | None = None,
+        quiet: bool = False,
+        kept: tuple | None = None,
+        first_check: int = 1,
+    ) -> Steps[RelaxReport]:
+        """Sweep the current stage within ``budget`` sweeps until ``until`` holds; report.
+
+        In pieces (a generator, :func:`finish` runs it at once): with ``slice_sweeps``,
+        it announces (yields the cost of) every at most that many sweeps, every
+        completeness check and the report before doing it (see :meth:`relax_steps`).
+        ``quiet``: no check while the stage is still pending, only once it has ended
+        (see :meth:`refine_steps`); ``kept``: the values the field shows between pieces
+        (a check shows the values it checks; they are shown again only by the report).
+        ``first_check``: the first chunk of an anytime relaxation [sweeps].
+        """
+        sliced = slice_sweeps is not None
         done = 0
-        chunk = 1
+        chunk = first_check
         checked = False  # the values have not changed since the last completeness check
         saddles = stuck = 0
         while True:
@@ -347,21 +483,39 @@ class HarmonicField:
                     left = budget - done
                     share = max(left // sum(not r.finished for r in self._runs.values()), 1)
                     step = share if until == "converged" else min(chunk, left)
-                    k = run.advance(step)
-                    done += k
-                    self._run_sweeps += k
-                    self._fresh = False
-                    if run.finished:
-                        self._solutions[p] = run.solution()  # frees its packed arrays
+                    taken = 0
+                    while taken < step and not run.finished:
+                        piece = step - taken
+                        if slice_sweeps is not None:
+                            piece = min(slice_sweeps, piece)
+                            yield float(piece)
+                        k = run.advance(piece)
+                        taken += k
+                        done += k
+                        self._run_sweeps += k
+                        self._fresh = False
+                        if run.finished:
+                            self._solutions[p] = run.solution()  # frees its packed arrays
+                        if k == 0:
+                            break
                 chunk *= 2
                 checked = until == "complete"
                 if checked:
+                    if sliced:
+                        yield CHECK_COST
                     saddles, stuck = self._check()
                     if stuck == 0 and not self._walled_flat():
                         break
                 continue
+            if quiet and pending:
+                break  # inside the stage: nothing checked until it has ended
             if not checked:
+                if sliced:
+                    yield CHECK_COST
                 saddles, stuck = self._check()
+                if kept is not None:
+                    self._m, self._e, self._parts, self._packed = kept
+                    self._fresh = False  # the report shows the runs' values again
             checked = False
             if pending:  # out of this call's sweeps inside the stage
                 break
@@ -371,8 +525,22 @@ class HarmonicField:
                 break
             if done >= budget:
                 break  # refine() tightens on its next call
+            if sliced:
+                yield STAGE_COST
             self._start_stage(max(self._tol / 100.0, _TOL_FLOOR))
+        if quiet and any(not r.finished for r in self._runs.values()):
+            return self._pending_report(done, t0)
+        if sliced:
+            yield REPORT_COST
         return self._report(done, t0, was_warm, saddles, stuck)
+
+    def _pending_report(self, sweeps: int, t0: float) -> RelaxReport:
+        """A quiet refinement out of sweeps inside its stage: the field as it was shown."""
+        shown = self._shown or self._last
+        assert shown is not None
+        return shown.model_copy(
+            update={"sweeps": sweeps, "seconds": time.perf_counter() - t0, "warm": True}
+        )
 
     def _check(self) -> tuple[int, int]:
         """``(saddles, stuck)`` of the values held now.

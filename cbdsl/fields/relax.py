@@ -51,6 +51,7 @@ __all__ = [
     "PROBE_EVERY",
     "Relaxation",
     "Solution",
+    "SweepTimes",
     "WIDE_RANGE_BITS",
     "corridor_decay",
     "default_omega",
@@ -330,12 +331,24 @@ def _rb_budget(grid: GridSpec, dmax: int, max_sweeps: int) -> int:
     return min(max_sweeps, 200 + 20 * max(*grid.cells, dmax))
 
 
+@dataclass
+class SweepTimes:
+    """What :func:`sweep_adaptively` has measured so far: kept between the chunks of one
+    relaxation, so that a chunk of a few sweeps does not probe the other mode every time."""
+
+    #: smoothed wall time per sweep [s], by "parallel?"
+    seconds: dict[bool, float] = field(default_factory=lambda: {True: 0.0, False: math.inf})
+    #: sweeps timed so far
+    sweeps: int = 0
+
+
 def sweep_adaptively(
     sweep: Callable[[int], int],
     chunks: int,
     budget: int,
     probe_every: int = PROBE_EVERY,
     clock: Callable[[], float] = time.perf_counter,
+    times: SweepTimes | None = None,
 ) -> tuple[int, bool]:
     """Sweep until no cell is unsettled or ``budget`` sweeps; ``(sweeps, settled)``.
 
@@ -345,17 +358,21 @@ def sweep_adaptively(
     was faster lately (wall clock, smoothed); every ``probe_every`` sweeps the other
     mode is timed once. Where other processes hold the cores, a parallel sweep waits
     for its slowest thread, and serial can win; idle, parallel is about twice as fast
-    (docs/benchmarks.md has the figures). ``clock`` [s].
+    (docs/benchmarks.md has the figures). ``clock`` [s]; ``times``: the measurements of
+    earlier calls, carried on (a fresh start by default).
     """
-    seconds = {True: 0.0, False: math.inf}  # smoothed wall time per sweep, by "parallel?"
-    parallel = True
+    times = times if times is not None else SweepTimes()
+    seconds = times.seconds
+    parallel = seconds[True] <= seconds[False]
     for k in range(1, budget + 1):
-        use = parallel if k % probe_every != 2 else not parallel
+        n = times.sweeps + 1
+        use = parallel if n % probe_every != 2 else not parallel
         t0 = clock()
         unsettled = sweep(chunks if use else 1)
         dt = clock() - t0
+        times.sweeps = n
         seconds[use] = (
-            dt if not math.isfinite(seconds[use]) or k == 1 else 0.5 * (seconds[use] + dt)
+            dt if not math.isfinite(seconds[use]) or n == 1 else 0.5 * (seconds[use] + dt)
         )
         parallel = seconds[True] <= seconds[False]
         if unsettled == 0:
@@ -426,6 +443,7 @@ class Relaxation:
         self._attempt_sweeps = 0
         self._order: np.ndarray | None = None  # wide path: the distance order
         self._residual: float | None = None  # measured since the last sweep
+        self._times = SweepTimes()  # parallel or serial sweeps: measured over the chunks
         self._next_phase()
 
     @property
@@ -516,7 +534,7 @@ class Relaxation:
             def sweep(chunks: int) -> int:
                 return rb.sweep(layout, vals, counts, *args, chunks)
 
-            return sweep_adaptively(sweep, _chunks(), budget)
+            return sweep_adaptively(sweep, _chunks(), budget, times=self._times)
         return rb.sweep_loop(layout, vals, counts, *args, budget)
 
     def _unpack(self) -> None:
