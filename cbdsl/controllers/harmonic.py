@@ -718,12 +718,21 @@ class HarmonicController(Controller):
     def _waiting(self, term: Terminal | None) -> Evaluation:
         """No step while the field is being mapped in pieces (:meth:`refresh`).
 
-        Its task is σ and, where it has a goal, the goal's exact residual: a strict
-        null-space subordinate moves neither, and as a dominant it is judged by that
+        Its task is σ, the coordinates its grid moves with (an arm's base: ``base`` of
+        the map) and, where it has a goal, the goal's exact residual: a strict
+        null-space subordinate moves none of them, and as a dominant it is judged by that
         residual (its field cannot say yet what a subordinate does to it).
         """
         zero = np.zeros(self._n)
-        task = self._selection if term is None else np.vstack([self._selection, term.jacobian])
+        rows = [self._selection]
+        coupled = getattr(self.cspace, "base", None)
+        if coupled is not None:
+            pin = np.zeros((len(coupled), self._n))
+            pin[np.arange(len(coupled)), coupled] = 1.0
+            rows.append(pin)
+        if term is not None:
+            rows.append(term.jacobian)
+        task = np.vstack(rows)
         return Evaluation(
             MAPPING_POTENTIAL,
             zero,
