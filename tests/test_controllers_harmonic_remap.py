@@ -108,6 +108,7 @@ def test_a_first_map_is_made_in_pieces_while_the_controller_waits() -> None:
     cspace = _Map()
     ctrl = _controller(cspace)
     assert ctrl.piecewise  # 2²⁰ cells
+    ctrl.piece_budget = 8.0  # [sweeps] a small budget: several ticks
     far = np.array([0.0, 2.0, 0.0, 0.0, 0.0])
     ctrl.activate(Observation(q=far, time=0.0))
     assert ctrl.mapping and cspace.calls == 1
@@ -211,6 +212,7 @@ def test_an_activation_re_maps_a_stale_field_in_pieces() -> None:
     q = np.array([0.0, 2.0, 0.0, 0.0, 0.0])
     _mapped(ctrl, q)
     ctrl.halt()
+    ctrl.piece_budget = 1.0  # one piece a tick
     q[0] = 1.0  # the step starts again with the base elsewhere
     ctrl.activate(Observation(q=q, time=1.0))
     assert ctrl.mapping and cspace.shift == 1

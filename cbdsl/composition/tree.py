@@ -550,7 +550,8 @@ def _writes_base(node: Node, tick: _Tick) -> bool:
     """Whether a controller under ``node`` has a base coordinate among its outputs."""
     if not tick.base:
         return False
-    return any(np.isin(tick.base, c.outputs).any() for c in leaves(node))
+    base = set(tick.base)  # a set test: np.isin costs ~0.1 ms a call, five calls a tick
+    return any(not base.isdisjoint(np.asarray(c.outputs).tolist()) for c in leaves(node))
 
 
 def _realized(members: tuple[int, ...], tick: _Tick) -> np.ndarray:

@@ -58,14 +58,15 @@ __all__ = ["CSpaceMap", "HarmonicController", "Terminal", "braked_speed", "brake
 REFINE_SWEEPS = 16
 #: The field work a tick does in pieces (maps and refining, see
 #: ``HarmonicController.refresh``), in sweeps of the grid: pieces are done while they fit
-#: (at least one a tick). A sweep of the thesis arm's grid takes 2.6–3.5 ms, its costliest
-#: piece (a completeness check) about 20 sweeps.
-PIECE_BUDGET = 12.0
+#: (at least one a tick). On a quiet machine a sweep of the thesis arm's grid takes about
+#: 0.9 ms, so 30 of them are about 27 ms, half the 50 ms period.
+PIECE_BUDGET = 30.0
 #: Sweeps per piece of relaxing or refining in pieces.
 SLICE_SWEEPS = 4
-#: The cost of the masks' first piece, and of classifying them [sweep-equivalents].
-MASKS_COST = 3.0
-CLASSIFY_COST = 6.0
+#: The cost of the masks' first piece (the obstacle cells, 8 ms on the thesis arm), and of
+#: classifying them (8.9 ms) [sweep-equivalents, quiet].
+MASKS_COST = 9.0
+CLASSIFY_COST = 10.0
 #: The sweeps before a cold relaxation (no earlier values) first checks completeness.
 COLD_FIRST_CHECK = 4
 #: A map is made in pieces, one a tick, on a grid of at least this many cells (a smaller

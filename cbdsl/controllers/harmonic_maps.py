@@ -53,7 +53,7 @@ FOLLOW_REMAP = 0.01
 #: A goal-free arm field's safe region: cells at least this many cells from any obstacle.
 SAFE_CLEARANCE = 2
 #: What the goal cells cost to compute, in sweeps of the arm's field (a line's: 15 ms
-#: against a sweep's 3 ms on the thesis arm's grid)
+#: against a sweep's 3 ms on the thesis arm's grid at load 7)
 GOALS_COST = 5.0
 
 

@@ -108,12 +108,14 @@ _R = TypeVar("_R")
 #: return value (:func:`finish` runs the rest at once)
 Steps = Generator[float, None, _R]
 
-#: What the pieces of :meth:`HarmonicField.relax_steps` cost, in sweeps of the same grid
-#: (measured on the thesis arm's 2²⁰ cells: a sweep 2.6–3.5 ms, starting a relaxation's
-#: values 20 ms, a completeness check 68 ms, the report's residual and unpacking 40 ms).
-STAGE_COST = 6.0
-CHECK_COST = 20.0
-REPORT_COST = 12.0
+#: What the pieces of :meth:`HarmonicField.relax_steps` cost, in sweeps of the same grid,
+#: on a quiet machine (the thesis arm's 2²⁰ cells, load 0.6, docs/fields.md: a sweep
+#: 0.9 ms, a relaxation's starting values and packing 2.7 ms, a completeness check 0.7 ms,
+#: the report's residual and unpacking 2.0 ms). Under load the parallel passes (the
+#: check above all) cost several times more sweeps than this.
+STAGE_COST = 3.0
+CHECK_COST = 2.0
+REPORT_COST = 3.0
 
 
 def finish(steps: Steps[_R]) -> _R:
