@@ -69,8 +69,8 @@ MASKS_COST = 9.0
 CLASSIFY_COST = 10.0
 #: The sweeps before a cold relaxation (no earlier values) first checks completeness.
 COLD_FIRST_CHECK = 4
-#: A map is made in pieces, one a tick, on a grid of at least this many cells (a smaller
-#: one, the base's, is mapped at once: its whole relaxation costs less than a piece).
+#: A map is made in pieces on a grid of at least this many cells (a smaller one, the
+#: base's, is mapped at once: its whole relaxation costs less than a piece).
 PIECEWISE_CELLS = PARALLEL_MIN_CELLS
 #: The potential reported while the ticks wait for a map made in pieces (no field yet).
 MAPPING_POTENTIAL = 1e3
@@ -249,7 +249,7 @@ class HarmonicController(Controller):
         #: the configuration of the last re-map (a refresh at the same one does nothing)
         self._mapped_at: np.ndarray | None = None
         #: field work in pieces: the map being made (the ticks wait for it) and the
-        #: refinement under way (the ticks read the field as it was), one piece a tick
+        #: refinement under way (the ticks read the field as it was)
         self._mapping: _Job | None = None
         self._refining: _Job | None = None
         #: the field work a tick may do in pieces [sweep-equivalents of the grid]
@@ -285,7 +285,8 @@ class HarmonicController(Controller):
 
     @property
     def refine_sweeps(self) -> int:
-        """The per-tick sweep budget of refining a complete, not yet converged field."""
+        """The sweeps a tick spends refining a complete, not yet converged field that is
+        not refined in pieces (:attr:`piecewise` off; in pieces: :attr:`piece_budget`)."""
         return self._refine_sweeps
 
     @refine_sweeps.setter
@@ -321,21 +322,24 @@ class HarmonicController(Controller):
           re-map waits for the first tick that reads the field (a field never read, e.g.
           an arm holding its posture while the base drives, is never mapped).
         - A field that is read but not mapped (a step's first map, or a map gone stale
-          at the step's activation) is made in pieces, one a tick (:data:`PIECEWISE_CELLS`
-          and up: the masks, their classification, the starting values, at most
-          :attr:`refine_sweeps` sweeps, one completeness check, the report;
-          :meth:`~cbdsl.fields.field.HarmonicField.relax_steps`), and relaxed only until
+          at the step's activation) is made in pieces on a grid of
+          :data:`PIECEWISE_CELLS` and up (:attr:`piecewise`): the obstacle and goal
+          cells, their classification, the starting values, :data:`SLICE_SWEEPS` sweeps
+          at a time, one completeness check, the report
+          (:meth:`~cbdsl.fields.field.HarmonicField.relax_steps`), each tick doing the
+          pieces that fit :attr:`piece_budget` (at least one); it is relaxed only until
           complete, to :attr:`refine_tol`. Until it is done the controller waits
-          (:meth:`evaluate`: no step); what a tick does depends only on the piece count,
-          so runs stay reproducible.
+          (:meth:`evaluate`: no step); what a tick does depends only on the pieces'
+          announced costs, never on the clock, so runs stay reproducible.
         - A mapped field whose masks went stale while the step runs is re-mapped at once
           (warm, until complete: one or two sweeps after a small base move); with
           :attr:`skip_unchanged`, a re-map whose masks equal the last ones keeps the field.
-        - A complete field not yet at :attr:`refine_tol` is refined by
-          :attr:`refine_sweeps` sweeps a tick, nothing checked until the relaxation's
-          stage has settled; the ticks read the field as it was until the refined
+        - A complete field not yet at :attr:`refine_tol` is refined on the ticks that
+          read it: in pieces within the budget, nothing checked until the relaxation's
+          stage has settled, the ticks reading the field as it was until the refined
           values are checked complete
-          (:meth:`~cbdsl.fields.field.HarmonicField.refine_steps`).
+          (:meth:`~cbdsl.fields.field.HarmonicField.refine_steps`); not piecewise,
+          :attr:`refine_sweeps` sweeps a tick, each call checked.
 
         ``time`` [s]: the tick's time; a second refresh at the same time (activation,
         then the same tick's evaluation) does no further piece of a map, and a refresh at
