@@ -132,3 +132,21 @@ def test_sweep_timing_carried_over_chunks_probes_as_one_call_does() -> None:
         sweep_adaptively(chunked, 8, 4, probe_every=24, clock=chunked.clock, times=times)
     assert chunked.modes == one.modes
     assert sum(not m for m in chunked.modes) == 3  # sweeps 2, 26, 50: not every chunk's 2nd
+
+
+def test_the_checks_on_one_core_count_what_they_count_on_all() -> None:
+    from cbdsl.fields import padded
+    from cbdsl.fields.completeness import neighbourhood
+
+    sc = arm_boxes()
+    field = HarmonicField(sc.grid)
+    field.set_masks(sc.obstacles, sc.goals)
+    field.relax(warm=False, until="complete", max_sweeps=2)  # mid-relaxation: saddles
+    (run,) = field._runs.values()
+    layout = field._geom.layout
+    steps = neighbourhood(sc.grid.ndim, sc.grid.strides)[0]
+    both = [padded.stuck_cells(layout, *run.packed, steps, p) for p in (True, False)]
+    assert both[0] == both[1]
+    inv = 1.0 / (2 * sc.grid.ndim)
+    res = [padded.max_relative_residual(layout, *run.packed, inv, False, p) for p in (True, False)]
+    assert res[0] == res[1] > 0.0

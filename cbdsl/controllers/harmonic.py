@@ -58,15 +58,16 @@ __all__ = ["CSpaceMap", "HarmonicController", "Terminal", "braked_speed", "brake
 REFINE_SWEEPS = 16
 #: The field work a tick does in pieces (maps and refining, see
 #: ``HarmonicController.refresh``), in sweeps of the grid: pieces are done while they fit
-#: (at least one a tick). On a quiet machine a sweep of the thesis arm's grid takes about
-#: 0.9 ms, so 30 of them are about 27 ms, half the 50 ms period.
-PIECE_BUDGET = 30.0
+#: (at least one a tick). A sweep of the thesis arm's grid takes 2.5 ms at load 3.5 on the
+#: shared two cores (0.9 ms quiet), so 12 of them are 11–30 ms, under the 50 ms period.
+PIECE_BUDGET = 12.0
 #: Sweeps per piece of relaxing or refining in pieces.
 SLICE_SWEEPS = 4
-#: The cost of the masks' first piece (the obstacle cells, 8 ms on the thesis arm), and of
-#: classifying them (8.9 ms) [sweep-equivalents, quiet].
-MASKS_COST = 9.0
-CLASSIFY_COST = 10.0
+#: The cost of the masks' first piece (the obstacle cells, 2.2 ms on the thesis arm at
+#: load 3.5 once the lookup is prepared), and of classifying them (14.8 ms)
+#: [sweep-equivalents].
+MASKS_COST = 2.0
+CLASSIFY_COST = 6.0
 #: The sweeps before a cold relaxation (no earlier values) first checks completeness.
 COLD_FIRST_CHECK = 4
 #: A map is made in pieces on a grid of at least this many cells (a smaller one, the

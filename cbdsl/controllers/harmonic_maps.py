@@ -52,9 +52,9 @@ REMAP_ANGLE = math.radians(3.0)
 FOLLOW_REMAP = 0.01
 #: A goal-free arm field's safe region: cells at least this many cells from any obstacle.
 SAFE_CLEARANCE = 2
-#: What the goal cells cost to compute, in sweeps of the arm's field (a line's: 15 ms
-#: against a sweep's 3 ms on the thesis arm's grid at load 7)
-GOALS_COST = 5.0
+#: What the goal cells cost to compute, in sweeps of the arm's field (a line's: 10.4 ms
+#: against a sweep's 2.5 ms on the thesis arm's grid at load 3.5)
+GOALS_COST = 4.0
 
 
 def lookahead_of(robot: RobotModel) -> float:
@@ -343,9 +343,10 @@ class ArmCSpace:
         #: the goal point the masks were last made for [m] (a followed target moves)
         self._mapped_point: np.ndarray | None = None
         self._flat_cell = _FlatCell(self.grid)
-        # the cells the floor, ceiling and base body block at any pose: loaded (or built)
-        # with the tables at start-up, not by the first map's tick
-        lookup.fixed_obstacle_cells(*(float(z) for z in world.bounds.z))
+        # what every map of this world needs (the cells the floor, ceiling and base body
+        # block at any pose, the voxels in reach): made with the tables at start-up, not
+        # by the first map's tick (6 and ~45 ms on the thesis arm)
+        lookup.prepare(*(float(z) for z in world.bounds.z))
         #: the last configuration asked for and its residual (a tick asks twice: H's
         #: refresh, then its evaluation)
         self._last_terminal: tuple[np.ndarray, Terminal | None] | None = None

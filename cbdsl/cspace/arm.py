@@ -587,6 +587,12 @@ class ArmLookup:
             save_derived(self.key, name, out, self.cache_root)
         return out
 
+    def prepare(self, floor: float = 0.0, ceiling: float = math.inf) -> None:
+        """Make what every :meth:`world_obstacle_cells` of a world with these bounds [m]
+        needs and keeps: the fixed obstacle cells and the voxels in reach (start-up work)."""
+        self.fixed_obstacle_cells(floor, ceiling)
+        self._reach_ball()
+
     def _reach_ball(self) -> np.ndarray:
         """Voxels a link can pass through at all: centres within reach + half a diagonal."""
         hit = self._memo.get("reach")

@@ -108,14 +108,13 @@ _R = TypeVar("_R")
 #: return value (:func:`finish` runs the rest at once)
 Steps = Generator[float, None, _R]
 
-#: What the pieces of :meth:`HarmonicField.relax_steps` cost, in sweeps of the same grid,
-#: on a quiet machine (the thesis arm's 2²⁰ cells, load 0.6, docs/fields.md: a sweep
-#: 0.9 ms, a relaxation's starting values and packing 2.7 ms, a completeness check 0.7 ms,
-#: the report's residual and unpacking 2.0 ms). Under load the parallel passes (the
-#: check above all) cost several times more sweeps than this.
-STAGE_COST = 3.0
-CHECK_COST = 2.0
-REPORT_COST = 3.0
+#: What the pieces of :meth:`HarmonicField.relax_steps` cost, in sweeps of the same grid
+#: (the thesis arm's 2²⁰ cells at load 3.5, minimum of seven: a sweep 2.5 ms, a
+#: relaxation's starting values and packing 13.7 ms, a completeness check on one core
+#: 1.3 ms, the report's residual on one core 2.6 ms and unpacking 7.5 ms).
+STAGE_COST = 5.0
+CHECK_COST = 1.0
+REPORT_COST = 4.0
 
 
 def finish(steps: Steps[_R]) -> _R:
@@ -466,7 +465,9 @@ class HarmonicField:
         it announces (yields the cost of) every at most that many sweeps, every
         completeness check and the report before doing it (see :meth:`relax_steps`).
         ``quiet``: no check while the stage is still pending, only once it has ended
-        (see :meth:`refine_steps`); ``kept``: the values the field shows between pieces
+        (see :meth:`refine_steps`), a finished run keeping its packed arrays for that
+        check and the report's residual (the fast passes on them); ``kept``: the values
+        the field shows between pieces
         (a check shows the values it checks; they are shown again only by the report).
         ``first_check``: the first chunk of an anytime relaxation [sweeps].
         """
@@ -496,7 +497,7 @@ class HarmonicField:
                         done += k
                         self._run_sweeps += k
                         self._fresh = False
-                        if run.finished:
+                        if run.finished and not quiet:
                             self._solutions[p] = run.solution()  # frees its packed arrays
                         if k == 0:
                             break
@@ -527,6 +528,8 @@ class HarmonicField:
                 break
             if done >= budget:
                 break  # refine() tightens on its next call
+            for p, run in self._runs.items():
+                self._solutions[p] = run.solution()  # the next stage starts from them
             if sliced:
                 yield STAGE_COST
             self._start_stage(max(self._tol / 100.0, _TOL_FLOOR))
@@ -556,7 +559,9 @@ class HarmonicField:
         run = self._runs.get(False)
         plain = len(self._runs) == 1 and run is not None and run.packed is not None
         if plain and geom.kernels is padded:
-            return padded.stuck_cells(geom.layout, *run.packed, self._steps)
+            # on one core: 1.3 ms on the thesis arm at load 3, where on two a busy core
+            # held it to 22–68 ms at load 3–7
+            return padded.stuck_cells(geom.layout, *run.packed, self._steps, parallel=False)
         for p, r in self._runs.items():
             self._solutions[p] = r.solution()
         self._blend()

@@ -308,15 +308,23 @@ def _residual_serial(vals, cnt, halves, inv, neumann, pad):
 
 
 def max_relative_residual(
-    layout: PaddedLayout, vals: np.ndarray, cnt: np.ndarray, inv: float, neumann: bool
+    layout: PaddedLayout,
+    vals: np.ndarray,
+    cnt: np.ndarray,
+    inv: float,
+    neumann: bool,
+    parallel: bool | None = None,
 ) -> float:
     """The largest relative residual ``|GS(V) − V| / GS(V)`` over the relaxed cells (0 if none).
 
     The same quantity as :func:`cbdsl.fields.relax.max_relative_residual`,
-    measured on the packed arrays (no unpacking, contiguous loads).
+    measured on the packed arrays (no unpacking, contiguous loads). ``parallel``: on all
+    cores or one (the same value; default: all for a large grid).
     """
     args = (vals, cnt, _halves(layout), inv, neumann, layout.pad)
-    if layout.where.size >= PARALLEL_MIN_CELLS:
+    if parallel is None:
+        parallel = layout.where.size >= PARALLEL_MIN_CELLS
+    if parallel:
         return float(_residual_chunks(*args, 32 * nb.get_num_threads()))
     return float(_residual_serial(*args))
 
@@ -535,7 +543,11 @@ def _stuck_serial(vals, cnt, where, halves, pshape, pstrides, shape, steps, pad,
 
 
 def stuck_cells(
-    layout: PaddedLayout, vals: np.ndarray, cnt: np.ndarray, steps: np.ndarray
+    layout: PaddedLayout,
+    vals: np.ndarray,
+    cnt: np.ndarray,
+    steps: np.ndarray,
+    parallel: bool | None = None,
 ) -> tuple[int, int]:
     """``(saddle cells, stuck cells)`` among the relaxed cells, on the packed arrays.
 
@@ -546,7 +558,8 @@ def stuck_cells(
     relaxed cell. A vectorised pass over the packed arrays finds the cells with no
     larger axis neighbour; only the chunks holding any look at the diagonals. No
     unpacking: cheap enough to check a relaxation's completeness every few sweeps.
-    ``steps`` are the neighbour offsets of :func:`cbdsl.fields.completeness.neighbourhood`.
+    ``steps`` are the neighbour offsets of :func:`cbdsl.fields.completeness.neighbourhood`;
+    ``parallel``: on all cores or one (the same counts; default: all for a large grid).
     """
     pshape = np.asarray(layout.padded, np.int64)
     n = pshape.size
@@ -564,7 +577,9 @@ def stuck_cells(
         steps,
         layout.pad,
     )
-    if layout.where.size >= PARALLEL_MIN_CELLS:
+    if parallel is None:
+        parallel = layout.where.size >= PARALLEL_MIN_CELLS
+    if parallel:
         saddles, stuck = _stuck_chunks(*args, 32 * nb.get_num_threads())
     else:
         saddles, stuck = _stuck_serial(*args, 1)

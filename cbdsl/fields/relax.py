@@ -90,6 +90,13 @@ def _shared_bits(cells: tuple[int, ...]) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=8)
+def _shared_times(cells: tuple[int, ...]) -> SweepTimes:
+    """What the sweeps of a grid of ``cells`` have measured in this process (timing only:
+    the two modes give the same values, bit for bit)."""
+    return SweepTimes()
+
+
+@functools.lru_cache(maxsize=8)
 def _shared_layout(cells: tuple[int, ...]) -> redblack.RedBlackLayout | padded.PaddedLayout:
     """The red-black layout of a grid of ``cells`` (one per shape, its arrays read-only).
 
@@ -443,7 +450,9 @@ class Relaxation:
         self._attempt_sweeps = 0
         self._order: np.ndarray | None = None  # wide path: the distance order
         self._residual: float | None = None  # measured since the last sweep
-        self._times = SweepTimes()  # parallel or serial sweeps: measured over the chunks
+        # parallel or serial sweeps: measured over the chunks, and over every relaxation
+        # of this grid's shape in the process (a fresh start sweeps once in each mode)
+        self._times = _shared_times(tuple(int(c) for c in geom.grid.cells))
         self._next_phase()
 
     @property
@@ -557,8 +566,10 @@ class Relaxation:
         if self._residual is None:
             if self._packed is not None and self.geom.kernels is padded:
                 vals, counts = self._packed
+                # on one core: as fast as a sweep there (2.6 ms on the thesis arm), where
+                # on two a busy core held it to 24–31 ms at load 3–7
                 self._residual = padded.max_relative_residual(
-                    self.geom.layout, vals, counts, self._inv, self.neumann
+                    self.geom.layout, vals, counts, self._inv, self.neumann, parallel=False
                 )
             else:
                 sol = self.solution()
