@@ -58,16 +58,19 @@ __all__ = ["CSpaceMap", "HarmonicController", "Terminal", "braked_speed", "brake
 REFINE_SWEEPS = 16
 #: The field work a tick does in pieces (maps and refining, see
 #: ``HarmonicController.refresh``), in sweeps of the grid: pieces are done while they fit
-#: (at least one a tick). A sweep of the thesis arm's grid takes 2.5 ms at load 3.5 on the
-#: shared two cores (0.9 ms quiet), so 12 of them are 11–30 ms, under the 50 ms period.
-PIECE_BUDGET = 12.0
+#: (at least one a tick). A sweep of the thesis arm's grid takes 2.5–2.7 ms on the shared
+#: two cores at load 0.3–3.5 (0.9 ms on a quiet machine), so 16 of them are about 42 ms;
+#: 20 put refining ticks over the 50 ms period, while 12 put more ticks over the 10 ms
+#: p99 (docs/fields.md).
+PIECE_BUDGET = 16.0
 #: Sweeps per piece of relaxing or refining in pieces.
 SLICE_SWEEPS = 4
-#: The cost of the masks' first piece (the obstacle cells, 2.2 ms on the thesis arm at
-#: load 3.5 once the lookup is prepared), and of classifying them (14.8 ms)
-#: [sweep-equivalents].
-MASKS_COST = 2.0
-CLASSIFY_COST = 6.0
+#: The cost of the masks' first piece, the obstacle cells: a whole tick's budget, so that
+#: it is a tick's only piece (2.2 ms at the start of Experiment 1, 68 ms at Experiment 2's
+#: drop-off table, quiet: it depends on what is in reach); and of classifying the masks
+#: (14.8–24 ms) [sweep-equivalents].
+MASKS_COST = PIECE_BUDGET
+CLASSIFY_COST = 8.0
 #: The sweeps before a cold relaxation (no earlier values) first checks completeness.
 COLD_FIRST_CHECK = 4
 #: A map is made in pieces on a grid of at least this many cells (a smaller one, the

@@ -110,9 +110,9 @@ Steps = Generator[float, None, _R]
 
 #: What the pieces of :meth:`HarmonicField.relax_steps` cost, in sweeps of the same grid
 #: (the thesis arm's 2²⁰ cells at load 3.5, minimum of seven: a sweep 2.5 ms, a
-#: relaxation's starting values and packing 13.7 ms, a completeness check on one core
-#: 1.3 ms, the report's residual on one core 2.6 ms and unpacking 7.5 ms).
-STAGE_COST = 5.0
+#: relaxation's starting values and packing 13.7 ms — 10–27 ms in runs —, a completeness
+#: check on one core 1.3 ms, the report's residual on one core 2.6 ms and unpacking 7.5 ms).
+STAGE_COST = 8.0
 CHECK_COST = 1.0
 REPORT_COST = 4.0
 
