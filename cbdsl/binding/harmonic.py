@@ -519,9 +519,7 @@ def _build_arm(atom: ast.Controller, env: BindEnv, target) -> Controller:
         raise BindingError("an arm H needs a hand target or a posture", span=atom.span)
     lookup = _lookup(env)
     _check_reach(atom, env, target, lookup)
-    # ArmCSpace lacks CSpaceMap.turn, which HarmonicController calls only for a goal with a
-    # heading (a base's); the fix belongs in controllers/harmonic_maps.py
-    cspace: CSpaceMap = ArmCSpace(robot, env.world, lookup, target, _tolerance(atom))  # type: ignore[assignment]
+    cspace: CSpaceMap = ArmCSpace(robot, env.world, lookup, target, _tolerance(atom))
     field = HarmonicField(cspace.grid)
     outputs = np.asarray(robot.manip.indices)
     speed = ARM_SPEED_FRACTION * robot.velocity[outputs]

@@ -466,6 +466,11 @@ class ArmCSpace:
         out[self.coords] = velocity
         return out
 
+    def turn(self, q: np.ndarray, rate: float) -> np.ndarray:
+        """An arm's map has no heading to turn in place: its targets are hand points,
+        lines and postures, and H turns only towards a base goal's heading."""
+        raise TypeError("an arm's C-space has no heading: only a base map turns in place")
+
     def equivalent(self, q: np.ndarray) -> np.ndarray:
         """The joints that, from the base pose of the last map, put the hand where ``q`` does.
 
