@@ -333,14 +333,9 @@ class HarmonicField:
         the field as it is, with ``sweeps=0``.
         """
         call = _RefineCall(max_sweeps=max_sweeps)
-        if self._last is None:
-            raise ParameterError("relax the field before refining it")
-        t0 = time.perf_counter()
-        shown = self._shown or self._last
-        if not self.refinable:
-            return shown.model_copy(
-                update={"sweeps": 0, "seconds": time.perf_counter() - t0, "warm": True}
-            )
+        t0, shown, idle = self._refine_begin()
+        if idle is not None:
+            return idle
         kept = self._keep() if shown.complete else None
         report = finish(self._drive("converged", self._call_budget(call.max_sweeps), t0, True))
         return self._refined(report, kept, shown, t0)
@@ -357,14 +352,9 @@ class HarmonicField:
         field as it is, with ``sweeps=0``, and no piece.
         """
         call = _StepsCall(slice_sweeps=slice_sweeps)
-        if self._last is None:
-            raise ParameterError("relax the field before refining it")
-        t0 = time.perf_counter()
-        shown = self._shown or self._last
-        if not self.refinable:
-            return shown.model_copy(
-                update={"sweeps": 0, "seconds": time.perf_counter() - t0, "warm": True}
-            )
+        t0, shown, idle = self._refine_begin()
+        if idle is not None:
+            return idle
         kept = self._keep() if shown.complete else None
         if kept is not None:  # queries read the copies while the runs sweep
             self._m, self._e, self._parts, self._packed = kept
@@ -373,6 +363,20 @@ class HarmonicField:
             "converged", budget, t0, True, call.slice_sweeps, quiet=True, kept=kept
         )
         return self._refined(report, kept, shown, t0)
+
+    def _refine_begin(self) -> tuple[float, RelaxReport, RelaxReport | None]:
+        """The start of a refinement: its clock, the report the field shows, and that
+        report with ``sweeps=0`` when there is nothing to refine (else ``None``)."""
+        if self._last is None:
+            raise ParameterError("relax the field before refining it")
+        t0 = time.perf_counter()
+        shown = self._shown or self._last
+        if self.refinable:
+            return t0, shown, None
+        idle = shown.model_copy(
+            update={"sweeps": 0, "seconds": time.perf_counter() - t0, "warm": True}
+        )
+        return t0, shown, idle
 
     def _refined(self, report: RelaxReport, kept: tuple | None, shown, t0: float) -> RelaxReport:
         """After refining: show ``report``'s values if complete, else the ``kept`` ones."""
