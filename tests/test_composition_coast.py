@@ -17,6 +17,7 @@ from cbdsl.composition.tree import (
     MemberResult,
     Mode,
     SubjectToTolerance,
+    _AfterDominants,
     _kept_exactly,
     _Tick,
     dominant_figure,
@@ -95,7 +96,7 @@ def _case(seed: int):
 @given(st.integers(0, 2**31 - 1))
 def test_a_corrected_coast_is_never_worse_and_keeps_the_base_braking(seed: int) -> None:
     q, d, coast, tick = _case(seed)
-    out = _kept_exactly(coast, [d], tick, np.arange(5))
+    out = _kept_exactly(coast, _AfterDominants([d], tick), tick, np.arange(5))
     assert np.array_equal(out[:3], coast[:3])  # the base's braking is not touched
     before = dominant_figure(d.controller, d.evaluation, q + DT * coast)[1]
     after = dominant_figure(d.controller, d.evaluation, q + DT * out)[1]
@@ -116,7 +117,7 @@ def test_over_many_poses_the_correction_brings_the_second_order_remainder_within
         if before <= tol:
             continue
         worse += 1
-        out = _kept_exactly(coast, [d], tick, np.arange(5))
+        out = _kept_exactly(coast, _AfterDominants([d], tick), tick, np.arange(5))
         fixed += dominant_figure(d.controller, d.evaluation, q + DT * out)[1] <= tol
     assert worse >= 30  # the case is exercised
     assert fixed >= 0.85 * worse  # measured: 257 of 297 (the rest near a singular pose)

@@ -29,6 +29,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from enum import StrEnum
+from functools import cached_property
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -460,6 +461,25 @@ def _coast(doms: Sequence[MemberResult], tick: _Tick, box: _Box | None) -> np.nd
     return zero
 
 
+class _AfterDominants:
+    """Where the dominants' own steps take the robot this tick, ``q + dt·Σ u_d``, and
+    their exact figures there (:func:`dominant_figure`), each computed once when first
+    asked: a member's coast correction and its step's acceptance test share them."""
+
+    def __init__(self, doms: Sequence[MemberResult], tick: _Tick) -> None:
+        self.doms = doms
+        self._tick = tick
+
+    @cached_property
+    def q(self) -> np.ndarray:
+        t = self._tick
+        return t.q + t.dt * sum((d.step for d in self.doms), np.zeros(len(t.q)))
+
+    @cached_property
+    def figures(self) -> list[tuple[str, float]]:
+        return [dominant_figure(d.controller, d.evaluation, self.q) for d in self.doms]
+
+
 #: Newton corrections of a coast's joint part (:func:`_kept_exactly`)
 COAST_CORRECTIONS = 2
 #: the largest joint displacement one correction makes [rad]: it fixes a remainder of
@@ -470,7 +490,7 @@ PROBE = 1e-4
 
 
 def _kept_exactly(
-    coast: np.ndarray, doms: Sequence[MemberResult], tick: _Tick, outputs: np.ndarray
+    coast: np.ndarray, after: _AfterDominants, tick: _Tick, outputs: np.ndarray
 ) -> np.ndarray:
     """``coast`` with its joint part corrected so that no dominant's exact figure is worse.
 
@@ -486,24 +506,25 @@ def _kept_exactly(
     or that does not lower the exact figure, is not made. Only a dominant judged by its
     exact residual, with a task Jacobian, is corrected for.
     """
-    if not doms or tick.motion is None or not np.any(coast):
+    if not after.doms or tick.motion is None or not np.any(coast):
         return coast
     free = np.setdiff1d(np.asarray(outputs, dtype=int), np.asarray(tick.base, dtype=int))
     if free.size == 0:
         return coast
-    q_dom = tick.q + tick.dt * sum((d.step for d in doms), np.zeros_like(coast))
+    q_dom = after.q
     out = np.array(coast, dtype=float)
-    for d in doms:
+    for d, (measure, without) in zip(after.doms, after.figures, strict=True):
         T = d.evaluation.task_jacobian
-        measure, without = dominant_figure(d.controller, d.evaluation, q_dom)
         if T is None or measure != "residual":
             continue
-        inverse = np.linalg.pinv(np.asarray(T, dtype=float)[:, free])  # n_free × k
+        inverse = None
         for _ in range(COAST_CORRECTIONS):
             q_with = q_dom + tick.dt * out
             f_with = dominant_figure(d.controller, d.evaluation, q_with)[1]
             if f_with <= without:
                 break
+            if inverse is None:  # n_free × k, only once a correction is needed
+                inverse = np.linalg.pinv(np.asarray(T, dtype=float)[:, free])
             error = np.empty(inverse.shape[1])
             for k in range(len(error)):
                 probe = np.zeros_like(out)
@@ -576,7 +597,7 @@ def _restrict(
 
 
 def _accepted(
-    step: np.ndarray, doms: Sequence[MemberResult], tick: _Tick, coast: np.ndarray | None = None
+    step: np.ndarray, after: _AfterDominants, tick: _Tick, coast: np.ndarray | None = None
 ) -> np.ndarray:
     """``step``, shortened by halves towards ``coast`` (the member's "no move", zero unless
     the base cannot stop within the tick) until no dominant's exact figure is worse; else
@@ -586,16 +607,14 @@ def _accepted(
     from where they take the robot: ``q + dt·Σ u_d`` with and without ``step``.
     """
     rest = np.zeros_like(step) if coast is None else coast
-    if not doms or not np.any(step - rest):
+    if not after.doms or not np.any(step - rest):
         return step
-    q_dom = tick.q + tick.dt * sum((d.step for d in doms), np.zeros_like(step))
-    base = [dominant_figure(d.controller, d.evaluation, q_dom)[1] for d in doms]
     for k in range(BACKTRACKS + 1):
         trial = rest + (step - rest) * 0.5**k
-        q_with = q_dom + tick.dt * trial
+        q_with = after.q + tick.dt * trial
         if all(
             _worse(d, q_with, without, tick.accept) <= 0.0
-            for d, without in zip(doms, base, strict=True)
+            for d, (_, without) in zip(after.doms, after.figures, strict=True)
         ):
             return trial
     return rest
@@ -651,11 +670,12 @@ def _visit(
         idle = tick.motion is not None and not np.any(tick.motion @ ev.step)
         if mine is not None and not last and idle:
             mine = mine.with_rest()
-        coast = _kept_exactly(_coast(dominants, tick, mine), dominants, tick, ctrl.outputs)
+        reached = _AfterDominants(dominants, tick)
+        coast = _kept_exactly(_coast(dominants, tick, mine), reached, tick, ctrl.outputs)
         step = _restrict(ctrl, ev, dominants, tick, mine, coast)
         if not _inside(step, mine, tick):
             step = coast  # no step the base can make keeps the constraints: it coasts
-        step = _accepted(step, dominants, tick, coast)
+        step = _accepted(step, reached, tick, coast)
         improvement = float(-(ev.gradient @ step))
         converged = ev.status is Status.CONVERGED
         # a base that cannot stop within the tick is in transit: its lack of progress is
