@@ -123,9 +123,6 @@ class StepMonitor:
     _share: dict[int, tuple[float, int]] = field(default_factory=dict)
     _closing: dict[str, tuple[float, float]] = field(default_factory=dict)
     _reached: set[str] = field(default_factory=set)
-    #: why the step converged with a goal seeker short of its goal (a constrained
-    #: equilibrium: which dominants hold which subordinate back), else ``None``
-    equilibrium: str | None = None
 
     def reset(self) -> None:
         self._settled_since.clear()
@@ -136,7 +133,6 @@ class StepMonitor:
         self._share.clear()
         self._closing.clear()
         self._reached.clear()
-        self.equilibrium = None
 
     def _not_closing_in(self, label: str, evaluation, now: float) -> bool:
         """A member approaching on its exact residual (``holding``) whose potential fell by
@@ -200,8 +196,8 @@ class StepMonitor:
             if self._converged_since is None:
                 self._converged_since = now
             if now - self._converged_since >= self.settle_time:
-                self.equilibrium = explain_equilibrium(result)
-                return StepOutcome.CONVERGED, None
+                # the reason of a convergence short of a goal: the constrained equilibrium
+                return StepOutcome.CONVERGED, explain_equilibrium(result)
             return StepOutcome.RUNNING, None
         self._converged_since = None
         for m in result.members:
@@ -432,8 +428,7 @@ class Scheduler:
             if cfg.monitor:
                 self._monitor(step, result, obs, scale, log)
             outcome, reason = self.monitor.outcome(result, state.time)
-            if outcome is StepOutcome.CONVERGED and self.monitor.equilibrium is not None:
-                reason = self.monitor.equilibrium
+            if outcome is StepOutcome.CONVERGED and reason is not None:
                 log.add_event(Event(state.time, "equilibrium", step=step, detail=reason))
             before = state
             events = []
