@@ -38,21 +38,21 @@ CASES = [
     ("base_clutter", "so100_rover", "projection", SEED),
 ]
 
+#: what a failing case prints
+SHOWN = (
+    "outcome",
+    "reason",
+    "violations",
+    "worst_excess",
+    "hand_share",
+    "contacts",
+    "chatter",
+    "path_ratio",
+    "base_final",
+)
+
 
 @pytest.mark.parametrize(("kind", "robot", "mode", "seed"), CASES)
 def test_a_generated_scenario_meets_every_bar(kind, robot, mode, seed, tmp_path) -> None:
     row = run_scenario(generate(kind, robot, seed), mode, tmp_path)
-    assert missed_bars(row) == [], {
-        k: row.get(k)
-        for k in (
-            "outcome",
-            "reason",
-            "violations",
-            "worst_excess",
-            "hand_share",
-            "contacts",
-            "chatter",
-            "path_ratio",
-            "base_final",
-        )
-    }
+    assert missed_bars(row) == [], {k: row.get(k) for k in SHOWN}

@@ -54,6 +54,8 @@ __all__ = [
     "CHATTER_WINDOW",
     "DEAD_V",
     "DEAD_W",
+    "HAND_SHARE_BAR",
+    "PATH_RATIO_BAR",
     "figures",
     "hand_figures",
     "max_time_for",
@@ -72,12 +74,17 @@ DEAD_W = 0.1
 #: A reversal within this long [s] of the previous one (same signal) is chatter.
 CHATTER_WINDOW = 1.0
 #: The acceptance bar, per run.
+#: the least share of ticks within tolerance after first reaching a hand target
+HAND_SHARE_BAR = 0.99
+#: the longest base path, over the shortest collision-free one
+PATH_RATIO_BAR = 1.3
+
 BAR = {
     "violations": "0",
-    "hand_share": ">= 0.99 after first reaching",
+    "hand_share": f">= {HAND_SHARE_BAR} after first reaching",
     "contacts": "0",
     "chatter": "0",
-    "path_ratio": "<= 1.3",
+    "path_ratio": f"<= {PATH_RATIO_BAR}",
     "goal_ok": "every reachable goal converged",
 }
 
@@ -300,14 +307,14 @@ def missed_bars(row: dict[str, Any]) -> list[str]:
     if row["violations"]:
         missed.append("violations")
     if row.get("hand_reached") is False or (
-        row.get("hand_share") is not None and row["hand_share"] < 0.99
+        row.get("hand_share") is not None and row["hand_share"] < HAND_SHARE_BAR
     ):
         missed.append("hand_share")
     if row["contacts"]:
         missed.append("contacts")
     if row["chatter"]:
         missed.append("chatter")
-    if row.get("path_ratio") is not None and row["path_ratio"] > 1.3:
+    if row.get("path_ratio") is not None and row["path_ratio"] > PATH_RATIO_BAR:
         missed.append("path_ratio")
     if row["reachable"] and not row.get("goal_ok"):
         missed.append("goal_ok")
@@ -350,12 +357,12 @@ def _group(rows: list[dict]) -> dict:
         "zero_violations": _share([r["violations"] == 0 for r in ok]),
         "worst_excess": max((r["worst_excess"] or 0.0 for r in ok), default=None),
         "hand_share_min": min(hand) if hand else None,
-        "hand_ok": _share([h >= 0.99 for h in hand]),
+        "hand_ok": _share([h >= HAND_SHARE_BAR for h in hand]),
         "hand_never_reached": sum(r.get("hand_reached") is False for r in ok),
         "zero_contacts": _share([r["contacts"] == 0 for r in ok]),
         "no_chatter": _share([r["chatter"] == 0 for r in ok]),
         "path_ratio_max": round(max(ratios), 3) if ratios else None,
-        "path_ok": _share([x <= 1.3 for x in ratios]),
+        "path_ok": _share([x <= PATH_RATIO_BAR for x in ratios]),
         # a reachable scenario that does not bind (a check rejects it) has not converged
         "goal_ok": _share([r["goal_ok"] for r in reach] + [False] * n_bind_errors),
         "equilibrium_ok": _share([r["equilibrium_ok"] for r in unreach]),
