@@ -4,17 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from field_grids import unit_grid
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cbdsl.errors import ParameterError
-from cbdsl.fields import GridSpec, HarmonicField, RelaxSettings, check_completeness
+from cbdsl.fields import HarmonicField, RelaxSettings, check_completeness
 from cbdsl.fields.scenarios import arm_boxes, base_boxes, spiral_maze
-
-
-def _grid(shape: tuple[int, ...]) -> GridSpec:
-    n = len(shape)
-    return GridSpec(cells=shape, lower=(0.0,) * n, upper=(1.0,) * n)
 
 
 @st.composite
@@ -39,7 +35,7 @@ def changes(draw):
 @given(changes())
 def test_an_anytime_relaxation_after_a_mask_change_is_complete(change) -> None:
     obstacles, goals, moved, new_goals, k = change
-    field = HarmonicField(_grid(obstacles.shape), RelaxSettings(boundary_k=k))
+    field = HarmonicField(unit_grid(obstacles.shape), RelaxSettings(boundary_k=k))
     field.set_masks(obstacles, goals)
     field.relax(warm=False)
     field.set_masks(moved, new_goals)

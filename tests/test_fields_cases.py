@@ -14,10 +14,10 @@ import math
 
 import numpy as np
 import pytest
+from field_grids import unit_grid
 
 from cbdsl.fields import (
     CellStatus,
-    GridSpec,
     HarmonicField,
     RelaxSettings,
     check_completeness,
@@ -133,12 +133,8 @@ def test_full_arm_grid_with_box_obstacles_is_complete() -> None:
     assert v.min() > 0 and np.isfinite(np.log(v)).all()
 
 
-def _grid(shape):
-    return GridSpec(cells=shape, lower=(0.0,) * len(shape), upper=(1.0,) * len(shape))
-
-
 def test_an_empty_goal_set_fails_quickly_with_a_reason() -> None:
-    field = HarmonicField(_grid((40, 40)))
+    field = HarmonicField(unit_grid((40, 40)))
     obstacles = np.zeros((40, 40), bool)
     field.set_masks(obstacles, np.zeros((40, 40), bool))
     report = field.relax()
@@ -150,7 +146,7 @@ def test_an_empty_goal_set_fails_quickly_with_a_reason() -> None:
 
 
 def test_goals_inside_obstacles_are_reported() -> None:
-    field = HarmonicField(_grid((10, 10)))
+    field = HarmonicField(unit_grid((10, 10)))
     obstacles = np.zeros((10, 10), bool)
     obstacles[3:6, 3:6] = True
     goals = np.zeros((10, 10), bool)
@@ -161,7 +157,7 @@ def test_goals_inside_obstacles_are_reported() -> None:
 
 
 def test_unreachable_goal_and_start_in_obstacle_are_reported() -> None:
-    field = HarmonicField(_grid((20, 20)))
+    field = HarmonicField(unit_grid((20, 20)))
     obstacles = np.zeros((20, 20), bool)
     obstacles[:, 10] = True  # a wall cutting the grid in two
     goals = np.zeros((20, 20), bool)
@@ -189,12 +185,12 @@ def test_pure_neumann_in_a_walled_region_is_reported_flat() -> None:
     obstacles[2:9, 2] = obstacles[2:9, 8] = True
     goals = np.zeros((12, 12), bool)
     goals[5, 5] = True
-    field = HarmonicField(_grid((12, 12)), RelaxSettings(boundary_k=0.0))
+    field = HarmonicField(unit_grid((12, 12)), RelaxSettings(boundary_k=0.0))
     field.set_masks(obstacles, goals)
     report = field.relax()
     assert not report.complete and "walled in" in (report.reason or "")
     # any Dirichlet share restores strict descent inside the box
-    blended = HarmonicField(_grid((12, 12)), RelaxSettings(boundary_k=0.3))
+    blended = HarmonicField(unit_grid((12, 12)), RelaxSettings(boundary_k=0.3))
     blended.set_masks(obstacles, goals)
     assert blended.relax().complete
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from field_grids import unit_grid
 
 from cbdsl.fields import padded, redblack
 from cbdsl.fields.relax import Geometry
@@ -20,16 +21,10 @@ def _case(shape: tuple[int, ...], seed: int, neumann: bool):
     values = rng.uniform(0.1, 1.0, size)
     status = np.where(rng.random(size) < 0.2, CellStatus.OBSTACLE, CellStatus.FREE).astype(np.uint8)
     values[status == CellStatus.OBSTACLE] = 0.0
-    geom = Geometry(_grid(shape))
+    geom = Geometry(unit_grid(shape))
     relaxed = status == CellStatus.FREE
     counts = redblack.relax_counts(status, geom.bits, geom.strides, relaxed, neumann)
     return values, counts
-
-
-def _grid(shape):
-    from cbdsl.fields.grid import GridSpec
-
-    return GridSpec(cells=shape, lower=(0.0,) * len(shape), upper=(1.0,) * len(shape))
 
 
 def _reference_sweep(values, counts, shape, omega, neumann, limit):

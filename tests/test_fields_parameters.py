@@ -4,15 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from field_grids import unit_grid
 from pydantic import BaseModel
 
 from cbdsl.datafile import load_model
 from cbdsl.errors import CbdslError, DataFileError, ParameterError
 from cbdsl.fields import GridSpec, HarmonicField, RelaxSettings, estimate_bytes
-
-
-def _grid(shape):
-    return GridSpec(cells=shape, lower=(0.0,) * len(shape), upper=(1.0,) * len(shape))
 
 
 @pytest.mark.parametrize(
@@ -82,7 +79,7 @@ def test_empty_or_degenerate_grids_are_refused(kwargs) -> None:
 
 
 def test_a_grid_over_the_memory_budget_is_refused_with_an_estimate() -> None:
-    grid = _grid((100,) * 5)  # 10¹⁰ cells
+    grid = unit_grid((100,) * 5)  # 10¹⁰ cells
     with pytest.raises(ParameterError) as info:
         HarmonicField(grid)
     message = str(info.value)
@@ -90,12 +87,12 @@ def test_a_grid_over_the_memory_budget_is_refused_with_an_estimate() -> None:
     assert f"{estimate_bytes(grid, RelaxSettings()) / 2**20:,.0f} MiB" in message
     small = RelaxSettings(memory_budget=10 * 2**20)
     with pytest.raises(ParameterError):
-        HarmonicField(_grid((100, 100, 100)), small)
-    HarmonicField(_grid((20, 20)), small)  # fits
+        HarmonicField(unit_grid((100, 100, 100)), small)
+    HarmonicField(unit_grid((20, 20)), small)  # fits
 
 
 def test_masks_must_match_the_grid() -> None:
-    field = HarmonicField(_grid((10, 12)))
+    field = HarmonicField(unit_grid((10, 12)))
     ok = np.zeros((10, 12), bool)
     with pytest.raises(ParameterError, match=r"shape \(12, 10\), but the grid is \(10, 12\)"):
         field.set_masks(np.zeros((12, 10), bool), ok)
@@ -106,7 +103,7 @@ def test_masks_must_match_the_grid() -> None:
 
 
 def test_queries_before_relaxing_are_clear_errors() -> None:
-    field = HarmonicField(_grid((10, 10)))
+    field = HarmonicField(unit_grid((10, 10)))
     with pytest.raises(ParameterError, match="set the obstacle and goal masks"):
         field.relax()
     with pytest.raises(ParameterError, match="has no masks yet"):
@@ -122,7 +119,7 @@ def test_queries_before_relaxing_are_clear_errors() -> None:
 
 
 def test_values_are_read_only() -> None:
-    field = HarmonicField(_grid((8, 8)))
+    field = HarmonicField(unit_grid((8, 8)))
     field.set_masks(np.zeros((8, 8), bool), np.eye(8, dtype=bool))
     field.relax()
     for arr in (field.values, field.phi_values, field.u_values, field.log_values, field.status):

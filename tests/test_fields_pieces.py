@@ -4,18 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from field_grids import unit_grid
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cbdsl.fields import GridSpec, HarmonicField, RelaxSettings, check_completeness
+from cbdsl.fields import HarmonicField, RelaxSettings, check_completeness
 from cbdsl.fields.field import CHECK_COST, REPORT_COST, STAGE_COST, finish
 from cbdsl.fields.relax import SweepTimes, sweep_adaptively
 from cbdsl.fields.scenarios import arm_boxes
-
-
-def _grid(shape: tuple[int, ...]) -> GridSpec:
-    n = len(shape)
-    return GridSpec(cells=shape, lower=(0.0,) * n, upper=(1.0,) * n)
 
 
 @st.composite
@@ -44,7 +40,7 @@ def _drain(steps) -> tuple[list[float], object]:
 @given(maps(), st.sampled_from(["complete", "converged"]), st.sampled_from([None, 1e-4]))
 def test_relaxing_in_pieces_is_relaxing_at_once_bit_for_bit(case, until, tol) -> None:
     obstacles, goals, k, piece, first = case
-    fields = [HarmonicField(_grid(obstacles.shape), RelaxSettings(boundary_k=k)) for _ in "ab"]
+    fields = [HarmonicField(unit_grid(obstacles.shape), RelaxSettings(boundary_k=k)) for _ in "ab"]
     for f in fields:
         f.set_masks(obstacles, goals)
     whole = finish(fields[0].relax_steps(until=until, tol=tol, first_check=first))
